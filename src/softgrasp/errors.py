@@ -1,0 +1,79 @@
+"""Exception and warning hierarchy of softgrasp.
+
+Every error softgrasp raises on purpose derives from :class:`SoftGraspError`, so a batch runner can
+catch exactly these (and record a status) while genuine bugs still crash.
+"""
+
+from __future__ import annotations
+
+
+class SoftGraspError(Exception):
+    """Base class for every error softgrasp raises on purpose."""
+
+
+class InvalidInputError(SoftGraspError, ValueError):
+    """An argument breaks a documented precondition (shape, range, finiteness)."""
+
+
+class InvalidContactsError(InvalidInputError):
+    """Contact data (a :class:`~softgrasp.contacts.ContactFrame`) is malformed."""
+
+
+class InvalidMeshError(InvalidInputError):
+    """A mesh breaks a documented precondition (shape, dtype, orientation, manifoldness)."""
+
+
+class InvalidMaterialError(InvalidInputError):
+    """Material parameters are out of their physical range."""
+
+
+class InvalidConfigError(InvalidInputError):
+    """A configuration value or file is malformed or has unknown keys."""
+
+
+class InvalidGraspError(InvalidInputError):
+    """A grasp pose or gripper is impossible (inside the object, never touching it, bad quaternion)."""
+
+
+class TrajectoryFormatError(SoftGraspError, ValueError):
+    """A saved trajectory or result file cannot be read (missing field, wrong version, corrupt)."""
+
+
+class SolverDivergedError(SoftGraspError, RuntimeError):
+    """An implicit solve did not converge. Carries the numbers needed to debug it.
+
+    Attributes:
+        step: Load-step index at which the solve failed.
+        residual: Last Newton residual (max-norm of the step or gradient, see the message).
+        iterations: Newton iterations spent in that step.
+    """
+
+    def __init__(self, message: str, *, step: int, residual: float, iterations: int):
+        super().__init__(
+            f"{message} (step {step}, residual {residual:.3e} after {iterations} Newton iterations)"
+        )
+        self.step = step
+        self.residual = residual
+        self.iterations = iterations
+
+    def __reduce__(self):  # keep the keyword-only fields when pickled across processes
+        return (_rebuild_diverged, (self.args[0], self.step, self.residual, self.iterations))
+
+
+def _rebuild_diverged(message: str, step: int, residual: float, iterations: int):
+    error = SolverDivergedError.__new__(SolverDivergedError)
+    RuntimeError.__init__(error, message)
+    error.step, error.residual, error.iterations = step, residual, iterations
+    return error
+
+
+class SoftGraspWarning(UserWarning):
+    """Base class for data-quality notices users may filter (dropped contacts, clipping)."""
+
+
+class ContactDataWarning(SoftGraspWarning):
+    """Contacts were dropped or re-oriented during metric preprocessing."""
+
+
+class MeshQualityWarning(SoftGraspWarning):
+    """A mesh is usable but suspicious (slivers, unit mistakes such as millimetres read as metres)."""

@@ -1,0 +1,29 @@
+"""Numerical tolerances shared by the metrics (values from ``metrics-spec.md``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Tolerances of the metric pipeline.
+
+    Attributes:
+        lambda_min_abs: Contacts with a normal force at or below this are dropped [N] (spec §1).
+        lambda_min_rel: ... or at or below this fraction of the largest normal force (spec §1).
+        normal_min: Normals shorter than this are dropped (spec §1).
+        rank_tol: Relative singular-value threshold of the affine-rank check (spec §4.1).
+        interior_tol: A facet offset must exceed this (scaled units) for force closure (spec §4.1).
+        gamma_min: Facets whose section normal is shorter than this are vacuous (spec §4.5).
+    """
+
+    lambda_min_abs: float = 1e-9
+    lambda_min_rel: float = 1e-6
+    normal_min: float = 1e-12
+    rank_tol: float = 1e-9
+    interior_tol: float = 1e-10
+    gamma_min: float = 1e-12
+
+
+DEFAULT_TOLERANCES = Tolerances()
