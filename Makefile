@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python -m softgrasp.demo
+	$(BIN)/softgrasp demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -36,6 +36,12 @@ def _readonly(values: ArrayLike, dtype) -> NDArray:
     return out
 
 
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def _check_finite(name: str, values: NDArray) -> None:
     if values.dtype.kind == "f" and not np.isfinite(values).all():
         bad = np.argwhere(~np.isfinite(values))[0]
@@ -257,7 +263,8 @@ class Trajectory:
         try:
             json.dumps(metadata)
         except TypeError as error:
-            raise InvalidContactsError(f"Trajectory.metadata must be JSON-serialisable: {error}")
+            raise InvalidContactsError(
+                f"Trajectory.metadata must be JSON-serialisable: {error}") from error
         object.__setattr__(self, "metadata", MappingProxyType(metadata))
 
     def __len__(self) -> int:
@@ -305,8 +312,13 @@ class Trajectory:
 
                 with h5py.File(temporary, "w") as h5:
                     for name, values in flat.items():
+                        if values.dtype.kind == "U":  # h5py stores text as variable-length str
+                            h5.create_dataset(name, data=str(values.item()),
+                                              dtype=h5py.string_dtype())
+                            continue
                         options = {"compression": "gzip"} if values.size > 64 else {}
                         h5.create_dataset(name, data=values, **options)
+            os.chmod(temporary, 0o666 & ~_current_umask())  # mkstemp creates files as 0600
             os.replace(temporary, path)
         except BaseException:
             Path(temporary).unlink(missing_ok=True)

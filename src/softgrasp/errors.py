@@ -32,7 +32,7 @@ class InvalidConfigError(InvalidInputError):
 
 
 class InvalidGraspError(InvalidInputError):
-    """A grasp pose or gripper is impossible (inside the object, never touching it, bad quaternion)."""
+    """A grasp pose or gripper is impossible (inside the object, never touching it, bad pose)."""
 
 
 class TrajectoryFormatError(SoftGraspError, ValueError):
@@ -76,4 +76,4 @@ class ContactDataWarning(SoftGraspWarning):
 
 
 class MeshQualityWarning(SoftGraspWarning):
-    """A mesh is usable but suspicious (slivers, unit mistakes such as millimetres read as metres)."""
+    """A mesh is usable but suspicious (slivers, or millimetres read as metres)."""

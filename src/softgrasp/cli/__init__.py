@@ -1,0 +1,58 @@
+"""The ``softgrasp`` command line: a thin shell over the library.
+
+Each sub-command lives in its own module ``_<name>.py`` with ``add_args(parser)`` and
+``run(args) -> int``; heavy imports happen inside ``run``, so ``softgrasp --help`` stays fast.
+Errors that softgrasp raises on purpose (:class:`~softgrasp.errors.SoftGraspError`) become a
+one-line message and exit code 2; anything else is a bug and shows its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+from softgrasp import __version__
+from softgrasp.errors import SoftGraspError
+
+# (sub-command, module, one-line help)
+COMMANDS = (
+    ("demo", "_demo", "the main job on a built-in example"),
+    ("metrics", "_metrics", "grasp quality metrics of a saved trajectory, per frame"),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="softgrasp",
+        description="Grasp quality of parallel-jaw grasps on soft 3D objects.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"softgrasp {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="log progress (-v) or debug details (-vv) to stderr")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, module_name, help_text in COMMANDS:
+        module = importlib.import_module(f"softgrasp.cli.{module_name}")
+        sub = commands.add_parser(name, help=help_text, description=module.__doc__,
+                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        module.add_args(sub)
+        sub.set_defaults(func=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args))
+    except SoftGraspError as error:
+        print(f"softgrasp {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"softgrasp {args.command}: interrupted", file=sys.stderr)
+        return 130
