@@ -1,0 +1,143 @@
+"""Resumable, parallel execution of independent grasp tasks with atomic per-task results.
+
+A run directory holds one JSON file per finished task under ``tasks/``. A task whose file exists
+is skipped on restart, so a killed run resumes without losing or repeating work. Each file is
+written to a temporary name and renamed, so a crash never leaves a half-written result.
+Errors softgrasp raises on purpose (:class:`~softgrasp.errors.SoftGraspError`, e.g. a diverged
+solver) are recorded as the task's ``status`` and the run goes on; anything else is a bug and
+stops the run.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from softgrasp.errors import InvalidConfigError, SoftGraspError, SolverDivergedError
+
+logger = logging.getLogger(__name__)
+
+STATUS_OK = "ok"
+STATUS_DIVERGED = "diverged"
+STATUS_ERROR = "error"
+
+
+@dataclass(frozen=True)
+class Task:
+    """One unit of work.
+
+    Attributes:
+        task_id: Stable, file-name-safe identifier (e.g. ``"tall_cylinder-g007"``).
+        payload: JSON-serialisable arguments for the evaluate function.
+    """
+
+    task_id: str
+    payload: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.task_id or any(c in self.task_id for c in "/\\\0") or self.task_id[0] == ".":
+            raise InvalidConfigError(f"task id {self.task_id!r} is not a safe file name")
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write ``data`` as JSON to ``path`` via a temporary file in the same folder and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w") as stream:
+            json.dump(data, stream, indent=1, sort_keys=True, allow_nan=True)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.chmod(temporary, 0o644)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def _run_one(evaluate: Callable[[Task], Mapping[str, Any]], task: Task) -> dict[str, Any]:
+    """Evaluate one task, turning deliberate softgrasp errors into a recorded status."""
+    start = time.perf_counter()
+    try:
+        row = dict(evaluate(task))
+        row.setdefault("status", STATUS_OK)
+        row.setdefault("message", "")
+    except SolverDivergedError as error:
+        row = {"status": STATUS_DIVERGED, "message": str(error)}
+    except SoftGraspError as error:
+        row = {"status": STATUS_ERROR, "message": f"{type(error).__name__}: {error}"}
+    row["task_id"] = task.task_id
+    row["wall_time_s"] = time.perf_counter() - start
+    return row
+
+
+def task_path(run_dir: Path, task_id: str) -> Path:
+    """Where the result of ``task_id`` is stored."""
+    return Path(run_dir) / "tasks" / f"{task_id}.json"
+
+
+def load_results(run_dir: str | os.PathLike) -> list[dict[str, Any]]:
+    """All finished task results of a run, sorted by task id."""
+    folder = Path(run_dir) / "tasks"
+    return [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+
+
+def run_tasks(tasks: Iterable[Task], evaluate: Callable[[Task], Mapping[str, Any]],
+              run_dir: str | os.PathLike, *, workers: int = 1, progress: bool = True,
+              description: str = "grasps") -> list[dict[str, Any]]:
+    """Evaluate every unfinished task, in parallel over ``workers`` processes.
+
+    Args:
+        tasks: The tasks; ids must be unique.
+        evaluate: A picklable (module-level) function ``Task -> row``, where row is a
+            JSON-serialisable mapping. It may raise :class:`SoftGraspError` to mark a failure.
+        run_dir: The run directory; results go to ``run_dir/tasks/<task_id>.json``.
+        workers: Worker processes; 1 runs in this process (no pickling, easy debugging).
+        progress: Show a tqdm progress bar with the estimated time left (on stderr).
+        description: Label of the progress bar.
+
+    Returns:
+        The rows of all tasks (finished earlier or now), in task order.
+    """
+    tasks = list(tasks)
+    ids = [t.task_id for t in tasks]
+    if len(set(ids)) != len(ids):
+        raise InvalidConfigError("task ids must be unique")
+    if workers < 1:
+        raise InvalidConfigError(f"workers must be >= 1, got {workers}")
+    run_dir = Path(run_dir)
+    todo = [t for t in tasks if not task_path(run_dir, t.task_id).exists()]
+    logger.info("%d of %d tasks already done in %s", len(tasks) - len(todo), len(tasks), run_dir)
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=description, unit="task",
+               disable=not progress, smoothing=0.1)
+
+    def finish(row: dict[str, Any]) -> None:
+        write_json_atomic(task_path(run_dir, row["task_id"]), row)
+        bar.set_postfix_str(f"{row['task_id']}: {row['status']}", refresh=False)
+        bar.update(1)
+
+    try:
+        if workers == 1:
+            for task in todo:
+                finish(_run_one(evaluate, task))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                pending: set[Future] = {pool.submit(_run_one, evaluate, t) for t in todo}
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        finish(future.result())
+    finally:
+        bar.close()
+    by_id = {row["task_id"]: row for row in load_results(run_dir)}
+    return [by_id[i] for i in ids if i in by_id]
