@@ -72,3 +72,24 @@ def test_atomic_json_and_csv_parts(tmp_path):
     write_csv(tmp_path / "one.csv", rows)
     assert read_csv(tmp_path / "one.csv") == back
     assert os.stat(tmp_path / "one.csv").st_mode & 0o777 == 0o644
+
+
+def test_config_from_toml_rejects_unknown_keys_and_bad_types(tmp_path):
+    from softgrasp.experiments.config import config_from_dict, load_config
+
+    path = tmp_path / "run.toml"
+    path.write_text('name = "monotonicity"\nobjects = ["box"]\ngrasps_per_object = 3\n'
+                    "[material]\nyoungs_modulus = 200000\n[squeeze]\nforce_levels = [1, 2.5]\n")
+    config = load_config(path)
+    assert config.material.youngs_modulus == 2e5 and config.squeeze.force_levels == (1.0, 2.5)
+    assert config.objects == ("box",) and config.shake.max_acceleration == 50.0
+    assert json.loads(json.dumps(config.to_dict()))["squeeze"]["force_levels"] == [1.0, 2.5]
+    with pytest.raises(InvalidConfigError, match=r"unknown key.*'youngs'"):
+        config_from_dict({"material": {"youngs": 1.0}})
+    with pytest.raises(InvalidConfigError, match="grasps_per_object must be of type int"):
+        config_from_dict({"grasps_per_object": "many"})
+    with pytest.raises(InvalidConfigError, match="must be >= 1"):
+        config_from_dict({"grasps_per_object": 0})
+    path.write_text("name = [")
+    with pytest.raises(InvalidConfigError, match="not valid TOML"):
+        load_config(path)

@@ -1,0 +1,176 @@
+"""Experiment configuration: TOML in, a frozen dataclass that rejects unknown keys, JSON out."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from softgrasp.errors import InvalidConfigError
+
+
+@dataclass(frozen=True)
+class MaterialConfig:
+    """Object material (the paper's values by default)."""
+
+    youngs_modulus: float = 2e5
+    poisson_ratio: float = 0.3
+    density: float = 1000.0
+
+
+@dataclass(frozen=True)
+class SqueezeConfig:
+    """Squeeze protocol.
+
+    Attributes:
+        target_force: Total squeeze force [N] (sum over both fingers), or None for DefGraspSim's
+            F* = (1 + log10(E)/10) m g / mu.
+        steps: Force-controlled load steps up to the target.
+        force_levels: Explicit total-force levels [N] (overrides target_force and steps), e.g. a
+            sweep 1..20 N.
+    """
+
+    target_force: float | None = None
+    steps: int = 20
+    force_levels: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """Metric options (``metrics-spec.md`` defaults)."""
+
+    friction: float = 0.8
+    edge_count: int = 8
+    budget: str = "B1"
+    reference: str = "contacts"
+    include_b3: bool = True
+
+
+@dataclass(frozen=True)
+class ShakeConfig:
+    """Quasi-static shake ground truth."""
+
+    enabled: bool = True
+    resolution: float = 0.5
+    max_acceleration: float = 50.0
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One experiment, resolved.
+
+    Attributes:
+        name: Experiment kind: ``monotonicity``, ``force_sweep``, ``timing`` or ``plan``.
+        objects: Built-in object names (empty = all ten).
+        resolution: Mesh resolution of the built-in objects.
+        grasps_per_object: Grasp candidates sampled per object.
+        seed: Seed of the grasp sampler (one stream per object).
+        workers: Worker processes (0 = one per core).
+    """
+
+    name: str = "monotonicity"
+    objects: tuple[str, ...] = ()
+    resolution: str = "coarse"
+    grasps_per_object: int = 60
+    seed: int = 0
+    workers: int = 0
+    material: MaterialConfig = field(default_factory=MaterialConfig)
+    squeeze: SqueezeConfig = field(default_factory=SqueezeConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    shake: ShakeConfig = field(default_factory=ShakeConfig)
+
+    def __post_init__(self) -> None:
+        if self.grasps_per_object < 1:
+            raise InvalidConfigError(
+                f"grasps_per_object must be >= 1, got {self.grasps_per_object}")
+        if self.workers < 0:
+            raise InvalidConfigError(f"workers must be >= 0, got {self.workers}")
+        if self.squeeze.steps < 1:
+            raise InvalidConfigError(f"squeeze.steps must be >= 1, got {self.squeeze.steps}")
+        if self.squeeze.target_force is not None and not self.squeeze.target_force > 0:
+            raise InvalidConfigError(
+                f"squeeze.target_force must be > 0 N or absent, got {self.squeeze.target_force}")
+        if any(not f > 0 for f in self.squeeze.force_levels):
+            raise InvalidConfigError("squeeze.force_levels must all be > 0 N")
+        if not self.shake.resolution > 0 or not self.shake.max_acceleration > 0:
+            raise InvalidConfigError("shake.resolution and shake.max_acceleration must be > 0")
+
+    @property
+    def worker_count(self) -> int:
+        """Worker processes to use."""
+        return self.workers or (os.cpu_count() or 1)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (JSON-serialisable) of every resolved value."""
+        return dataclasses.asdict(self)
+
+    def with_overrides(self, **changes: Any) -> ExperimentConfig:
+        """A copy with top-level fields replaced (used by CLI flags)."""
+        return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+def _build(cls: type, data: dict[str, Any], where: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise InvalidConfigError(
+            f"unknown key(s) {unknown} in {where or 'the top level'}; known: {sorted(names)}")
+    values = {}
+    for name, value in data.items():
+        hint = hints[name]
+        key = f"{where}.{name}" if where else name
+        if dataclasses.is_dataclass(hint):
+            if not isinstance(value, dict):
+                raise InvalidConfigError(f"[{key}] must be a table, got {value!r}")
+            values[name] = _build(hint, value, key)
+        else:
+            values[name] = _coerce(hint, value, key)
+    return cls(**values)
+
+
+def _coerce(hint: Any, value: Any, key: str) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _coerce(inner, value, key)
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise InvalidConfigError(f"{key} must be a list, got {value!r}")
+        return tuple(_coerce(args[0], v, f"{key}[]") for v in value)
+    if hint is float and isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, hint) and not (hint is int and isinstance(value, bool)):
+        return value
+    raise InvalidConfigError(f"{key} must be of type {hint.__name__}, got {value!r}")
+
+
+def config_from_dict(data: dict[str, Any]) -> ExperimentConfig:
+    """Build a config from nested dicts; unknown keys and wrong types raise InvalidConfigError."""
+    return _build(ExperimentConfig, dict(data), "")
+
+
+def load_config(path: str | os.PathLike) -> ExperimentConfig:
+    """Read a TOML experiment configuration."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError as error:
+        raise InvalidConfigError(f"no configuration file at {path}") from error
+    except tomllib.TOMLDecodeError as error:
+        raise InvalidConfigError(f"{path} is not valid TOML: {error}") from error
+    return config_from_dict(data)
+
+
+def config_json(config: ExperimentConfig) -> str:
+    """The resolved configuration as indented JSON."""
+    return json.dumps(config.to_dict(), indent=2, sort_keys=True)
