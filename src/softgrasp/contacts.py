@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp._files import atomic_path
 from softgrasp.errors import InvalidContactsError, TrajectoryFormatError
 
 UNIT_NORMAL_TOL = 1e-6
@@ -34,12 +34,6 @@ def _readonly(values: ArrayLike, dtype) -> NDArray:
     out = np.array(values, dtype=dtype, order="C", copy=True)
     out.flags.writeable = False
     return out
-
-
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _check_finite(name: str, values: NDArray) -> None:
@@ -298,12 +292,8 @@ class Trajectory:
             raise TrajectoryFormatError(
                 f"unknown trajectory extension {path.suffix!r} for {path}; use .h5 or .npz"
             )
-        path.parent.mkdir(parents=True, exist_ok=True)
         flat = self._to_flat()
-        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
-                                             suffix=".tmp" + suffix)
-        os.close(handle)
-        try:
+        with atomic_path(path) as temporary:
             if suffix == ".npz":
                 with open(temporary, "wb") as stream:
                     np.savez_compressed(stream, **flat)
@@ -318,11 +308,6 @@ class Trajectory:
                             continue
                         options = {"compression": "gzip"} if values.size > 64 else {}
                         h5.create_dataset(name, data=values, **options)
-            os.chmod(temporary, 0o666 & ~_current_umask())  # mkstemp creates files as 0600
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
         return path
 
     @classmethod

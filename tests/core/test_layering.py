@@ -10,11 +10,12 @@ import pytest
 import softgrasp
 
 PACKAGE = Path(softgrasp.__file__).parent
-BASE = {"errors", "tolerances"}
+BASE = {"errors", "tolerances", "_files"}
 
 # What each top-level part of softgrasp may import (besides itself and BASE); style-guide.md §3.1.
 ALLOWED = {
     "errors": set(),
+    "_files": set(),
     "tolerances": set(),
     "geometry": set(),
     "contacts": set(),

@@ -6,10 +6,11 @@ import csv
 import io
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+from softgrasp._files import write_text_atomic
 
 
 def _cell(value: Any) -> str:
@@ -42,17 +43,7 @@ def write_csv(path: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
     writer.writerow(columns)
     for row in rows:
         writer.writerow([_cell(row.get(name)) for name in columns])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(buffer.getvalue())
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, buffer.getvalue())
 
 
 def write_csv_parts(folder: str | os.PathLike, rows: Sequence[Mapping[str, Any]], *,

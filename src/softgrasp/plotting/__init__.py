@@ -1,1 +1,1 @@
-"""softgrasp.plotting."""
+"""Figures and the HTML report (the only place matplotlib is imported)."""

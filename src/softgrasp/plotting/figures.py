@@ -1,0 +1,135 @@
+"""Figures from result tables (matplotlib only here; never re-runs a simulation).
+
+Every function takes plain arrays or rows, draws one figure, and writes it as PNG and SVG.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+METRIC_LABELS = {"epsilon": "epsilon", "volume": "volume$^{1/6}$", "q_sec": "Q (ours, Q_sec)",
+                 "q_dir": "Q_dir"}
+METRIC_COLORS = {"epsilon": "tab:blue", "volume": "tab:orange", "q_sec": "tab:green",
+                 "q_dir": "tab:olive"}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")  # headless: figures are files
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, out_stem: str | os.PathLike) -> list[Path]:
+    stem = Path(out_stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for suffix in (".png", ".svg"):
+        path = stem.with_suffix(suffix)
+        fig.savefig(path, dpi=130, bbox_inches="tight")
+        paths.append(path)
+    _pyplot().close(fig)
+    return paths
+
+
+def min_max(values: ArrayLike) -> np.ndarray:
+    """Per-curve min-max normalisation (``metrics-spec.md`` §5); a constant curve maps to 0."""
+    v = np.asarray(values, dtype=float)
+    finite = v[np.isfinite(v)]
+    if finite.size == 0 or finite.max() == finite.min():
+        return np.where(np.isfinite(v), 0.0, np.nan)
+    return (v - finite.min()) / (finite.max() - finite.min())
+
+
+def plot_metric_vs_ground_truth(ground_truth: ArrayLike, metrics: Mapping[str, ArrayLike],
+                                out_stem: str | os.PathLike, *, title: str = "",
+                                monotonicity: Mapping[str, float] | None = None) -> list[Path]:
+    """Normalised metrics against grasps sorted by the ground truth (the paper's Fig. 4).
+
+    Args:
+        ground_truth: Mean failure acceleration per grasp [m/s^2], shape (g,).
+        metrics: Metric name -> value per grasp, shape (g,). ``volume`` is plotted as V^(1/6).
+        out_stem: Output path without suffix.
+        monotonicity: Optional metric name -> Mon_s, shown in the legend.
+    """
+    plt = _pyplot()
+    gt = np.asarray(ground_truth, dtype=float)
+    order = np.argsort(gt, kind="stable")
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    ax.plot(np.arange(len(gt)), min_max(gt[order]), "k-", lw=2, label="ground truth (shake)")
+    for name, values in metrics.items():
+        v = np.asarray(values, dtype=float)
+        if name == "volume":
+            v = np.cbrt(np.sqrt(np.maximum(v, 0.0)))
+        label = METRIC_LABELS.get(name, name)
+        if monotonicity and name in monotonicity:
+            label += f" (mon {monotonicity[name]:.2f})"
+        ax.plot(np.arange(len(gt)), min_max(v[order]), "o-", ms=3, lw=1,
+                color=METRIC_COLORS.get(name), label=label)
+    ax.set_xlabel("grasps, sorted by ground truth")
+    ax.set_ylabel("normalised value")
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(alpha=0.3)
+    return _save(fig, out_stem)
+
+
+def plot_quality_vs_force(forces: ArrayLike, curves: Mapping[str, ArrayLike],
+                          out_stem: str | os.PathLike, *, title: str = "",
+                          ylabel: str = "normalised quality",
+                          plateau_onsets: Mapping[str, float] | None = None,
+                          normalise: bool = True) -> list[Path]:
+    """Quality against grip force, one curve per label (the paper's Figs. 5 and 7).
+
+    Args:
+        forces: Grip force levels [N], shape (f,).
+        curves: Label -> quality per force level, shape (f,).
+        plateau_onsets: Label -> force [N] where the curve reaches its plateau (marked).
+        normalise: Min-max normalise each curve.
+    """
+    plt = _pyplot()
+    f = np.asarray(forces, dtype=float)
+    fig, ax = plt.subplots(figsize=(6.0, 3.6))
+    for i, (label, values) in enumerate(curves.items()):
+        v = np.asarray(values, dtype=float)
+        v = min_max(v) if normalise else v
+        (line,) = ax.plot(f, v, "o-", ms=3, label=label, color=f"C{i}")
+        if plateau_onsets and label in plateau_onsets and np.isfinite(plateau_onsets[label]):
+            onset = plateau_onsets[label]
+            ax.axvline(onset, color=line.get_color(), ls=":", lw=1)
+            ax.annotate(f"plateau {onset:.1f} N", (onset, np.nanmax(v)), fontsize=7,
+                        color=line.get_color(), xytext=(3, -10 - 10 * i),
+                        textcoords="offset points")
+    ax.set_xlabel("grip force [N]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    return _save(fig, out_stem)
+
+
+def plot_timing(vertices: ArrayLike, series: Mapping[str, ArrayLike],
+                out_stem: str | os.PathLike, *,
+                reference: Mapping[str, tuple[Sequence[float], Sequence[float]]] | None = None,
+                title: str = "") -> list[Path]:
+    """Wall time per grasp against vertex count, with published reference numbers dashed."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 3.6))
+    for i, (label, seconds) in enumerate(series.items()):
+        ax.plot(vertices, seconds, "o-", color=f"C{i}", label=label)
+    for i, (label, (v, s)) in enumerate((reference or {}).items()):
+        ax.plot(v, s, "s--", color=f"C{i}", alpha=0.6, label=label)
+    ax.set_xlabel("object vertices")
+    ax.set_ylabel("wall time per grasp [s]")
+    ax.set_yscale("log")
+    ax.set_title(title)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, out_stem)
