@@ -16,11 +16,11 @@ COLUMNS = (
     ("step", "{:>4d}"), ("time_s", "{:>7.3f}"), ("grip_force_n", "{:>8.3f}"),
     ("contacts_l", "{:>4d}"), ("contacts_r", "{:>4d}"), ("epsilon", "{:>10.4g}"),
     ("volume", "{:>10.4g}"), ("q_sec", "{:>8.4g}"), ("q_dir", "{:>8.4g}"),
-    ("force_closure", "{!s:>5}"), ("status", "{:<}"),
+    ("force_closure", "{!s:>5}"), ("hull_status", "{:<}"),
 )
 HEADERS = {"step": "step", "time_s": "t[s]", "grip_force_n": "F[N]", "contacts_l": "nL",
            "contacts_r": "nR", "epsilon": "eps[N]", "volume": "vol[N^6]", "q_sec": "Qsec[N]",
-           "q_dir": "Qdir[N]", "force_closure": "fc", "status": "status"}
+           "q_dir": "Qdir[N]", "force_closure": "fc", "hull_status": "hull status"}
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
