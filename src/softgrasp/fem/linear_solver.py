@@ -1,0 +1,286 @@
+"""Sparse symmetric positive-definite solvers for the Newton step.
+
+Every solver takes a symmetric positive-definite ``scipy.sparse`` matrix (CSR preferred; both
+triangles stored, as :class:`~softgrasp.fem.neohookean.ElasticModel` returns it) and a right-hand
+side, factorises, solves and returns the solution. A matrix that is not positive definite (or a
+factorisation that fails) raises :class:`LinearSolveError`; there is no silent fallback.
+
+Implementations:
+
+- :class:`CholespySolver`: CHOLMOD supernodal Cholesky from the ``cholespy`` wheel (bundles
+  CHOLMOD; pip only). It re-analyses and re-factorises on every call (its API has no separate
+  numeric refactorisation).
+- :class:`PardisoSolver`: MKL PARDISO via ``pypardiso`` (pip; pulls the ``mkl`` wheels), as a
+  real SPD matrix (mtype 2, upper triangle), reusing its symbolic analysis. Optional.
+- :class:`ScipySolver`: SciPy's SuperLU (``splu`` in symmetric mode, minimum degree on A^T + A);
+  always available, the fallback. Positive definiteness is checked from the pivots.
+
+Default (``make_linear_solver("auto")``): **pardiso** when ``pypardiso`` imports, else SciPy
+SuperLU, else cholespy. Measured with ``benchmarks/linear_solvers.py`` (one ``solve`` call =
+conversion + factorisation + solve of the projected elastic Hessian + 1e-6 M of a squeezed
+structured box; median of 9; shared 2-vCPU machine with load 3-4, so +-30 %;
+``MKL_NUM_THREADS=1``; CPU ms):
+
+    =====  =======  ====================  ========  ==========  =============
+    DOF    pardiso  pardiso (re-analyse)  cholespy  scipy splu  scipy spsolve
+    =====  =======  ====================  ========  ==========  =============
+    1323       2.5                   5.9       9.6        11.8           16.9
+    4719      21.9                  33.0     141.4       159.3          175.5
+    8619      49.1                  81.9     558.0       546.1          551.3
+    =====  =======  ====================  ========  ==========  =============
+
+PARDISO is 5-11x faster than ``spsolve`` at 4.7k-8.6k DOF (the sizes where the solve dominates a
+Newton iteration), single-threaded, and uses both cores when allowed. cholespy is no faster than
+SuperLU at 8.6k DOF: its wheel bundles the reference (netlib) BLAS (``cholespy.libs/libblas``),
+the slow configuration of ``solver-notes.md`` section 1, and it re-analyses on every call.
+``pypardiso`` pulls the ``mkl`` wheels (about 1 GB installed, x86-64 Linux/Windows only), so it is
+optional. Without it ``auto`` picks SuperLU: over six runs at 8.6k DOF it was as fast as or
+20-40 % faster than cholespy (434-636 against 551-1183 ms wall), tied at 4.7k, and 1.2-1.5x
+slower only at 1.3k DOF (11-21 against 10-15 ms), where the solve is cheap anyway.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import ArrayLike, NDArray
+
+from softgrasp.errors import SoftGraspError
+
+__all__ = [
+    "CholespySolver",
+    "LinearSolveError",
+    "LinearSolver",
+    "PardisoSolver",
+    "ScipySolver",
+    "available_linear_solvers",
+    "make_linear_solver",
+]
+
+
+class LinearSolveError(SoftGraspError, RuntimeError):
+    """A sparse factorisation failed, typically because the matrix is not positive definite."""
+
+
+@runtime_checkable
+class LinearSolver(Protocol):
+    """Solves A x = b for a sparse symmetric positive-definite A."""
+
+    name: str
+
+    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
+        """Return x with ``matrix @ x = rhs``; ``rhs`` shape (n,) or (n, k).
+
+        Raises:
+            LinearSolveError: if the matrix is not positive definite or factorisation fails.
+        """
+        ...
+
+
+def _check(matrix, rhs) -> tuple[sp.csr_matrix, NDArray[np.float64]]:
+    a = sp.csr_matrix(matrix, dtype=np.float64)
+    if a.shape[0] != a.shape[1]:
+        raise LinearSolveError(f"matrix must be square, got shape {a.shape}")
+    b = np.ascontiguousarray(rhs, dtype=np.float64)
+    if b.shape[0] != a.shape[0] or b.ndim not in (1, 2):
+        raise LinearSolveError(
+            f"rhs must have shape ({a.shape[0]},) or ({a.shape[0]}, k), got {b.shape}"
+        )
+    if not np.isfinite(a.data).all() or not np.isfinite(b).all():
+        raise LinearSolveError("matrix or rhs contains NaN or inf")
+    return a, b
+
+
+class CholespySolver:
+    """CHOLMOD Cholesky through ``cholespy`` (CPU, double precision)."""
+
+    name = "cholespy"
+
+    def __init__(self) -> None:
+        import cholespy  # noqa: F401  (fail at construction, not at first solve)
+
+    def solve(self, matrix, rhs) -> NDArray[np.float64]:
+        import cholespy
+
+        a, b = _check(matrix, rhs)
+        # cholespy reads only the lower triangle; passing it halves the copy into CHOLMOD.
+        lower = sp.tril(a, format="csr")
+        lower.sort_indices()
+        try:
+            factor = cholespy.CholeskySolverD(
+                a.shape[0],
+                lower.indptr.astype(np.int32),
+                lower.indices.astype(np.int32),
+                np.ascontiguousarray(lower.data),
+                cholespy.MatrixType.CSR,
+            )
+        except (ValueError, RuntimeError) as error:
+            raise LinearSolveError(
+                f"CHOLMOD factorisation of the {a.shape[0]}x{a.shape[0]} matrix failed: {error}"
+                " (is the Hessian positive definite? add a diagonal shift)"
+            ) from None
+        x = np.zeros_like(b)
+        factor.solve(b, x)
+        return x
+
+
+class PardisoSolver:
+    """MKL PARDISO through ``pypardiso``, real symmetric positive-definite mode (mtype 2).
+
+    The solver keeps one PARDISO handle for its lifetime (creating a handle costs ~100 ms: MKL is
+    located and initialised), and it reuses the symbolic analysis (METIS ordering) while the
+    sparsity pattern of the upper triangle is unchanged, so a Newton loop whose Hessian keeps its
+    pattern pays only the numeric factorisation. Not thread-safe: use one instance per thread.
+    MKL threading follows ``MKL_NUM_THREADS``. The analysis reuse calls pypardiso's private
+    ``_call_pardiso`` with phase 23 (tested with pypardiso 0.4.7: pin it).
+
+    Args:
+        reuse_analysis: Reuse the symbolic analysis while the pattern is unchanged (default);
+            ``False`` re-analyses on every call (for benchmarks).
+    """
+
+    def __init__(self, *, reuse_analysis: bool = True) -> None:
+        import pypardiso
+
+        self.name = "pardiso" if reuse_analysis else "pardiso-reanalyse"
+        self._solver = pypardiso.PyPardisoSolver(mtype=2)
+        self._pattern: tuple[NDArray, NDArray] | None = None
+        self.reuse_analysis = reuse_analysis
+
+    def solve(self, matrix, rhs) -> NDArray[np.float64]:
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        a, b = _check(matrix, rhs)
+        upper = sp.triu(a, format="csr")
+        upper.sort_indices()
+        if (np.diff(upper.indptr) == 0).any():
+            raise LinearSolveError(
+                f"matrix ({a.shape[0]}x{a.shape[0]}) has an empty row: not positive definite"
+            )
+        same_pattern = (
+            self.reuse_analysis
+            and self._pattern is not None
+            and np.array_equal(self._pattern[0], upper.indptr)
+            and np.array_equal(self._pattern[1], upper.indices)
+        )
+        solver = self._solver
+        solver.set_iparm(12, 0)  # CSR input, no transpose
+        solver.set_phase(23 if same_pattern else 13)  # 23: factorise + solve, 13: + analysis
+        try:
+            x = solver._call_pardiso(upper, np.asfortranarray(b))
+        except PyPardisoError as error:
+            self._pattern = None
+            raise LinearSolveError(
+                f"PARDISO failed on the {a.shape[0]}x{a.shape[0]} matrix: {error} (error -4 "
+                "is a zero or negative pivot: the matrix is not positive definite; add a "
+                "diagonal shift)"
+            ) from None
+        self._pattern = (upper.indptr.copy(), upper.indices.copy())
+        return np.asarray(x, dtype=np.float64).reshape(b.shape)
+
+    def __del__(self) -> None:
+        solver = getattr(self, "_solver", None)
+        if solver is not None and self._pattern is not None:
+            try:
+                solver.free_memory(everything=True)
+            except Exception:  # noqa: BLE001 - interpreter shutdown: nothing left to free
+                pass
+
+
+class ScipySolver:
+    """SciPy SuperLU; the always-available fallback.
+
+    Args:
+        method: ``"splu"`` (symmetric mode, positive definiteness checked from the pivots) or
+            ``"spsolve"`` (plain :func:`scipy.sparse.linalg.spsolve`, no check; for comparison).
+    """
+
+    def __init__(self, *, method: str = "splu") -> None:
+        if method not in ("splu", "spsolve"):
+            raise ValueError(f"method must be 'splu' or 'spsolve', got {method!r}")
+        self.method = method
+        self.name = "scipy" if method == "splu" else "scipy-spsolve"
+
+    def solve(self, matrix, rhs) -> NDArray[np.float64]:
+        a, b = _check(matrix, rhs)
+        if self.method == "spsolve":
+            x = spla.spsolve(a.tocsc(), b)
+            if not np.isfinite(x).all():
+                raise LinearSolveError(f"spsolve failed on the {a.shape[0]}x{a.shape[0]} matrix")
+            return np.asarray(x).reshape(b.shape)
+        try:
+            # Symmetric mode: diagonal pivots and a symmetric ordering, i.e. an LDL^T in
+            # disguise, so the matrix is positive definite iff every pivot (diag U) is > 0.
+            lu = spla.splu(
+                a.tocsc(),
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        except RuntimeError as error:
+            raise LinearSolveError(
+                f"SuperLU factorisation of the {a.shape[0]}x{a.shape[0]} matrix failed: {error}"
+            ) from None
+        pivots = lu.U.diagonal()
+        symmetric = np.array_equal(lu.perm_r, lu.perm_c)
+        if not symmetric or not (pivots > 0.0).all():
+            bad = int(np.count_nonzero(pivots <= 0.0))
+            raise LinearSolveError(
+                f"matrix ({a.shape[0]}x{a.shape[0]}) is not positive definite: {bad} non-positive "
+                f"pivots (min {pivots.min():.3e}); add a diagonal shift"
+                if symmetric
+                else "SuperLU pivoted off the diagonal: matrix is not symmetric positive definite"
+            )
+        return lu.solve(b)
+
+
+_FACTORIES = {
+    "cholespy": CholespySolver,
+    "pardiso": PardisoSolver,
+    "scipy": ScipySolver,
+    "pardiso-reanalyse": lambda: PardisoSolver(reuse_analysis=False),
+    "scipy-spsolve": lambda: ScipySolver(method="spsolve"),
+}
+
+# Fastest first, from benchmarks/linear_solvers.py (see the module docstring).
+_AUTO_ORDER = ("pardiso", "scipy", "cholespy")
+
+
+def available_linear_solvers() -> list[str]:
+    """Names accepted by :func:`make_linear_solver` whose packages import here."""
+    names = []
+    for name, factory in _FACTORIES.items():
+        try:
+            factory()
+        except ImportError:
+            continue
+        names.append(name)
+    return names
+
+
+def make_linear_solver(name: str = "auto") -> LinearSolver:
+    """Build a linear solver by name.
+
+    Args:
+        name: ``"auto"`` (the fastest installed, see the module docstring), ``"cholespy"``,
+            ``"pardiso"``, ``"scipy"`` or ``"scipy-spsolve"``.
+
+    Raises:
+        ValueError: for an unknown name.
+        ImportError: if the named solver's package is not installed.
+    """
+    if name == "auto":
+        for candidate in _AUTO_ORDER:
+            try:
+                return _FACTORIES[candidate]()
+            except ImportError:
+                continue
+        return ScipySolver()
+    if name not in _FACTORIES:
+        raise ValueError(
+            f"unknown linear solver {name!r}; choose 'auto' or one of {sorted(_FACTORIES)}"
+        )
+    return _FACTORIES[name]()

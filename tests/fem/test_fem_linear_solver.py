@@ -1,0 +1,101 @@
+"""Sparse SPD solvers agree with each other and refuse non-PD matrices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from _fem_meshes import box_grid, deformed
+
+from softgrasp.fem.inertia import lumped_masses, mass_matrix
+from softgrasp.fem.linear_solver import (
+    LinearSolveError,
+    LinearSolver,
+    available_linear_solvers,
+    make_linear_solver,
+)
+from softgrasp.fem.neohookean import ElasticModel
+
+SOLVERS = available_linear_solvers()
+
+
+def random_spd(n: int, seed: int) -> sp.csr_matrix:
+    rng = np.random.default_rng(seed)
+    a = sp.random(n, n, density=0.05, random_state=rng, format="csr")
+    return (a @ a.T + 0.1 * sp.eye(n)).tocsr()
+
+
+def test_scipy_and_cholespy_are_available():
+    assert "scipy" in SOLVERS and "cholespy" in SOLVERS
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_solvers_solve_a_random_spd_system(name):
+    a = random_spd(120, 0)
+    rng = np.random.default_rng(1)
+    b = rng.standard_normal(120)
+    expected = np.linalg.solve(a.toarray(), b)
+    solver = make_linear_solver(name)
+    assert isinstance(solver, LinearSolver) and solver.name == name
+    x = solver.solve(a, b)
+    np.testing.assert_allclose(x, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    many = solver.solve(a, np.stack([b, 2 * b], axis=1))  # several right-hand sides
+    np.testing.assert_allclose(many[:, 1], 2 * expected, rtol=1e-9,
+                               atol=1e-9 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_solvers_agree_on_the_shifted_fem_hessian(name):
+    mesh = box_grid((3, 3, 4), (0.03, 0.03, 0.04))
+    model = ElasticModel(mesh)
+    _, gradient, hessian = model.energy_gradient_hessian(deformed(mesh, 0, 0.3))
+    # The simulator's Levenberg shift 1e-6 M; plus 1e-2 M here so rigid modes are well posed.
+    a = hessian + 1e-2 * mass_matrix(lumped_masses(mesh, 1000.0))
+    b = -gradient.ravel()
+    reference = make_linear_solver("scipy").solve(a, b)
+    x = make_linear_solver(name).solve(a, b)
+    np.testing.assert_allclose(x, reference, rtol=0, atol=1e-7 * np.abs(reference).max())
+    np.testing.assert_allclose(a @ x, b, rtol=0, atol=1e-8 * np.abs(b).max())
+
+
+@pytest.mark.parametrize("name", [s for s in SOLVERS if s != "scipy-spsolve"])
+def test_non_pd_matrix_raises(name):
+    a = random_spd(60, 2) - 5.0 * sp.eye(60)  # indefinite
+    with pytest.raises(LinearSolveError, match="positive definite"):
+        make_linear_solver(name).solve(a.tocsr(), np.ones(60))
+    singular = sp.diags(np.r_[np.ones(10), -1.0, np.ones(5)]).tocsr()
+    with pytest.raises(LinearSolveError):
+        make_linear_solver(name).solve(singular, np.ones(16))
+
+
+def test_bad_shapes_and_nan_raise():
+    solver = make_linear_solver("auto")
+    with pytest.raises(LinearSolveError, match="rhs"):
+        solver.solve(sp.eye(4, format="csr"), np.ones(3))
+    with pytest.raises(LinearSolveError, match="NaN"):
+        solver.solve(sp.eye(4, format="csr"), np.array([1.0, np.nan, 0.0, 0.0]))
+
+
+def test_make_linear_solver_auto_and_unknown():
+    expected = "pardiso" if "pardiso" in SOLVERS else "scipy"
+    assert make_linear_solver().name == expected
+    assert make_linear_solver("auto").name == expected
+    with pytest.raises(ValueError, match="unknown linear solver"):
+        make_linear_solver("umfpack")
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_a_solver_is_reusable_across_values_and_patterns(name):
+    solver = make_linear_solver(name)
+    rng = np.random.default_rng(5)
+    a = random_spd(80, 3)
+    b = rng.standard_normal(80)
+    for matrix in (a, 2.0 * a + sp.eye(80), random_spd(80, 4), a):  # same, same, new pattern
+        x = solver.solve(matrix.tocsr(), b)
+        np.testing.assert_allclose(matrix @ x, b, rtol=0, atol=1e-9 * np.abs(b).max())
+    if name == "scipy-spsolve":  # no positive-definiteness check by design
+        return
+    # a failure leaves the solver usable
+    with pytest.raises(LinearSolveError):
+        solver.solve((a - 10.0 * sp.eye(80)).tocsr(), b)
+    np.testing.assert_allclose(a @ solver.solve(a, b), b, rtol=0, atol=1e-9 * np.abs(b).max())
