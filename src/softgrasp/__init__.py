@@ -11,6 +11,7 @@ The package is layered (imports point downward only):
 Importing ``softgrasp`` loads only numpy-level modules (no ipctk, no matplotlib).
 """
 
+from softgrasp._version import __version__
 from softgrasp.contacts import ContactFrame, Trajectory
 from softgrasp.errors import (
     InvalidContactsError,
@@ -21,8 +22,6 @@ from softgrasp.errors import (
     SolverDivergedError,
 )
 from softgrasp.geometry import TetMesh, gravity_directions
-
-__version__ = "0.1.0"
 
 __all__ = [
     "ContactFrame",

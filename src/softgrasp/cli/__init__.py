@@ -13,12 +13,15 @@ import importlib
 import logging
 import sys
 
-from softgrasp import __version__
+from softgrasp._version import __version__
 from softgrasp.errors import SoftGraspError
 
 # (sub-command, module, one-line help)
 COMMANDS = (
     ("demo", "_demo", "the main job on a built-in example"),
+    ("objects", "_objects", "list the built-in test objects"),
+    ("mesh", "_mesh", "make a tet mesh from a tet mesh, surface, point cloud or built-in object"),
+    ("sample", "_sample", "sample antipodal grasp candidates into a DefGraspSim grasp file"),
     ("metrics", "_metrics", "grasp quality metrics of a saved trajectory, per frame"),
 )
 

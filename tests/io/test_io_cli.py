@@ -1,0 +1,101 @@
+"""``softgrasp mesh``: conversion, tetrahedralization, reports, unit errors, no half writes."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+
+from softgrasp.cli import _mesh
+from softgrasp.io.meshes import read_tet_mesh, write_tet_mesh
+
+
+def run_mesh(*argv: str) -> int:
+    parser = argparse.ArgumentParser()
+    _mesh.add_args(parser)
+    return _mesh.run(parser.parse_args(list(argv)))
+
+
+def test_convert_a_tet_mesh(tmp_path, small_cylinder, capsys):
+    source = tmp_path / "cylinder.msh"
+    write_tet_mesh(source, small_cylinder)
+    target = tmp_path / "cylinder.tet"
+    assert run_mesh(str(source), "-o", str(target), "--density", "500") == 0
+    out = capsys.readouterr().out
+    assert "[1/3]" in out and "[3/3]" in out
+    assert f"vertices: {small_cylinder.vertex_count}" in out
+    assert f"mass: {small_cylinder.mass(500.0) * 1e3:.2f} g" in out and "dihedral" in out
+    np.testing.assert_allclose(read_tet_mesh(target).rest_positions, small_cylinder.rest_positions)
+
+
+def test_tetrahedralize_a_surface(tmp_path, sphere_surface, capsys):
+    import trimesh
+
+    source = tmp_path / "sphere.stl"
+    trimesh.Trimesh(*sphere_surface).export(source)
+    target = tmp_path / "sphere.vtu"
+    assert run_mesh(str(source), "-o", str(target), "--target-vertices", "600",
+                    "--method", "gmsh") == 0
+    out = capsys.readouterr().out
+    assert "[2/4] tetrahedralizing with gmsh (~600 vertices)" in out
+    assert 400 < read_tet_mesh(target).vertex_count < 800
+
+
+def test_millimetres_are_an_error_with_the_fix(tmp_path, sphere_surface, capsys):
+    import trimesh
+
+    source = tmp_path / "sphere_mm.stl"
+    trimesh.Trimesh(sphere_surface[0] * 1000, sphere_surface[1]).export(source)
+    target = tmp_path / "sphere.msh"
+    assert run_mesh(str(source), "-o", str(target)) == 2
+    err = capsys.readouterr().err
+    assert "--scale 0.001" in err and "error" in err
+    assert not target.exists()
+    assert run_mesh(str(source), "-o", str(target), "--scale", "0.001", "--method", "gmsh",
+                    "--edge-length", "0.012") == 0
+    assert read_tet_mesh(target).volume == pytest.approx(2.68e-4, rel=0.05)
+
+
+def test_open_surface_is_an_error(tmp_path, sphere_surface, capsys):
+    import trimesh
+
+    source = tmp_path / "open.obj"
+    trimesh.Trimesh(sphere_surface[0], sphere_surface[1][5:], process=False).export(source)
+    assert run_mesh(str(source), "-o", str(tmp_path / "open.msh")) == 2
+    assert "not watertight" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["open.obj"]
+
+
+def test_builtin_object_and_bad_arguments(tmp_path, capsys):
+    assert run_mesh("capsule", "-o", str(tmp_path / "capsule.tet")) == 0
+    assert "built-in object capsule" in capsys.readouterr().out
+    assert run_mesh("capsule", "-o", str(tmp_path / "capsule.obj")) == 2
+    assert "unknown output suffix" in capsys.readouterr().err
+    assert run_mesh("teapot", "-o", str(tmp_path / "teapot.msh")) == 2
+    assert "built-in object" in capsys.readouterr().err
+
+
+def test_point_cloud_pipeline(tmp_path, capsys):
+    pytest.importorskip("pymeshlab")
+    rng = np.random.default_rng(1)
+    directions = rng.normal(size=(1500, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    source = tmp_path / "scan.xyz"
+    np.savetxt(source, np.hstack([0.04 * directions, directions]))
+    target = tmp_path / "scan.msh"
+    assert run_mesh(str(source), "-o", str(target), "--target-vertices", "500",
+                    "--method", "gmsh") == 0
+    out = capsys.readouterr().out
+    assert "[2/5] reconstructing the surface (poisson)" in out
+    assert read_tet_mesh(target).volume == pytest.approx(2.68e-4, rel=0.06)
+
+
+def test_remesh_a_tet_mesh_to_a_target(tmp_path, small_cylinder, capsys):
+    source = tmp_path / "cylinder.vtk"
+    write_tet_mesh(source, small_cylinder)
+    target = tmp_path / "finer.msh"
+    assert run_mesh(str(source), "-o", str(target), "--target-vertices", "700",
+                    "--method", "gmsh") == 0
+    assert "[2/4] remeshing its surface with gmsh" in capsys.readouterr().out
+    assert 500 < read_tet_mesh(target).vertex_count < 900

@@ -1,0 +1,20 @@
+"""The object tests use a private mesh cache, so they never touch the user's cache folder."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+
+@pytest.fixture(scope="session", autouse=True)
+def private_object_cache(tmp_path_factory):
+    """Point ``SOFTGRASP_CACHE`` at a fresh folder for the whole session."""
+    folder = tmp_path_factory.mktemp("softgrasp-cache")
+    previous = os.environ.get("SOFTGRASP_CACHE")
+    os.environ["SOFTGRASP_CACHE"] = str(folder)
+    yield folder
+    if previous is None:
+        os.environ.pop("SOFTGRASP_CACHE", None)
+    else:
+        os.environ["SOFTGRASP_CACHE"] = previous
