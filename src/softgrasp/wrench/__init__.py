@@ -1,1 +1,35 @@
-"""softgrasp.wrench."""
+"""Wrench: friction cones and grasp wrench spaces (numpy only)."""
+
+from softgrasp.wrench.cones import (
+    DEFAULT_EDGE_COUNT,
+    DEFAULT_FRICTION,
+    friction_cone_edges,
+    tangent_frames,
+)
+from softgrasp.wrench.gws import (
+    BUDGETS,
+    REFERENCES,
+    PreparedContacts,
+    WrenchSpace,
+    check_torque_scale,
+    contact_wrenches,
+    frame_wrench_space,
+    prepare_contacts,
+    reference_point_of,
+)
+
+__all__ = [
+    "BUDGETS",
+    "DEFAULT_EDGE_COUNT",
+    "DEFAULT_FRICTION",
+    "REFERENCES",
+    "PreparedContacts",
+    "WrenchSpace",
+    "check_torque_scale",
+    "contact_wrenches",
+    "frame_wrench_space",
+    "friction_cone_edges",
+    "prepare_contacts",
+    "reference_point_of",
+    "tangent_frames",
+]

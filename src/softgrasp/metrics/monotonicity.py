@@ -1,0 +1,346 @@
+"""Monotonicity and rank correlations of metrics (``metrics-spec.md`` §6.2–§6.3).
+
+Mon_CH = |n+ - n-| / (n - 1) (Coble & Hines 2009) with a tie tolerance tau, its signed and
+tie-free variants, an optional moving-mean smoothing and a multi-lag variant; Spearman rho and
+Kendall tau_b with seeded bootstrap confidence intervals; and the two protocols P1 (per grasp, over
+the squeeze) and P2 (across grasps, sorted by ground truth).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import stats
+
+from softgrasp.errors import InvalidInputError
+
+TIE_POLICIES = ("strict", "nonzero")
+"""``"strict"``: ties count in the denominator n - 1 (Mon_CH); ``"nonzero"``: n+ + n- instead."""
+
+
+def _finite_vector(name: str, values: ArrayLike) -> NDArray[np.float64]:
+    array = np.asarray(values, dtype=float)
+    if array.ndim != 1:
+        raise InvalidInputError(f"{name} must be 1-D, got shape {array.shape}")
+    if not np.isfinite(array).all():
+        bad = int(np.flatnonzero(~np.isfinite(array))[0])
+        raise InvalidInputError(f"{name} must be finite; entry {bad} is {array[bad]}")
+    return array
+
+
+def _sorted_smoothed(y: ArrayLike, key: ArrayLike | None, window: int) -> NDArray[np.float64]:
+    values = _finite_vector("y", y)
+    if key is not None:
+        keys = _finite_vector("key", key)
+        if keys.shape != values.shape:
+            raise InvalidInputError(
+                f"key must have the shape of y {values.shape}, got {keys.shape}")
+        values = values[np.argsort(keys, kind="stable")]       # ties keep time order
+    if int(window) != window or window < 1:
+        raise InvalidInputError(f"window must be an integer >= 1, got {window}")
+    if window > 1:
+        values = np.convolve(values, np.ones(int(window)) / window, mode="valid")
+    return values
+
+
+def monotonicity(
+    y: ArrayLike,
+    key: ArrayLike | None = None,
+    *,
+    tau: float | None = None,
+    window: int = 1,
+    signed: bool = False,
+    ties: str = "strict",
+    multi_lag: bool = False,
+) -> float:
+    """Sign-count monotonicity of a sequence (spec §6.2).
+
+    Args:
+        y: Values, shape (n,), finite.
+        key: Sort key (e.g. time or grip force), shape (n,); stable sort, so ties keep the given
+            (time) order. None = the given order.
+        tau: Differences with |dy| <= tau are ties; None = 1e-9 * max|y| (after smoothing).
+        window: Moving-mean window applied after sorting (``"valid"`` mode: n - window + 1 values).
+        signed: Return (n+ - n-)/... in [-1, 1] instead of its absolute value.
+        ties: ``"strict"`` (denominator n - 1, Mon_CH) or ``"nonzero"`` (denominator n+ + n-,
+            0 when that is 0).
+        multi_lag: The weighted multi-lag variant: mean over i of
+            |sum_{k>i} (k - i) sgn(y_k - y_i)| / sum_{k>i} (k - i) (signed: without |.|).
+            ``ties`` does not apply to it.
+
+    Returns:
+        The score; NaN for fewer than 2 (smoothed) values.
+
+    Raises:
+        InvalidInputError: on NaN/inf, mismatched key, bad window, tau < 0 or an unknown policy.
+    """
+    if ties not in TIE_POLICIES:
+        raise InvalidInputError(f"ties must be one of {TIE_POLICIES}, got {ties!r}")
+    values = _sorted_smoothed(y, key, window)
+    n = len(values)
+    if n < 2:
+        return math.nan
+    if tau is None:
+        tau = 1e-9 * float(np.abs(values).max())
+    elif not (math.isfinite(tau) and tau >= 0):
+        raise InvalidInputError(f"tau must be finite and >= 0, got {tau}")
+    if multi_lag:
+        diff = values[None, :] - values[:, None]                     # y_k - y_i
+        lag = np.arange(n)[None, :] - np.arange(n)[:, None]          # k - i
+        sign = np.where(np.abs(diff) <= tau, 0.0, np.sign(diff)) * (lag > 0)
+        weight = np.maximum(lag, 0)
+        totals = (weight * sign).sum(axis=1)[:-1] / weight.sum(axis=1)[:-1]
+        return float(np.mean(totals if signed else np.abs(totals)))
+    steps = np.diff(values)
+    increasing = int(np.count_nonzero(steps > tau))
+    decreasing = int(np.count_nonzero(steps < -tau))
+    if ties == "strict":
+        score = (increasing - decreasing) / (n - 1)
+    else:
+        moving = increasing + decreasing
+        score = (increasing - decreasing) / moving if moving else 0.0
+    return float(score if signed else abs(score))
+
+
+@dataclass(frozen=True)
+class RankCorrelations:
+    """Spearman rho and Kendall tau_b with percentile bootstrap confidence intervals.
+
+    Attributes:
+        spearman: Spearman rho (NaN if either input is constant).
+        kendall: Kendall tau_b (handles ties).
+        spearman_ci: (low, high) bootstrap interval of rho.
+        kendall_ci: (low, high) bootstrap interval of tau_b.
+        sample_count: n.
+        bootstrap: Number of bootstrap resamples (0 = no intervals, NaN bounds).
+        confidence: Interval level, e.g. 0.95.
+    """
+
+    spearman: float
+    kendall: float
+    spearman_ci: tuple[float, float]
+    kendall_ci: tuple[float, float]
+    sample_count: int
+    bootstrap: int
+    confidence: float
+
+
+def _spearman_rows(x: NDArray, y: NDArray) -> NDArray:
+    """Spearman rho of each row pair, shape (b,); NaN for a constant row."""
+    rx = stats.rankdata(x, axis=1) - (x.shape[1] + 1) / 2
+    ry = stats.rankdata(y, axis=1) - (y.shape[1] + 1) / 2
+    denominator = np.sqrt((rx * rx).sum(axis=1) * (ry * ry).sum(axis=1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(denominator > 0, (rx * ry).sum(axis=1) / denominator, np.nan)
+
+
+def _kendall_rows(x: NDArray, y: NDArray) -> NDArray:
+    """Kendall tau_b of each row pair, shape (b,); NaN for a constant row."""
+    n = x.shape[1]
+    upper = np.triu(np.ones((n, n), dtype=bool), k=1)
+    sx = np.sign(x[:, None, :] - x[:, :, None])[:, upper]
+    sy = np.sign(y[:, None, :] - y[:, :, None])[:, upper]
+    concordance = (sx * sy).sum(axis=1)
+    denominator = np.sqrt(np.count_nonzero(sx, axis=1) * np.count_nonzero(sy, axis=1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(denominator > 0, concordance / denominator, np.nan)
+
+
+def rank_correlations(
+    metric: ArrayLike,
+    ground_truth: ArrayLike,
+    *,
+    bootstrap: int = 1000,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> RankCorrelations:
+    """Spearman rho and Kendall tau_b between a metric and ground truth, with bootstrap CIs.
+
+    Resamples pairs with replacement (``numpy.random.default_rng(seed)``) and takes percentile
+    intervals, ignoring resamples in which either side is constant.
+
+    Args:
+        metric: One value per grasp, shape (n,).
+        ground_truth: Ground-truth stability per grasp (higher = better), shape (n,).
+        bootstrap: Number of resamples (0 = none).
+        seed: Seed of the resampling.
+        confidence: Interval level in (0, 1).
+
+    Raises:
+        InvalidInputError: on NaN/inf, mismatched shapes, n < 2 or a bad confidence.
+    """
+    x = _finite_vector("metric", metric)
+    y = _finite_vector("ground_truth", ground_truth)
+    if x.shape != y.shape or len(x) < 2:
+        raise InvalidInputError(
+            f"metric and ground_truth need the same length >= 2, got {x.shape} and {y.shape}")
+    if not 0 < confidence < 1:
+        raise InvalidInputError(f"confidence must be in (0, 1), got {confidence}")
+    spearman = float(_spearman_rows(x[None], y[None])[0])
+    kendall = float(_kendall_rows(x[None], y[None])[0])
+    nan_ci = (math.nan, math.nan)
+    if bootstrap <= 0:
+        return RankCorrelations(spearman, kendall, nan_ci, nan_ci, len(x), 0, confidence)
+    rng = np.random.default_rng(seed)
+    index = rng.integers(0, len(x), size=(int(bootstrap), len(x)))
+    chunk = max(1, 2_000_000 // max(1, len(x) ** 2))           # bound the (b, n, n) temporaries
+    rho, tau_b = [], []
+    for start in range(0, len(index), chunk):
+        rows = index[start:start + chunk]
+        rho.append(_spearman_rows(x[rows], y[rows]))
+        tau_b.append(_kendall_rows(x[rows], y[rows]))
+    tail = 100 * (1 - confidence) / 2
+
+    def interval(samples: NDArray) -> tuple[float, float]:
+        samples = samples[np.isfinite(samples)]
+        if samples.size == 0:
+            return nan_ci
+        low, high = np.percentile(samples, [tail, 100 - tail])
+        return float(low), float(high)
+
+    return RankCorrelations(spearman, kendall, interval(np.concatenate(rho)),
+                            interval(np.concatenate(tau_b)), len(x), int(bootstrap), confidence)
+
+
+@dataclass(frozen=True)
+class ProtocolP1Result:
+    """Protocol P1: monotonicity of each grasp's metric over its squeeze (spec §6.3).
+
+    Attributes:
+        per_object: Mean over grasps of each object's monotonicity.
+        mean: Mean over objects of ``per_object`` (NaN-free objects only).
+        per_grasp: Each object's per-grasp scores.
+    """
+
+    per_object: Mapping[str, float]
+    mean: float
+    per_grasp: Mapping[str, tuple[float, ...]]
+
+
+def protocol_p1(
+    curves: Mapping[str, Sequence[ArrayLike]],
+    keys: Mapping[str, Sequence[ArrayLike]] | None = None,
+    **options,
+) -> ProtocolP1Result:
+    """P1: per grasp, y = Q_g(t) over the squeeze, keyed by t (or F(t)); mean per object, then over
+    objects.
+
+    Args:
+        curves: Object name -> one metric curve per grasp (each shape (n_g,)).
+        keys: Same structure with the sort keys; None = the given (time) order.
+        **options: Keyword options of :func:`monotonicity` (``tau``, ``window``, ``signed``,
+            ``ties``, ``multi_lag``). Always state them with the result.
+    """
+    per_grasp, per_object = {}, {}
+    for name, grasp_curves in curves.items():
+        grasp_keys = keys[name] if keys is not None else [None] * len(grasp_curves)
+        scores = tuple(monotonicity(y, k, **options) for y, k in zip(grasp_curves, grasp_keys,
+                                                                       strict=True))
+        per_grasp[name] = scores
+        per_object[name] = float(np.nanmean(scores)) if np.isfinite(scores).any() else math.nan
+    finite = [v for v in per_object.values() if math.isfinite(v)]
+    return ProtocolP1Result(per_object, float(np.mean(finite)) if finite else math.nan, per_grasp)
+
+
+@dataclass(frozen=True)
+class ProtocolP2Object:
+    """P2 scores of one object.
+
+    Attributes:
+        mon_signed: Signed monotonicity Mon_s of the metric sorted by ascending ground truth.
+        mon_ch: Mon_CH of the same sequence.
+        correlations: Spearman / Kendall with bootstrap CIs over the grasps.
+    """
+
+    mon_signed: float
+    mon_ch: float
+    correlations: RankCorrelations
+
+
+@dataclass(frozen=True)
+class ProtocolP2Result:
+    """Protocol P2 over objects (spec §6.3).
+
+    Attributes:
+        per_object: Object name -> :class:`ProtocolP2Object`.
+        mean_mon_signed: Mean Mon_s over objects.
+        mean_mon_ch: Mean Mon_CH over objects.
+        mean_spearman: Mean Spearman rho over objects (finite values only).
+        mean_kendall: Mean Kendall tau_b over objects (finite values only).
+    """
+
+    per_object: Mapping[str, ProtocolP2Object]
+    mean_mon_signed: float
+    mean_mon_ch: float
+    mean_spearman: float
+    mean_kendall: float
+
+
+def _sorted_by_ground_truth(metric: NDArray, truth: NDArray, gs_ties: str) -> NDArray:
+    if gs_ties == "id":
+        return metric[np.argsort(truth, kind="stable")]
+    levels, inverse = np.unique(truth, return_inverse=True)     # ascending ground truth
+    return np.bincount(inverse, weights=metric) / np.bincount(inverse)
+
+
+def protocol_p2(
+    metric: Mapping[str, ArrayLike],
+    ground_truth: Mapping[str, ArrayLike],
+    *,
+    gs_ties: str = "average",
+    tau: float | None = None,
+    window: int = 1,
+    bootstrap: int = 1000,
+    seed: int = 0,
+) -> ProtocolP2Result:
+    """P2: one scalar per grasp (e.g. the metric when the grip force reaches the target), sorted
+    by ascending ground-truth stability GS; Mon_s and Mon_CH per object plus Spearman / Kendall with
+    bootstrap CIs; then means over objects.
+
+    Args:
+        metric: Object name -> metric per grasp, shape (grasp_count,).
+        ground_truth: Object name -> GS per grasp (higher = more stable), same shapes.
+        gs_ties: ``"average"`` (average the metric over grasps with equal GS) or ``"id"``
+            (keep grasp-id order within ties).
+        tau: Tie tolerance of :func:`monotonicity`.
+        window: Smoothing window of :func:`monotonicity`.
+        bootstrap: Bootstrap resamples of :func:`rank_correlations`.
+        seed: Bootstrap seed (the same for every object).
+
+    Raises:
+        InvalidInputError: on mismatched objects or shapes, NaN, or an unknown ``gs_ties``.
+    """
+    if gs_ties not in ("average", "id"):
+        raise InvalidInputError(f"gs_ties must be 'average' or 'id', got {gs_ties!r}")
+    if set(metric) != set(ground_truth):
+        raise InvalidInputError(
+            f"metric and ground_truth must name the same objects, got {sorted(metric)} and "
+            f"{sorted(ground_truth)}")
+    per_object = {}
+    for name in metric:
+        values = _finite_vector(f"metric[{name!r}]", metric[name])
+        truth = _finite_vector(f"ground_truth[{name!r}]", ground_truth[name])
+        if values.shape != truth.shape:
+            raise InvalidInputError(f"metric[{name!r}] has shape {values.shape} but "
+                                    f"ground_truth[{name!r}] has {truth.shape}")
+        ordered = _sorted_by_ground_truth(values, truth, gs_ties)
+        per_object[name] = ProtocolP2Object(
+            mon_signed=monotonicity(ordered, tau=tau, window=window, signed=True),
+            mon_ch=monotonicity(ordered, tau=tau, window=window),
+            correlations=rank_correlations(values, truth, bootstrap=bootstrap, seed=seed))
+
+    def mean(values: list[float]) -> float:
+        finite = [v for v in values if math.isfinite(v)]
+        return float(np.mean(finite)) if finite else math.nan
+
+    results = list(per_object.values())
+    return ProtocolP2Result(
+        per_object=per_object,
+        mean_mon_signed=mean([r.mon_signed for r in results]),
+        mean_mon_ch=mean([r.mon_ch for r in results]),
+        mean_spearman=mean([r.correlations.spearman for r in results]),
+        mean_kendall=mean([r.correlations.kendall for r in results]))
