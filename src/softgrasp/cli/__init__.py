@@ -22,7 +22,9 @@ COMMANDS = (
     ("objects", "_objects", "list the built-in test objects"),
     ("mesh", "_mesh", "make a tet mesh from a tet mesh, surface, point cloud or built-in object"),
     ("sample", "_sample", "sample antipodal grasp candidates into a DefGraspSim grasp file"),
+    ("squeeze", "_squeeze", "squeeze an object at one grasp pose and save the trajectory"),
     ("metrics", "_metrics", "grasp quality metrics of a saved trajectory, per frame"),
+    ("shake", "_shake", "ground truth: pickup and the 16-direction shake test of one grasp"),
 )
 
 

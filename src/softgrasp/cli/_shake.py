@@ -1,0 +1,73 @@
+"""Ground truth of one grasp: squeeze, pickup, then the 16-direction quasi-static shake.
+
+Prints the failure acceleration along each of the 16 Deserno directions (object frame, capped
+at --max-acceleration) and their mean, the "linear instability" (higher is better). The squeeze
+trajectory is saved to --out and the shake result beside it as ``<out>.shake.json``
+(``ShakeResult.load`` reads it back).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from softgrasp.cli import _squeeze
+
+
+def add_args(parser: argparse.ArgumentParser) -> None:
+    _squeeze.add_args(parser)
+    parser.set_defaults(out=Path("grasp.h5"))
+    parser.add_argument("--max-acceleration", type=float, default=50.0, metavar="A",
+                        help="acceleration cap [m/s^2] (DefGraspSim: 50)")
+    parser.add_argument("--resolution", type=float, default=0.5, metavar="DA",
+                        help="bisection resolution of each failure acceleration [m/s^2]")
+
+
+def shake_result_path(trajectory_path: Path) -> Path:
+    """Where the shake result of a trajectory file is stored."""
+    return trajectory_path.with_name(trajectory_path.stem + ".shake.json")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from softgrasp.fem.material import Material
+    from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings
+    from softgrasp.sim.shake import run_shake
+
+    mesh = _squeeze._read_mesh(args.mesh)
+    material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
+    sim = Simulator(Scene(mesh, material, _squeeze._grasp(args)),
+                    SolverSettings(friction=args.friction))
+    protocol = ProtocolSqueeze(target_force=args.force, steps=args.steps)
+    force = protocol.force_levels(sim)[-1]
+    print(f"shake {args.mesh}: {mesh.vertex_count} vertices; squeeze to {force:.3f} N in "
+          f"{args.steps} steps, then pickup and 16 directions up to {args.max_acceleration:g} "
+          f"m/s^2 (resolution {args.resolution:g})")
+    start = time.perf_counter()
+    with tqdm(total=args.steps, desc="squeeze", unit="step", disable=args.no_progress,
+              file=sys.stderr) as bar:
+        trajectory = protocol.run(sim, callback=lambda *_: bar.update(1))
+    with tqdm(total=16, desc="shake", unit="dir", disable=args.no_progress,
+              file=sys.stderr) as bar:
+        def progress(index: int, value: float) -> None:
+            bar.set_postfix_str(f"d{index:02d}: {value:.2f} m/s^2", refresh=False)
+            bar.update(1)
+
+        result = run_shake(sim, squeeze_force=force, max_acceleration=args.max_acceleration,
+                           resolution=args.resolution, progress=progress)
+    pickup = result.pickup
+    print(f"pickup: {'held' if pickup.success else 'FAILED'} ({pickup.reason}), "
+          f"contacts {pickup.contact_counts[0]} | {pickup.contact_counts[1]}")
+    print(" dir      d_x     d_y     d_z   a_fail [m/s^2]  status")
+    for j, (d, a, status) in enumerate(zip(result.directions, result.failure_accelerations,
+                                           result.statuses, strict=True)):
+        print(f"  {j:2d}  {d[0]:+.3f}  {d[1]:+.3f}  {d[2]:+.3f}  {a:14.2f}  {status}")
+    print(f"linear instability (mean): {result.mean:.2f} m/s^2, minimum {result.minimum:.2f} "
+          f"m/s^2")
+    trajectory_path = trajectory.save(args.out)
+    result_path = result.save(shake_result_path(trajectory_path))
+    print(f"saved {trajectory_path} and {result_path} ({time.perf_counter() - start:.1f} s)")
+    return 0

@@ -1,0 +1,116 @@
+"""Squeeze a soft object at one grasp pose (quasi-static FEM + IPC) and save the trajectory.
+
+MESH is a tet mesh file (.msh, .vtk, .vtu, .mesh, ...) in metres, object frame z up, or
+``builtin:cylinder`` (R = 3 cm, H = 10 cm, 10 mm elements). The gripper closes to first contact,
+then ramps the total squeeze force (both fingers) to --force in --steps load steps; one line is
+printed per load step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+BUILTIN_CYLINDER = "builtin:cylinder"
+
+
+def add_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("mesh", metavar="MESH", help=f"tet mesh file or {BUILTIN_CYLINDER}")
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--pose", type=float, nargs=7, metavar=("PX", "PY", "PZ", "QW", "QX",
+                                                               "QY", "QZ"),
+                       help="grasp pose X_object_grasp: position [m], quaternion w-x-y-z")
+    which.add_argument("--grasps", type=Path, metavar="FILE",
+                       help="grasp file (HDF5 dataset 'poses' (N, 7), or .json)")
+    parser.add_argument("--index", type=int, default=0, metavar="I",
+                        help="row of --grasps to simulate")
+    parser.add_argument("--force", type=float, default=None, metavar="F",
+                        help="target total squeeze force [N] (default: DefGraspSim's "
+                             "F* = (1 + log10 E / 10) m g / mu)")
+    parser.add_argument("--steps", type=int, default=20, metavar="N", help="force load steps")
+    parser.add_argument("--youngs-modulus", type=float, default=2e5, metavar="E",
+                        help="Young's modulus [Pa]")
+    parser.add_argument("--poisson-ratio", type=float, default=0.3, metavar="NU",
+                        help="Poisson ratio")
+    parser.add_argument("--density", type=float, default=1000.0, metavar="RHO",
+                        help="density [kg/m^3]")
+    parser.add_argument("--friction", type=float, default=0.8, metavar="MU",
+                        help="friction coefficient")
+    parser.add_argument("--out", type=Path, default=Path("run.h5"),
+                        help="trajectory file (.h5 or .npz)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _read_mesh(name: str):
+    from softgrasp.geometry.primitives import cylinder_tet_mesh
+
+    if name == BUILTIN_CYLINDER:
+        return cylinder_tet_mesh(0.03, 0.10, edge_length=0.01)
+    from softgrasp.io.meshes import read_tet_mesh
+
+    return read_tet_mesh(name)
+
+
+def _grasp(args: argparse.Namespace):
+    from softgrasp.errors import InvalidInputError
+    from softgrasp.sim import Grasp
+
+    if args.pose is not None:
+        return Grasp.from_pose(args.pose)
+    from softgrasp.io.grasps import read_grasps
+
+    poses = read_grasps(args.grasps)
+    if not 0 <= args.index < len(poses):
+        raise InvalidInputError(f"--index {args.index} is outside the {len(poses)} grasps of "
+                                f"{args.grasps}")
+    return Grasp.from_pose(poses[args.index], grasp_id=args.index)
+
+
+def run(args: argparse.Namespace) -> int:
+    from softgrasp.errors import SoftGraspError
+
+    try:
+        return _run(args)
+    except SoftGraspError as error:
+        print(f"softgrasp squeeze: error: {error}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from softgrasp.fem.material import Material
+    from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings
+
+    mesh = _read_mesh(args.mesh)
+    material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
+    settings = SolverSettings(friction=args.friction)
+    protocol = ProtocolSqueeze(target_force=args.force, steps=args.steps)
+    sim = Simulator(Scene(mesh, material, _grasp(args)), settings)
+    levels = protocol.force_levels(sim)
+    print(f"squeeze {args.mesh}: {mesh.vertex_count} vertices, {mesh.tet_count} tets, "
+          f"target {levels[-1]:.3f} N in {len(levels)} steps")
+    start = time.perf_counter()
+    bar = tqdm(total=len(levels), unit="step", disable=args.no_progress, file=sys.stderr)
+    last = [start]
+
+    def report(index: int, result, summary: dict) -> None:
+        now = time.perf_counter()
+        left, right = summary["contact_counts"]
+        closing_mm = summary["closing_displacement_m"] * 1e3
+        tqdm.write(f"step {index + 1:3d}/{len(levels)}  force {summary['applied_force_n']:8.3f} N"
+                   f"  grip {summary['grip_force_n']:8.3f} N  contacts {left:3d} | {right:3d}"
+                   f"  newton {result.iterations:3d}  s {closing_mm:7.3f} mm"
+                   f"  time {now - last[0]:6.2f} s")
+        last[0] = now
+        bar.update(1)
+
+    try:
+        trajectory = protocol.run(sim, callback=report)
+    finally:
+        bar.close()
+    path = trajectory.save(args.out)
+    print(f"saved {len(trajectory)} frames to {path} ({time.perf_counter() - start:.1f} s)")
+    return 0

@@ -1,0 +1,406 @@
+"""Barrier contact, friction and CCD through ipctk. No other softgrasp module imports ipctk.
+
+Everything here works on *collision vertices*: the object's surface vertices first (in the order
+of ``TetMesh.surface_vertex_ids``), then finger 0's box vertices, then finger 1's. The caller maps
+them to its DOFs (``V = V_rest + reshape(J q)``, gradient ``J^T g``, Hessian ``J^T H J``).
+
+ipctk 1.6.1 traps handled here (``solver-notes.md`` §4.1 and §6.2):
+
+* ``NormalCollisions.build(mesh, V, dhat)`` inflates boxes by d^/2 and misses plane-vertex pairs
+  with d^/2 < d < d^, so the barrier jumps. Every build here goes through ``Candidates`` built
+  with ``inflation_radius=dhat``.
+* ``Hyperplane`` takes positional (normal, origin); the reverse order gives a zero normal and NaN
+  distances. :func:`make_plane` is the only constructor used and checks the result.
+* Python-callable ``CollisionFilter`` objects deadlock with more than one TBB thread: only the
+  C++ factories are used (``make_static_obstacle_filter``, ``make_vertex_patches_filter``).
+* Collision elements are borrowed references into their container (segfault when they outlive
+  it). This module never keeps an element; per-finger data come from whole-container calls on
+  per-finger filtered meshes, and only numpy arrays leave it.
+* ``use_physical_barrier=True`` with ``use_area_weighting=True`` and ``IMPROVED_MAX_APPROX``:
+  kappa is a pressure [Pa], forces are in N, independent of the mesh density.
+* Plane-vertex pairs ignore the collision filter and count vertices *below* the plane as
+  colliding, so the platform plane lives on a second collision mesh that holds only the object
+  surface (the fingers never see the platform, as in DefGraspSim).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import ipctk
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from softgrasp.errors import InvalidConfigError
+
+PINNED_IPCTK = "1.6.1"
+
+if ipctk.__version__ != PINNED_IPCTK:  # the API and several defaults move between releases
+    raise ImportError(f"softgrasp.sim is written for ipctk {PINNED_IPCTK}, found "
+                      f"{ipctk.__version__}; install ipctk=={PINNED_IPCTK}")
+
+__all__ = ["PINNED_IPCTK", "ContactModel", "ContactReport", "ipctk_version", "make_plane",
+           "plane_distances", "set_threads"]
+
+_PSD = ipctk.PSDProjectionMethod.CLAMP
+
+
+def ipctk_version() -> str:
+    """The installed ipctk version."""
+    return str(ipctk.__version__)
+
+
+def set_threads(count: int) -> None:
+    """Let ipctk use ``count`` threads (process-wide)."""
+    ipctk.set_num_threads(int(count))
+
+
+def make_plane(normal: ArrayLike, origin: ArrayLike) -> ipctk.Hyperplane:
+    """An ipctk plane through ``origin`` [m] with unit ``normal`` pointing to the free side.
+
+    ipctk 1.6.1 takes (normal, origin) as *positional* arguments; swapping them silently yields a
+    zero normal and NaN distances, so the result is checked here.
+    """
+    n = np.asarray(normal, dtype=float).reshape(3)
+    o = np.asarray(origin, dtype=float).reshape(3)
+    length = np.linalg.norm(n)
+    if not (np.isfinite(n).all() and np.isfinite(o).all() and length > 0):
+        raise InvalidConfigError(f"plane needs a finite non-zero normal and origin, got {n}, {o}")
+    plane = ipctk.Hyperplane(n / length, o)
+    if not np.allclose(np.asarray(plane.normal()).ravel(), n / length):
+        raise RuntimeError("ipctk.Hyperplane did not keep the normal; check the argument order")
+    return plane
+
+
+def plane_distances(plane: ipctk.Hyperplane, points: ArrayLike) -> NDArray[np.float64]:
+    """Signed distances [m] of points (k, 3) to an ipctk plane (positive on the normal side)."""
+    n = np.asarray(plane.normal(), dtype=float).ravel()
+    o = np.asarray(plane.origin(), dtype=float).ravel()
+    return (np.asarray(points, dtype=float) - o) @ n
+
+
+def _new_collisions() -> ipctk.NormalCollisions:
+    collisions = ipctk.NormalCollisions()
+    collisions.use_area_weighting = True
+    collisions.collision_set_type = ipctk.NormalCollisions.CollisionSetType.IMPROVED_MAX_APPROX
+    return collisions
+
+
+@dataclass(frozen=True, eq=False)
+class ContactReport:
+    """Contact forces at one state, aggregated per object surface vertex (plain arrays).
+
+    Attributes:
+        finger_normal: Barrier force of finger k on each object surface vertex [N],
+            shape (2, surface_count, 3).
+        finger_friction: Friction force of finger k on each object surface vertex [N],
+            shape (2, surface_count, 3).
+        finger_total: Net contact force (barrier + friction) the object exerts on finger k [N],
+            shape (2, 3).
+        ground_normal: Platform barrier force on each object surface vertex [N],
+            shape (surface_count, 3).
+        ground_friction: Platform friction force on each object surface vertex [N],
+            shape (surface_count, 3).
+        min_distance: Smallest finger-object distance [m] (inf without finger contact).
+    """
+
+    finger_normal: NDArray[np.float64]
+    finger_friction: NDArray[np.float64]
+    finger_total: NDArray[np.float64]
+    ground_normal: NDArray[np.float64]
+    ground_friction: NDArray[np.float64]
+    min_distance: float
+
+
+class _Layer:
+    """One collision mesh with its normal/tangential collision sets (one owner, no sharing)."""
+
+    def __init__(self, mesh: ipctk.CollisionMesh, dhat: float):
+        self.mesh = mesh
+        self.dhat = dhat
+        self.collisions = _new_collisions()
+        self.tangential = ipctk.TangentialCollisions()
+
+    def build(self, positions: NDArray, candidates: ipctk.Candidates | None = None
+              ) -> ipctk.NormalCollisions:
+        if candidates is None:
+            candidates = ipctk.Candidates()
+            candidates.build(self.mesh, positions, self.dhat)  # inflation_radius = dhat
+        collisions = _new_collisions()
+        collisions.build(candidates, self.mesh, positions, self.dhat)
+        return collisions
+
+
+class ContactModel:
+    """IPC barrier + lagged friction between a soft object and two rigid fingers (+ platform).
+
+    Args:
+        object_surface: Rest positions of the object's surface vertices [m], (surface_count, 3).
+        object_faces: Outward surface triangles in surface-local ids, (face_count, 3).
+        fingers: Two (vertices (v, 3) [m], faces (f, 3)) finger surfaces at their rest placement.
+        plane: (normal, origin) of the platform plane seen by the object only, or None.
+        dhat: Barrier activation distance [m].
+        barrier_stiffness: kappa [Pa].
+        friction: Coulomb coefficient mu (0 disables friction).
+        eps_v: Friction smoothing displacement [m].
+    """
+
+    def __init__(self, object_surface: ArrayLike, object_faces: ArrayLike,
+                 fingers: list[tuple[ArrayLike, ArrayLike]], *,
+                 plane: tuple[ArrayLike, ArrayLike] | None, dhat: float,
+                 barrier_stiffness: float, friction: float, eps_v: float):
+        surface = np.asarray(object_surface, dtype=float)
+        faces = [np.asarray(object_faces, dtype=np.int64)]
+        blocks = [surface]
+        offset = len(surface)
+        self.surface_count = len(surface)
+        self.finger_slices: list[slice] = []
+        for vertices, finger_faces in fingers:
+            v = np.asarray(vertices, dtype=float)
+            blocks.append(v)
+            faces.append(np.asarray(finger_faces, dtype=np.int64) + offset)
+            self.finger_slices.append(slice(offset, offset + len(v)))
+            offset += len(v)
+        self.rest_positions = np.vstack(blocks)
+        self.vertex_count = offset
+        self.faces = np.ascontiguousarray(np.vstack(faces), dtype=np.int32)
+        self.edges = ipctk.edges(self.faces)
+        self.dhat = float(dhat)
+        self.barrier_stiffness = float(barrier_stiffness)
+        self.friction = float(friction)
+        self.barrier = ipctk.BarrierPotential(self.dhat, self.barrier_stiffness,
+                                              use_physical_barrier=True)
+        self.friction_potential = ipctk.FrictionPotential(float(eps_v))
+
+        main = ipctk.CollisionMesh(self.rest_positions, self.edges, self.faces)
+        # Finger-finger pairs are out (both fingers are "static" obstacles of the object).
+        main.can_collide = ipctk.make_static_obstacle_filter(self.surface_count)
+        self._main = _Layer(main, self.dhat)
+        self._ground: _Layer | None = None
+        self.plane = None
+        if plane is not None:
+            self.plane = make_plane(*plane)
+            object_faces32 = np.ascontiguousarray(faces[0], dtype=np.int32)
+            ground = ipctk.CollisionMesh(surface, ipctk.edges(object_faces32), object_faces32)
+            # Only plane-vertex pairs: every object-object pair is blocked (same patch); object
+            # self-contact is counted once, on the main mesh.
+            ground.can_collide = ipctk.make_vertex_patches_filter(
+                np.zeros(self.surface_count, dtype=np.int32))
+            ground.planes = [self.plane]
+            self._ground = _Layer(ground, self.dhat)
+        # Per-finger meshes (object <-> finger k only) for the contact report.
+        self._finger_layers = []
+        for k in range(len(self.finger_slices)):
+            patches_a = np.zeros(self.vertex_count, dtype=np.int32)
+            patches_a[self.surface_count:] = 1                   # blocks obj-obj, finger-finger
+            patches_b = np.zeros(self.vertex_count, dtype=np.int32)
+            patches_b[self.finger_slices[k]] = 1                 # blocks obj-(other finger)
+            mesh = ipctk.CollisionMesh(self.rest_positions, self.edges, self.faces)
+            mesh.can_collide = (ipctk.make_vertex_patches_filter(patches_a)
+                                & ipctk.make_vertex_patches_filter(patches_b))
+            self._finger_layers.append(_Layer(mesh, self.dhat))
+        self._line_candidates: tuple[ipctk.Candidates, ipctk.Candidates | None] | None = None
+        self._cache_positions: NDArray | None = None
+        self._cache_sets: tuple | None = None
+        self._lag_positions = self.rest_positions.copy()
+        self._reference = self.rest_positions.copy()
+        self.lag_friction(self.rest_positions)
+
+    def remove_plane(self) -> None:
+        """Drop the platform plane; the friction must be re-lagged before the next solve."""
+        self.plane = None
+        self._ground = None
+        self._line_candidates = None
+        self._cache_positions = None
+        self._cache_sets = None
+
+    # ------------------------------------------------------------------ collision sets
+    def _layers(self) -> list[tuple[_Layer, slice]]:
+        layers = [(self._main, slice(0, self.vertex_count))]
+        if self._ground is not None:
+            layers.append((self._ground, slice(0, self.surface_count)))
+        return layers
+
+    def _sets(self, positions: NDArray) -> list[ipctk.NormalCollisions]:
+        if self._cache_positions is not None and np.array_equal(positions, self._cache_positions):
+            return self._cache_sets
+        candidates = self._line_candidates
+        sets = []
+        for i, (layer, rows) in enumerate(self._layers()):
+            cand = None if candidates is None else candidates[i]
+            sets.append(layer.build(np.asfortranarray(positions[rows]), cand))
+        self._cache_positions = positions.copy()
+        self._cache_sets = sets
+        return sets
+
+    def collision_count(self, positions: ArrayLike) -> int:
+        """Number of active normal collisions (all layers) at positions (vertex_count, 3)."""
+        return sum(len(c) for c in self._sets(np.asarray(positions, dtype=float)))
+
+    # ------------------------------------------------------------------ friction lagging
+    def lag_friction(self, lag_positions: ArrayLike, reference: ArrayLike | None = None) -> None:
+        """Re-lag friction: normal forces and tangent bases from ``lag_positions`` (n, 3) [m].
+
+        Args:
+            lag_positions: State whose normal forces and contact frames define the friction.
+            reference: State the friction "velocity" is measured from (displacement per step,
+                h = 1); defaults to ``lag_positions`` (the previous step). Pass an anchored state
+                to hold without creep.
+        """
+        v = np.asarray(lag_positions, dtype=float)
+        self._lag_positions = v.copy()
+        self._reference = v.copy() if reference is None else np.asarray(reference, float).copy()
+        saved = self._line_candidates
+        self._line_candidates = None
+        layers = [(layer, rows) for layer, rows in self._layers()]
+        layers += [(layer, slice(0, self.vertex_count)) for layer in self._finger_layers]
+        for layer, rows in layers:
+            layer.tangential = ipctk.TangentialCollisions()
+            if self.friction > 0:
+                vr = np.asfortranarray(v[rows])
+                normal = layer.build(vr)
+                layer.tangential.build(layer.mesh, vr, normal, self.barrier, self.friction)
+        self._line_candidates = saved
+
+    # ------------------------------------------------------------------ energy
+    def energy(self, positions: ArrayLike) -> float:
+        """Barrier + friction energy [J] at collision-vertex positions (vertex_count, 3)."""
+        v = np.asarray(positions, dtype=float)
+        sets = self._sets(v)
+        value = 0.0
+        for (layer, rows), collisions in zip(self._layers(), sets, strict=True):
+            vr = np.asfortranarray(v[rows])
+            value += self.barrier(collisions, layer.mesh, vr)
+            if self.friction > 0 and len(layer.tangential):
+                u = np.asfortranarray(vr - self._reference[rows])
+                value += self.friction_potential(layer.tangential, layer.mesh, u)
+        return float(value)
+
+    def energy_gradient_hessian(self, positions: ArrayLike, *, hessian: bool = True
+                                ) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:
+        """Energy [J], gradient [N] (3 vertex_count,) and PSD-projected Hessian [N/m].
+
+        The Hessian (3 vertex_count, 3 vertex_count) CSC is None when ``hessian`` is False.
+        """
+        v = np.asarray(positions, dtype=float)
+        sets = self._sets(v)
+        n = 3 * self.vertex_count
+        value = 0.0
+        grad = np.zeros(n)
+        hess = sp.csc_matrix((n, n)) if hessian else None
+        for (layer, rows), collisions in zip(self._layers(), sets, strict=True):
+            vr = np.asfortranarray(v[rows])
+            dof = slice(3 * rows.start, 3 * rows.stop)
+            parts = [(self.barrier, collisions, vr)]
+            if self.friction > 0 and len(layer.tangential):
+                parts.append((self.friction_potential, layer.tangential,
+                              np.asfortranarray(vr - self._reference[rows])))
+            for potential, cset, x in parts:
+                value += potential(cset, layer.mesh, x)
+                grad[dof] += potential.gradient(cset, layer.mesh, x)
+                if hessian:
+                    h = potential.hessian(cset, layer.mesh, x, _PSD)
+                    if dof.stop - dof.start != n:
+                        h = sp.block_diag((h, sp.csc_matrix((n - h.shape[0],) * 2)),
+                                          format="csc")
+                    hess = hess + h
+        return float(value), grad, hess
+
+    # ------------------------------------------------------------------ CCD
+    def begin_line_search(self, start: ArrayLike, end: ArrayLike) -> float:
+        """Largest collision-free fraction of the linear motion start -> end, in [0, 1].
+
+        Builds sweep candidates (inflation d^) that the following :meth:`energy` calls reuse
+        until :meth:`end_line_search`.
+        """
+        v0 = np.asarray(start, dtype=float)
+        v1 = np.asarray(end, dtype=float)
+        step = 1.0
+        candidates = []
+        for layer, rows in self._layers():
+            a, b = np.asfortranarray(v0[rows]), np.asfortranarray(v1[rows])
+            cand = ipctk.Candidates()
+            cand.build(layer.mesh, a, b, inflation_radius=self.dhat)
+            step = min(step, cand.compute_collision_free_stepsize(layer.mesh, a, b))
+            candidates.append(cand)
+        self._line_candidates = tuple(candidates) if len(candidates) > 1 else (candidates[0],
+                                                                               None)
+        self._cache_positions = None
+        return float(step)
+
+    def end_line_search(self) -> None:
+        """Forget the sweep candidates of :meth:`begin_line_search`."""
+        self._line_candidates = None
+
+    def collision_free_fraction(self, start: ArrayLike, end: ArrayLike) -> float:
+        """Collision-free fraction of start -> end [0, 1] on the finger/object mesh only."""
+        v0 = np.asfortranarray(start, dtype=float)
+        v1 = np.asfortranarray(end, dtype=float)
+        return float(ipctk.compute_collision_free_stepsize(self._main.mesh, v0, v1))
+
+    def has_intersections(self, positions: ArrayLike) -> bool:
+        """Whether any finger/object triangles intersect at positions (vertex_count, 3)."""
+        return bool(ipctk.has_intersections(self._main.mesh,
+                                            np.asfortranarray(positions, dtype=float)))
+
+    def finger_distance(self, positions: ArrayLike, finger: int, *, search: float) -> float:
+        """Smallest distance [m] between the object and finger k, inf if above ``search``."""
+        layer = self._finger_layers[finger]
+        v = np.asfortranarray(positions, dtype=float)
+        candidates = ipctk.Candidates()
+        candidates.build(layer.mesh, v, search)
+        collisions = _new_collisions()
+        collisions.build(candidates, layer.mesh, v, search)
+        if len(collisions) == 0:
+            return float("inf")
+        return float(np.sqrt(collisions.compute_minimum_distance(layer.mesh, v)))
+
+    # ------------------------------------------------------------------ contact report
+    def report(self, positions: ArrayLike) -> ContactReport:
+        """Per-vertex contact forces at positions (vertex_count, 3) (see :class:`ContactReport`).
+
+        Per-finger forces come from whole collision sets on per-finger filtered meshes, so the
+        sum over a finger's object vertices is exactly minus the force on that finger (each
+        collision potential is translation invariant). Forces are aggregated per vertex, never
+        per collision: IMPROVED_MAX_APPROX has negative-weight correction pairs.
+        """
+        v = np.asarray(positions, dtype=float)
+        ns = self.surface_count
+        vf = np.asfortranarray(v)
+        fingers = len(self._finger_layers)
+        normal = np.zeros((fingers, ns, 3))
+        friction = np.zeros((fingers, ns, 3))
+        total = np.zeros((fingers, 3))
+        min_distance = float("inf")
+        saved = self._line_candidates
+        self._line_candidates = None
+        for k, layer in enumerate(self._finger_layers):
+            collisions = layer.build(vf)
+            g_n = np.asarray(self.barrier.gradient(collisions, layer.mesh, vf)).reshape(-1, 3)
+            g_f = np.zeros_like(g_n)
+            if self.friction > 0 and len(layer.tangential):
+                u = np.asfortranarray(v - self._reference)
+                g_f = np.asarray(self.friction_potential.gradient(layer.tangential, layer.mesh,
+                                                                  u)).reshape(-1, 3)
+            normal[k] = -g_n[:ns]
+            friction[k] = -g_f[:ns]
+            total[k] = -(g_n + g_f)[self.finger_slices[k]].sum(axis=0)
+            if len(collisions):
+                min_distance = min(min_distance, float(np.sqrt(
+                    collisions.compute_minimum_distance(layer.mesh, vf))))
+        ground_normal = np.zeros((ns, 3))
+        ground_friction = np.zeros((ns, 3))
+        if self._ground is not None:
+            layer = self._ground
+            vs = np.asfortranarray(v[:ns])
+            collisions = layer.build(vs)
+            ground_normal = -np.asarray(self.barrier.gradient(collisions, layer.mesh, vs)
+                                        ).reshape(-1, 3)
+            if self.friction > 0 and len(layer.tangential):
+                u = np.asfortranarray(vs - self._reference[:ns])
+                ground_friction = -np.asarray(self.friction_potential.gradient(
+                    layer.tangential, layer.mesh, u)).reshape(-1, 3)
+        self._line_candidates = saved
+        return ContactReport(normal, friction, total, ground_normal, ground_friction,
+                             min_distance)

@@ -1,0 +1,421 @@
+"""Ground truth: pickup and DefGraspSim's shake test ("linear instability"), quasi-statically.
+
+Protocol (``defgraspsim-protocol.md`` §1.7-§1.8, ``solver-notes.md`` §3.6):
+
+1. **Pickup.** After the squeeze reaches its target force the platform is removed and the object
+   is held against gravity by the same squeeze force (force control), friction anchored at the
+   post-squeeze state. Success: an equilibrium exists with both fingers in contact. Then the
+   fingers are locked where they are (displacement control), as DefGraspSim does.
+2. **Shake.** Gravity off, fingers locked. For each of the 16 Deserno directions d (fixed in the
+   object frame, the same table as the gravity metric) the gripper's acceleration a along d is
+   raised; in the gripper frame that is the body load -rho a d on the object. A level *holds*
+   when an equilibrium exists with both fingers touching the object. The failure acceleration is
+   found by bracketing and bisection to ``resolution`` (0.5 m/s^2), capped at
+   ``max_acceleration`` (50 m/s^2): a direction that holds at the cap records the cap, one that
+   fails at once records 0. Every level starts from the converged state of the last level that
+   held, with friction anchored at the post-squeeze state.
+3. **Linear instability** = the mean failure acceleration over the 16 directions (higher is
+   better, as in the paper); the 16 values and the minimum are kept.
+
+Failure means no equilibrium (Newton does not converge: the object accelerates away, which the
+step clamp turns into a stalled solve) or a finger with no contact left. A centre-of-mass
+displacement threshold is deliberately not used: a soft object deforms by millimetres under the
+load long before it slips.
+
+The dynamic variant (:func:`run_dynamic_shake`) integrates the same loads with implicit Euler
+and inertia along DefGraspSim's ramp (jerk 100 m/s^3 up to 50 m/s^2), failing when a finger loses
+all contacts; it exists to measure how far the quasi-static answer is from the dynamic one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from softgrasp._files import write_text_atomic
+from softgrasp.contacts import Trajectory
+from softgrasp.errors import InvalidConfigError, SolverDivergedError, TrajectoryFormatError
+from softgrasp.fem.material import Material
+from softgrasp.geometry.directions import gravity_directions
+from softgrasp.geometry.mesh import TetMesh
+from softgrasp.sim.protocols import ProtocolSqueeze
+from softgrasp.sim.scene import Grasp, Gripper, Scene
+from softgrasp.sim.settings import SolverSettings
+from softgrasp.sim.simulator import DisplacementDrive, ForceDrive, SimState, Simulator
+
+__all__ = ["PickupResult", "ShakeResult", "run_dynamic_shake", "run_pickup", "run_shake",
+           "simulate_grasp_test"]
+
+logger = logging.getLogger(__name__)
+
+DEFAULT_MAX_ACCELERATION = 50.0
+"""DefGraspSim's acceleration cap [m/s^2]."""
+DEFAULT_RESOLUTION = 0.5
+"""Bisection resolution of the failure acceleration [m/s^2]."""
+SHAKE_NEWTON_ITERATIONS = 40
+"""Newton iterations allowed per shake level: near capacity a level needs 5-35 (solver-notes
+§3.6); a level that needs more is treated as having no equilibrium."""
+SHAKE_LAG_PASSES = 2
+"""Normal-force lag passes per shake level (solver-notes §6: two to three for hold/shake)."""
+
+SHAKE_FILE_FORMAT = "softgrasp.shake"
+
+STATUS_HELD = "held"          # equilibrium at the cap
+STATUS_FAILED = "failed"      # bracketed failure below the cap
+STATUS_NO_GRASP = "no_grasp"  # pickup failed: nothing to shake, every direction records 0
+
+
+@dataclass(frozen=True)
+class PickupResult:
+    """Outcome of removing the platform with the squeeze force held.
+
+    Attributes:
+        success: An equilibrium exists with both fingers in contact.
+        reason: "ok", "diverged" (no equilibrium) or "lost_contact".
+        sag: Centre-of-mass displacement from the squeezed state [m].
+        contact_counts: Contacts on (left, right) after pickup.
+        iterations: Newton iterations spent.
+        message: The solver message when it failed.
+    """
+
+    success: bool
+    reason: str
+    sag: float
+    contact_counts: tuple[int, int]
+    iterations: int
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class ShakeResult:
+    """The shake ground truth of one grasp.
+
+    Attributes:
+        directions: The 16 shake directions in the object frame, shape (16, 3).
+        failure_accelerations: Failure acceleration per direction [m/s^2], shape (16,), in
+            [0, max_acceleration]; max_acceleration means it never failed.
+        statuses: Per direction: "held" (reached the cap), "failed" or "no_grasp".
+        iterations: Newton iterations spent per direction, shape (16,).
+        max_acceleration: The cap [m/s^2].
+        resolution: Bisection resolution [m/s^2].
+        pickup: The pickup that preceded the shake.
+        wall_time_s: CPU time of pickup + shake [s].
+    """
+
+    directions: NDArray[np.float64]
+    failure_accelerations: NDArray[np.float64]
+    statuses: tuple[str, ...]
+    iterations: NDArray[np.int64]
+    max_acceleration: float
+    resolution: float
+    pickup: PickupResult
+    wall_time_s: float
+
+    @property
+    def mean(self) -> float:
+        """Linear instability: mean failure acceleration over the directions [m/s^2]."""
+        return float(np.mean(self.failure_accelerations))
+
+    @property
+    def minimum(self) -> float:
+        """Worst direction's failure acceleration [m/s^2]."""
+        return float(np.min(self.failure_accelerations))
+
+    @property
+    def pickup_success(self) -> bool:
+        """Whether the pickup held."""
+        return self.pickup.success
+
+    def as_dict(self) -> dict[str, float | int | bool | str]:
+        """Flat JSON-able values with unit-suffixed names."""
+        out: dict[str, float | int | bool | str] = {
+            "linear_instability_m_s2": self.mean,
+            "min_failure_accel_m_s2": self.minimum,
+            "pickup_success": self.pickup.success,
+            "pickup_reason": self.pickup.reason,
+            "pickup_sag_m": self.pickup.sag,
+            "shake_newton_iterations": int(self.iterations.sum()),
+            "shake_wall_time_s": self.wall_time_s,
+        }
+        for j, (value, status) in enumerate(zip(self.failure_accelerations, self.statuses,
+                                                strict=True)):
+            out[f"failure_accel_{j:02d}_m_s2"] = float(value)
+            out[f"shake_status_{j:02d}"] = status
+        return out
+
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the result as JSON (atomically); :meth:`load` reads it back."""
+        data = {
+            "format": SHAKE_FILE_FORMAT,
+            "directions": self.directions.tolist(),
+            "failure_accelerations_m_s2": self.failure_accelerations.tolist(),
+            "statuses": list(self.statuses),
+            "iterations": self.iterations.tolist(),
+            "max_acceleration_m_s2": self.max_acceleration,
+            "resolution_m_s2": self.resolution,
+            "pickup": dataclasses.asdict(self.pickup),
+            "wall_time_s": self.wall_time_s,
+            "linear_instability_m_s2": self.mean,
+        }
+        return write_text_atomic(path, json.dumps(data, indent=1))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> ShakeResult:
+        """Read a result written by :meth:`save`."""
+        try:
+            data = json.loads(Path(path).read_text())
+            if data.get("format") != SHAKE_FILE_FORMAT:
+                raise ValueError(f"format is {data.get('format')!r}")
+            pickup = data["pickup"]
+            pickup["contact_counts"] = tuple(pickup["contact_counts"])
+            return cls(np.array(data["directions"], dtype=float),
+                       np.array(data["failure_accelerations_m_s2"], dtype=float),
+                       tuple(data["statuses"]), np.array(data["iterations"], dtype=np.int64),
+                       float(data["max_acceleration_m_s2"]), float(data["resolution_m_s2"]),
+                       PickupResult(**pickup), float(data["wall_time_s"]))
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise TrajectoryFormatError(f"cannot read a shake result from {path}: {error}"
+                                        ) from error
+
+
+def _both_fingers_touch(sim: Simulator) -> tuple[bool, tuple[int, int]]:
+    counts = sim.contact_frame().contact_counts()
+    return counts[0] > 0 and counts[1] > 0, counts
+
+
+def _solve_level(sim: Simulator, drive, *, step_index: int) -> tuple[bool, int]:
+    """One quasi-static solve from ``sim.state``; True if it holds (state advanced)."""
+    saved = sim.state
+    try:
+        result = sim.step(drive, step_index=step_index, time_increment=0.0)
+    except SolverDivergedError as error:
+        sim.state = saved
+        return False, error.iterations
+    touching, _ = _both_fingers_touch(sim)
+    if not touching:
+        sim.state = saved
+        return False, result.iterations
+    return True, result.iterations
+
+
+def run_pickup(sim: Simulator, *, squeeze_force: float) -> PickupResult:
+    """Remove the platform and hold the object against gravity with ``squeeze_force`` [N].
+
+    ``sim`` must hold the squeezed state (after :meth:`ProtocolSqueeze.run`). On success the
+    state is the held one; friction stays anchored at the post-squeeze state.
+    """
+    if not (math.isfinite(squeeze_force) and squeeze_force > 0):
+        raise InvalidConfigError(f"squeeze_force must be > 0 N, got {squeeze_force}")
+    squeezed = sim.state
+    com_before = sim.mesh.center_of_mass(squeezed.positions)
+    sim.anchor_friction()
+    sim.remove_platform()
+    settings = sim.settings
+    sim.settings = dataclasses.replace(settings, friction_lag_passes=max(
+        SHAKE_LAG_PASSES, settings.friction_lag_passes))
+    try:
+        result = sim.step(ForceDrive(squeeze_force), step_index=0, time_increment=0.0)
+    except SolverDivergedError as error:
+        sim.state = squeezed
+        return PickupResult(False, "diverged", math.nan, (0, 0), error.iterations, str(error))
+    finally:
+        sim.settings = settings
+    touching, counts = _both_fingers_touch(sim)
+    sag = float(np.linalg.norm(sim.mesh.center_of_mass(sim.state.positions) - com_before))
+    if not touching:
+        return PickupResult(False, "lost_contact", sag, counts, result.iterations)
+    return PickupResult(True, "ok", sag, counts, result.iterations)
+
+
+def _failure_acceleration(sim: Simulator, base: SimState, direction: NDArray, *,
+                          max_acceleration: float, resolution: float,
+                          guess: float | None) -> tuple[float, str, int]:
+    """Bracket and bisect the largest acceleration along ``direction`` that still holds."""
+    locked = DisplacementDrive(base.closing)
+    iterations = 0
+
+    def holds(a: float) -> bool:
+        nonlocal iterations
+        sim.set_body_acceleration(-a * direction)
+        ok, spent = _solve_level(sim, locked, step_index=int(round(a / resolution)))
+        iterations += spent
+        return ok
+
+    sim.state = base
+    lo, hi = 0.0, max_acceleration
+    # A good guess (the previous direction's answer) narrows the bracket with one solve.
+    if guess is not None and resolution <= guess < max_acceleration:
+        if holds(guess):
+            lo = guess
+        else:
+            hi = guess
+    if hi == max_acceleration:
+        if holds(max_acceleration):
+            return max_acceleration, STATUS_HELD, iterations
+    while hi - lo > resolution:
+        middle = 0.5 * (lo + hi)
+        if holds(middle):
+            lo = middle  # the state now holds at lo: the next level starts from it
+        else:
+            hi = middle
+    return lo, STATUS_FAILED, iterations
+
+
+def run_shake(sim: Simulator, *, squeeze_force: float,
+              max_acceleration: float = DEFAULT_MAX_ACCELERATION,
+              resolution: float = DEFAULT_RESOLUTION, directions: ArrayLike | None = None,
+              pickup: bool = True,
+              progress: Callable[[int, float], None] | None = None) -> ShakeResult:
+    """Pickup, then the quasi-static shake along every direction.
+
+    Args:
+        sim: Simulator holding the squeezed state (after :meth:`ProtocolSqueeze.run`).
+        squeeze_force: Total squeeze force of the squeeze [N], held during pickup.
+        max_acceleration: Cap [m/s^2].
+        resolution: Bisection resolution [m/s^2].
+        directions: Unit directions (k, 3) in the object frame; default the 16 Deserno ones.
+        pickup: Run the pickup (platform removal under gravity) first; False shakes straight
+            from the squeezed state, as DefGraspSim's gravity-free ``lin_acc`` mode.
+        progress: Called with (direction index, failure acceleration) after each direction.
+
+    Returns:
+        The shake result; a failed pickup records 0 for every direction (not an exception).
+    """
+    if not (max_acceleration > 0 and 0 < resolution <= max_acceleration):
+        raise InvalidConfigError(f"need 0 < resolution <= max_acceleration, got {resolution}, "
+                                 f"{max_acceleration}")
+    start = time.process_time()
+    dirs = gravity_directions(16) if directions is None else np.asarray(directions, float)
+    if dirs.ndim != 2 or dirs.shape[1] != 3 or not np.allclose(np.linalg.norm(dirs, axis=1), 1):
+        raise InvalidConfigError(f"directions must be unit vectors (k, 3), got {dirs.shape}")
+    if pickup:
+        held = run_pickup(sim, squeeze_force=squeeze_force)
+    else:
+        sim.anchor_friction()
+        sim.remove_platform()
+        held = PickupResult(True, "skipped", 0.0, sim.contact_frame().contact_counts(), 0)
+    count = len(dirs)
+    failure = np.zeros(count)
+    iterations = np.zeros(count, dtype=np.int64)
+    if not held.success:
+        logger.info("pickup failed (%s): every shake direction records 0", held.reason)
+        return ShakeResult(dirs, failure, (STATUS_NO_GRASP,) * count, iterations,
+                           max_acceleration, resolution, held, time.process_time() - start)
+    settings = sim.settings
+    sim.settings = dataclasses.replace(
+        settings, max_newton_iterations=min(settings.max_newton_iterations,
+                                            SHAKE_NEWTON_ITERATIONS),
+        friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes))
+    statuses = []
+    try:
+        # Lock the fingers and switch gravity off: the base state of every direction.
+        sim.set_body_acceleration(np.zeros(3))
+        ok, spent = _solve_level(sim, DisplacementDrive(sim.state.closing), step_index=0)
+        if not ok:
+            # Without gravity and with locked fingers a held object cannot fall out; if it
+            # does, the grasp is not a grasp.
+            return ShakeResult(dirs, failure, (STATUS_NO_GRASP,) * count, iterations,
+                               max_acceleration, resolution, held, time.process_time() - start)
+        base = sim.state
+        guess = None
+        for j, direction in enumerate(dirs):
+            value, status, spent = _failure_acceleration(
+                sim, base, direction, max_acceleration=max_acceleration, resolution=resolution,
+                guess=guess)
+            failure[j], iterations[j] = value, spent
+            statuses.append(status)
+            guess = value if status == STATUS_FAILED else None
+            logger.info("shake direction %d: %.2f m/s^2 (%s, %d Newton iterations)", j, value,
+                        status, spent)
+            if progress is not None:
+                progress(j, value)
+        sim.state = base
+    finally:
+        sim.settings = settings
+    return ShakeResult(dirs, failure, tuple(statuses), iterations, max_acceleration, resolution,
+                       held, time.process_time() - start)
+
+
+def run_dynamic_shake(sim: Simulator, *, direction: ArrayLike, time_step: float = 2e-3,
+                      jerk: float = 100.0, max_acceleration: float = DEFAULT_MAX_ACCELERATION
+                      ) -> float:
+    """DefGraspSim's ramp with inertia (implicit Euler) along one direction.
+
+    The gripper acceleration ramps as a(t) = min(max_acceleration, jerk t); in the gripper frame
+    the object feels -a(t) d. The fingers stay locked; the run stops when a finger has no
+    contact left (DefGraspSim's failure rule) and returns the commanded acceleration then, or
+    ``max_acceleration`` if the ramp reaches the cap.
+
+    Args:
+        sim: Simulator after :func:`run_shake`'s set-up (pickup done, gravity off), or after a
+            pickup; its state is used as the start and restored afterwards.
+        direction: Unit direction (3,), object frame.
+        time_step: Implicit-Euler step [s].
+        jerk: Ramp rate [m/s^3].
+        max_acceleration: Cap [m/s^2].
+    """
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    base, settings = sim.state, sim.settings
+    sim.settings = dataclasses.replace(settings, time_step=time_step)
+    sim.state = SimState(base.time, base.positions, np.zeros_like(base.positions), base.closing,
+                         base.finger_offsets)
+    locked = DisplacementDrive(base.closing)
+    steps = int(math.ceil(max_acceleration / (jerk * time_step)))
+    # The previous step is the friction reference: dynamic friction works on velocities.
+    sim.release_friction_anchor()
+    try:
+        for k in range(1, steps + 1):
+            a = min(max_acceleration, jerk * k * time_step)
+            sim.set_body_acceleration(-a * d)
+            try:
+                sim.step(locked, step_index=k, time_increment=time_step)
+            except SolverDivergedError:
+                return a
+            if not _both_fingers_touch(sim)[0]:
+                return a
+        return max_acceleration
+    finally:
+        sim.settings = settings
+        sim.state = base
+
+
+def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
+                        target_force: float | None = None, steps: int = 20,
+                        settings: SolverSettings | None = None, gripper: Gripper | None = None,
+                        shake: bool = True,
+                        max_acceleration: float = DEFAULT_MAX_ACCELERATION,
+                        resolution: float = DEFAULT_RESOLUTION,
+                        callback=None) -> tuple[Trajectory, ShakeResult | None]:
+    """Squeeze, then (optionally) pickup and shake: the metric data and its ground truth.
+
+    Args:
+        mesh, material, grasp: The object and the grasp.
+        target_force: Total squeeze force [N]; None uses DefGraspSim's F*.
+        steps: Squeeze load steps.
+        settings, gripper: Solver settings and gripper.
+        shake: Run the pickup and the shake after the squeeze.
+        max_acceleration, resolution: Shake cap and bisection resolution [m/s^2].
+        callback: Per-squeeze-step callback (see :meth:`ProtocolSqueeze.run`).
+    """
+    sim = Simulator(Scene(mesh, material, grasp, Gripper() if gripper is None else gripper),
+                    settings)
+    protocol = ProtocolSqueeze(target_force=target_force, steps=steps)
+    trajectory = protocol.run(sim, callback=callback)
+    if not shake:
+        return trajectory, None
+    force = protocol.force_levels(sim)[-1]
+    result = run_shake(sim, squeeze_force=force, max_acceleration=max_acceleration,
+                       resolution=resolution)
+    return trajectory, result

@@ -1,0 +1,89 @@
+"""Pickup and the quasi-static shake test against Coulomb's law; failures record 0."""
+
+import numpy as np
+import pytest
+
+from softgrasp.errors import TrajectoryFormatError
+from softgrasp.fem import Material
+from softgrasp.geometry.directions import gravity_directions
+from softgrasp.geometry.primitives import cylinder_tet_mesh
+from softgrasp.sim.protocols import ProtocolSqueeze
+from softgrasp.sim.scene import Grasp, Gripper, Scene
+from softgrasp.sim.settings import SolverSettings
+from softgrasp.sim.shake import PickupResult, ShakeResult, run_pickup, run_shake
+from softgrasp.sim.simulator import Simulator
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+
+def side_grasp() -> Grasp:
+    """Approach along +y at mid-height, fingers closing along x (object frame)."""
+    X = np.eye(4)
+    X[:3, :3] = np.column_stack([[1, 0, 0], [0, 0, -1], [0, 1, 0]])
+    X[:3, 3] = [0, -0.10, 0]
+    return Grasp(X)
+
+
+@pytest.fixture(scope="module")
+def cylinder():
+    return cylinder_tet_mesh(0.03, 0.10, edge_length=0.01)  # 421 vertices, 0.28 kg
+
+
+def squeezed(mesh, *, youngs_modulus=2e5, force=10.0, friction=0.8, steps=5):
+    sim = Simulator(Scene(mesh, Material(youngs_modulus=youngs_modulus), side_grasp(),
+                          Gripper()), SolverSettings(friction=friction))
+    ProtocolSqueeze(target_force=force, steps=steps).run(sim)
+    return sim
+
+
+def test_failure_acceleration_in_the_pad_plane_matches_coulomb(cylinder):
+    # A stiff object: the normal force barely changes once the fingers are locked.
+    sim = squeezed(cylinder, youngs_modulus=2e6, force=10.0)
+    result = run_shake(sim, squeeze_force=10.0, directions=[[0.0, 0.0, 1.0]],
+                       max_acceleration=60.0, resolution=1.0)
+    frame = sim.contact_frame()
+    normal_force = 0.5 * (frame.finger_force(0) + frame.finger_force(1))
+    coulomb = 2 * 0.8 * normal_force / frame.object_mass
+    assert result.pickup.success and result.statuses == ("failed",)
+    assert result.failure_accelerations[0] == pytest.approx(coulomb, rel=0.10)
+
+
+def test_weak_grasp_fails_pickup_and_records_zeros(cylinder):
+    # Capacity 2 mu F_N = 2 * 0.2 * 0.5 N = 0.2 N, far below the 2.7 N weight.
+    sim = squeezed(cylinder, force=1.0, friction=0.2, steps=3)
+    pickup = run_pickup(sim, squeeze_force=1.0)
+    assert not pickup.success and pickup.reason in ("diverged", "lost_contact")
+    sim = squeezed(cylinder, force=1.0, friction=0.2, steps=3)
+    result = run_shake(sim, squeeze_force=1.0)
+    assert not result.pickup_success
+    np.testing.assert_array_equal(result.failure_accelerations, np.zeros(16))
+    assert set(result.statuses) == {"no_grasp"} and result.mean == 0.0
+
+
+def test_a_grasp_that_fails_at_once_records_zero_and_is_deterministic(cylinder):
+    values = []
+    for _ in range(2):
+        sim = squeezed(cylinder, force=0.2, friction=0.2, steps=2)
+        result = run_shake(sim, squeeze_force=0.2, pickup=False, directions=[[0.0, 0.0, 1.0]],
+                           max_acceleration=10.0, resolution=2.0)
+        values.append(result)
+    first, second = values
+    assert first.failure_accelerations[0] == 0.0 and first.statuses == ("failed",)
+    np.testing.assert_array_equal(first.failure_accelerations, second.failure_accelerations)
+    np.testing.assert_array_equal(first.iterations, second.iterations)
+
+
+def test_shake_result_round_trip(tmp_path):
+    result = ShakeResult(gravity_directions(16), np.linspace(0, 50, 16), ("failed",) * 15
+                         + ("held",), np.arange(16), 50.0, 0.5,
+                         PickupResult(True, "ok", 3e-4, (5, 6), 7), 12.5)
+    path = result.save(tmp_path / "g.shake.json")
+    back = ShakeResult.load(path)
+    np.testing.assert_array_equal(back.failure_accelerations, result.failure_accelerations)
+    assert back.statuses == result.statuses and back.pickup == result.pickup
+    assert back.mean == pytest.approx(25.0) and back.minimum == 0.0
+    row = back.as_dict()
+    assert row["failure_accel_15_m_s2"] == 50.0 and row["shake_status_15"] == "held"
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(TrajectoryFormatError, match="bad.json"):
+        ShakeResult.load(tmp_path / "bad.json")
