@@ -369,7 +369,10 @@ def test_default_material_and_larger_grid(material):
 
 @settings(max_examples=60, deadline=None)
 @given(
-    entries=st.lists(st.floats(-2.0, 2.0, allow_nan=False), min_size=9, max_size=9),
+    # Entries rounded to 1e-6: sub-denormal-scale F (|F| ~ 1e-80, Hessians ~ 1e-156) are no
+    # deformation gradient a mesh can have, and there the two computations part at round-off.
+    entries=st.lists(st.floats(-2.0, 2.0, allow_nan=False).map(lambda v: round(v, 6)),
+                     min_size=9, max_size=9),
     project=st.booleans(),
 )
 def test_analytic_eigensystem_matches_eigh_for_arbitrary_f(entries, project):

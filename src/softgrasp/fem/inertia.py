@@ -72,25 +72,38 @@ def body_acceleration(
     return _vector3(gravity, "gravity") - _vector3(frame_acceleration, "frame_acceleration")
 
 
+def _body_field(acceleration: ArrayLike, count: int) -> NDArray[np.float64]:
+    """A uniform (3,) or per-vertex (count, 3) body acceleration, checked."""
+    a = np.asarray(acceleration, dtype=float)
+    if a.shape not in ((3,), (count, 3)) or not np.isfinite(a).all():
+        raise InvalidInputError(
+            f"acceleration must be a finite (3,) or ({count}, 3) array, got shape {a.shape}")
+    return a
+
+
 def gravity_energy(positions: ArrayLike, masses: ArrayLike, acceleration: ArrayLike) -> float:
-    """Potential of the body load f_i = m_i * acceleration [J]: -sum_i m_i acceleration . x_i.
+    """Potential of the body load f_i = m_i * a_i [J]: -sum_i m_i a_i . x_i.
 
     Args:
         positions: Vertex positions [m], shape (n, 3).
         masses: Vertex masses [kg], shape (n,).
-        acceleration: Body acceleration [m/s^2], shape (3,), e.g. :func:`body_acceleration`.
+        acceleration: Body acceleration [m/s^2]: shape (3,) for a uniform load such as
+            :func:`body_acceleration`, or (n, 3) per vertex (a lagged, per-step constant load
+            such as the Euler force of a twist).
     """
     x = np.asarray(positions, dtype=float)
     m = np.asarray(masses, dtype=float)
-    a = _vector3(acceleration, "acceleration")
-    return -float(m @ (x @ a))
+    a = _body_field(acceleration, len(m))
+    if a.ndim == 1:
+        return -float(m @ (x @ a))
+    return -float(np.einsum("i,ij,ij->", m, a, x))
 
 
 def gravity_gradient(masses: ArrayLike, acceleration: ArrayLike) -> NDArray[np.float64]:
-    """Gradient of :func:`gravity_energy` [N], shape (n, 3): -m_i * acceleration (constant)."""
+    """Gradient of :func:`gravity_energy` [N], shape (n, 3): -m_i * a_i (constant)."""
     m = np.asarray(masses, dtype=float)
-    a = _vector3(acceleration, "acceleration")
-    return -m[:, None] * a[None, :]
+    a = _body_field(acceleration, len(m))
+    return -m[:, None] * (a[None, :] if a.ndim == 1 else a)
 
 
 @dataclass(frozen=True, eq=False)

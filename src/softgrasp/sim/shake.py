@@ -54,7 +54,7 @@ from softgrasp.sim.settings import SolverSettings
 from softgrasp.sim.simulator import DisplacementDrive, ForceDrive, SimState, Simulator
 
 __all__ = ["PickupResult", "ShakeResult", "run_dynamic_shake", "run_pickup", "run_shake",
-           "simulate_grasp_test"]
+           "run_twist", "simulate_grasp_test"]
 
 logger = logging.getLogger(__name__)
 
@@ -62,6 +62,11 @@ DEFAULT_MAX_ACCELERATION = 50.0
 """DefGraspSim's acceleration cap [m/s^2]."""
 DEFAULT_RESOLUTION = 0.5
 """Bisection resolution of the failure acceleration [m/s^2]."""
+DEFAULT_MAX_ANGULAR_ACCELERATION = 1250.0
+"""DefGraspSim's twist cap [rad/s^2]."""
+DEFAULT_ANGULAR_RESOLUTION = 10.0
+"""Bisection resolution of the twist failure level [rad/s^2]."""
+KIND_LINEAR, KIND_ANGULAR = "linear", "angular"
 SHAKE_NEWTON_ITERATIONS = 40
 """Newton iterations allowed per shake level: near capacity a level needs 5-35 (solver-notes
 §3.6); a level that needs more is treated as having no equilibrium."""
@@ -98,18 +103,22 @@ class PickupResult:
 
 @dataclass(frozen=True)
 class ShakeResult:
-    """The shake ground truth of one grasp.
+    """The shake (or twist) ground truth of one grasp.
 
     Attributes:
-        directions: The 16 shake directions in the object frame, shape (16, 3).
-        failure_accelerations: Failure acceleration per direction [m/s^2], shape (16,), in
-            [0, max_acceleration]; max_acceleration means it never failed.
+        directions: The test directions in the object frame, shape (k, 3) (the 16 Deserno ones
+            by default).
+        failure_accelerations: Largest level that held per direction, shape (k,), in
+            [0, max_acceleration]: linear acceleration [m/s^2] for the shake, angular
+            acceleration [rad/s^2] for the twist; the cap means it never failed, 0 that it
+            failed at once.
         statuses: Per direction: "held" (reached the cap), "failed" or "no_grasp".
-        iterations: Newton iterations spent per direction, shape (16,).
-        max_acceleration: The cap [m/s^2].
-        resolution: Bisection resolution [m/s^2].
-        pickup: The pickup that preceded the shake.
-        wall_time_s: CPU time of pickup + shake [s].
+        iterations: Newton iterations spent per direction, shape (k,).
+        max_acceleration: The cap [m/s^2 or rad/s^2].
+        resolution: Bisection resolution [m/s^2 or rad/s^2].
+        pickup: The pickup that preceded the test.
+        wall_time_s: CPU time of pickup + test [s].
+        kind: "linear" (shake) or "angular" (twist).
     """
 
     directions: NDArray[np.float64]
@@ -120,10 +129,11 @@ class ShakeResult:
     resolution: float
     pickup: PickupResult
     wall_time_s: float
+    kind: str = KIND_LINEAR
 
     @property
     def mean(self) -> float:
-        """Linear instability: mean failure acceleration over the directions [m/s^2]."""
+        """Linear (angular) instability: the mean failure level over the directions."""
         return float(np.mean(self.failure_accelerations))
 
     @property
@@ -138,35 +148,41 @@ class ShakeResult:
 
     def as_dict(self) -> dict[str, float | int | bool | str]:
         """Flat JSON-able values with unit-suffixed names."""
+        if self.kind == KIND_LINEAR:
+            mean_name, min_name, value, unit = ("linear_instability", "min_failure_accel",
+                                                "failure_accel", "m_s2")
+        else:
+            mean_name, min_name, value, unit = ("angular_instability", "min_failure_ang_accel",
+                                                "failure_ang_accel", "rad_s2")
         out: dict[str, float | int | bool | str] = {
-            "linear_instability_m_s2": self.mean,
-            "min_failure_accel_m_s2": self.minimum,
+            f"{mean_name}_{unit}": self.mean,
+            f"{min_name}_{unit}": self.minimum,
             "pickup_success": self.pickup.success,
             "pickup_reason": self.pickup.reason,
             "pickup_sag_m": self.pickup.sag,
-            "shake_newton_iterations": int(self.iterations.sum()),
-            "shake_wall_time_s": self.wall_time_s,
+            f"{self.kind}_newton_iterations": int(self.iterations.sum()),
+            f"{self.kind}_wall_time_s": self.wall_time_s,
         }
-        for j, (value, status) in enumerate(zip(self.failure_accelerations, self.statuses,
+        for j, (level, status) in enumerate(zip(self.failure_accelerations, self.statuses,
                                                 strict=True)):
-            out[f"failure_accel_{j:02d}_m_s2"] = float(value)
-            out[f"shake_status_{j:02d}"] = status
+            out[f"{value}_{j:02d}_{unit}"] = float(level)
+            out[f"{self.kind}_status_{j:02d}"] = status
         return out
-
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the result as JSON (atomically); :meth:`load` reads it back."""
         data = {
             "format": SHAKE_FILE_FORMAT,
+            "kind": self.kind,
             "directions": self.directions.tolist(),
-            "failure_accelerations_m_s2": self.failure_accelerations.tolist(),
+            "failure_levels": self.failure_accelerations.tolist(),
             "statuses": list(self.statuses),
             "iterations": self.iterations.tolist(),
-            "max_acceleration_m_s2": self.max_acceleration,
-            "resolution_m_s2": self.resolution,
+            "max_level": self.max_acceleration,
+            "resolution": self.resolution,
             "pickup": dataclasses.asdict(self.pickup),
             "wall_time_s": self.wall_time_s,
-            "linear_instability_m_s2": self.mean,
+            "mean_level": self.mean,
         }
         return write_text_atomic(path, json.dumps(data, indent=1))
 
@@ -180,10 +196,10 @@ class ShakeResult:
             pickup = data["pickup"]
             pickup["contact_counts"] = tuple(pickup["contact_counts"])
             return cls(np.array(data["directions"], dtype=float),
-                       np.array(data["failure_accelerations_m_s2"], dtype=float),
+                       np.array(data["failure_levels"], dtype=float),
                        tuple(data["statuses"]), np.array(data["iterations"], dtype=np.int64),
-                       float(data["max_acceleration_m_s2"]), float(data["resolution_m_s2"]),
-                       PickupResult(**pickup), float(data["wall_time_s"]))
+                       float(data["max_level"]), float(data["resolution"]),
+                       PickupResult(**pickup), float(data["wall_time_s"]), data["kind"])
         except (OSError, ValueError, KeyError, TypeError) as error:
             raise TrajectoryFormatError(f"cannot read a shake result from {path}: {error}"
                                         ) from error
@@ -238,31 +254,34 @@ def run_pickup(sim: Simulator, *, squeeze_force: float) -> PickupResult:
     return PickupResult(True, "ok", sag, counts, result.iterations)
 
 
-def _failure_acceleration(sim: Simulator, base: SimState, direction: NDArray, *,
-                          max_acceleration: float, resolution: float,
-                          guess: float | None) -> tuple[float, str, int]:
-    """Bracket and bisect the largest acceleration along ``direction`` that still holds."""
+BodyLoad = Callable[[float, SimState], NDArray[np.float64]]
+"""Body acceleration (3,) or (vertex_count, 3) [m/s^2] at a load level, from the state the
+level starts from (a lagged load)."""
+
+
+def _failure_level(sim: Simulator, base: SimState, load: BodyLoad, *, cap: float,
+                   resolution: float, guess: float | None) -> tuple[float, str, int]:
+    """Bracket and bisect the largest load level that still holds (fingers locked)."""
     locked = DisplacementDrive(base.closing)
     iterations = 0
 
-    def holds(a: float) -> bool:
+    def holds(level: float) -> bool:
         nonlocal iterations
-        sim.set_body_acceleration(-a * direction)
-        ok, spent = _solve_level(sim, locked, step_index=int(round(a / resolution)))
+        sim.set_body_acceleration(load(level, sim.state))
+        ok, spent = _solve_level(sim, locked, step_index=int(round(level / resolution)))
         iterations += spent
         return ok
 
     sim.state = base
-    lo, hi = 0.0, max_acceleration
+    lo, hi = 0.0, cap
     # A good guess (the previous direction's answer) narrows the bracket with one solve.
-    if guess is not None and resolution <= guess < max_acceleration:
+    if guess is not None and resolution <= guess < cap:
         if holds(guess):
             lo = guess
         else:
             hi = guess
-    if hi == max_acceleration:
-        if holds(max_acceleration):
-            return max_acceleration, STATUS_HELD, iterations
+    if hi == cap and holds(cap):
+        return cap, STATUS_HELD, iterations
     while hi - lo > resolution:
         middle = 0.5 * (lo + hi)
         if holds(middle):
@@ -270,6 +289,72 @@ def _failure_acceleration(sim: Simulator, base: SimState, direction: NDArray, *,
         else:
             hi = middle
     return lo, STATUS_FAILED, iterations
+
+
+def _unit_directions(directions: ArrayLike | None) -> NDArray[np.float64]:
+    dirs = gravity_directions(16) if directions is None else np.asarray(directions, float)
+    if dirs.ndim != 2 or dirs.shape[1] != 3 or not np.allclose(np.linalg.norm(dirs, axis=1), 1):
+        raise InvalidConfigError(f"directions must be unit vectors (k, 3), got {dirs.shape}")
+    return dirs
+
+
+def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float64],
+                      load_along: Callable[[NDArray[np.float64]], BodyLoad], *, cap: float,
+                      resolution: float, kind: str, start: float,
+                      progress: Callable[[int, float], None] | None) -> ShakeResult:
+    """Lock the fingers, switch gravity off and find the failure level along each direction."""
+    if not (cap > 0 and 0 < resolution <= cap):
+        raise InvalidConfigError(f"need 0 < resolution <= cap, got {resolution}, {cap}")
+    count = len(dirs)
+    failure = np.zeros(count)
+    iterations = np.zeros(count, dtype=np.int64)
+
+    def result(statuses: tuple[str, ...]) -> ShakeResult:
+        return ShakeResult(dirs, failure, statuses, iterations, cap, resolution, held,
+                           time.process_time() - start, kind)
+
+    if not held.success:
+        logger.info("pickup failed (%s): every direction records 0", held.reason)
+        return result((STATUS_NO_GRASP,) * count)
+    settings = sim.settings
+    sim.settings = dataclasses.replace(
+        settings, max_newton_iterations=min(settings.max_newton_iterations,
+                                            SHAKE_NEWTON_ITERATIONS),
+        friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes))
+    statuses = []
+    try:
+        # Lock the fingers and switch gravity off: the base state of every direction.
+        sim.set_body_acceleration(np.zeros(3))
+        ok, _ = _solve_level(sim, DisplacementDrive(sim.state.closing), step_index=0)
+        if not ok:
+            # Without gravity and with locked fingers a held object has nothing pulling it
+            # out; if it still finds no equilibrium, there is no grasp to test.
+            return result((STATUS_NO_GRASP,) * count)
+        base = sim.state
+        guess = None
+        for j, direction in enumerate(dirs):
+            value, status, spent = _failure_level(sim, base, load_along(direction), cap=cap,
+                                                  resolution=resolution, guess=guess)
+            failure[j], iterations[j] = value, spent
+            statuses.append(status)
+            guess = value if status == STATUS_FAILED else None
+            logger.info("%s direction %d: %.2f (%s, %d Newton iterations)", kind, j, value,
+                        status, spent)
+            if progress is not None:
+                progress(j, value)
+        sim.state = base
+        sim.set_body_acceleration(np.zeros(3))
+    finally:
+        sim.settings = settings
+    return result(tuple(statuses))
+
+
+def _hold(sim: Simulator, squeeze_force: float, pickup: bool) -> PickupResult:
+    if pickup:
+        return run_pickup(sim, squeeze_force=squeeze_force)
+    sim.anchor_friction()
+    sim.remove_platform()
+    return PickupResult(True, "skipped", 0.0, sim.contact_frame().contact_counts(), 0)
 
 
 def run_shake(sim: Simulator, *, squeeze_force: float,
@@ -291,60 +376,45 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
 
     Returns:
         The shake result; a failed pickup records 0 for every direction (not an exception).
+        Afterwards ``sim.state`` is the held base state (fingers locked, gravity off).
     """
-    if not (max_acceleration > 0 and 0 < resolution <= max_acceleration):
-        raise InvalidConfigError(f"need 0 < resolution <= max_acceleration, got {resolution}, "
-                                 f"{max_acceleration}")
     start = time.process_time()
-    dirs = gravity_directions(16) if directions is None else np.asarray(directions, float)
-    if dirs.ndim != 2 or dirs.shape[1] != 3 or not np.allclose(np.linalg.norm(dirs, axis=1), 1):
-        raise InvalidConfigError(f"directions must be unit vectors (k, 3), got {dirs.shape}")
-    if pickup:
-        held = run_pickup(sim, squeeze_force=squeeze_force)
-    else:
-        sim.anchor_friction()
-        sim.remove_platform()
-        held = PickupResult(True, "skipped", 0.0, sim.contact_frame().contact_counts(), 0)
-    count = len(dirs)
-    failure = np.zeros(count)
-    iterations = np.zeros(count, dtype=np.int64)
-    if not held.success:
-        logger.info("pickup failed (%s): every shake direction records 0", held.reason)
-        return ShakeResult(dirs, failure, (STATUS_NO_GRASP,) * count, iterations,
-                           max_acceleration, resolution, held, time.process_time() - start)
-    settings = sim.settings
-    sim.settings = dataclasses.replace(
-        settings, max_newton_iterations=min(settings.max_newton_iterations,
-                                            SHAKE_NEWTON_ITERATIONS),
-        friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes))
-    statuses = []
-    try:
-        # Lock the fingers and switch gravity off: the base state of every direction.
-        sim.set_body_acceleration(np.zeros(3))
-        ok, spent = _solve_level(sim, DisplacementDrive(sim.state.closing), step_index=0)
-        if not ok:
-            # Without gravity and with locked fingers a held object cannot fall out; if it
-            # does, the grasp is not a grasp.
-            return ShakeResult(dirs, failure, (STATUS_NO_GRASP,) * count, iterations,
-                               max_acceleration, resolution, held, time.process_time() - start)
-        base = sim.state
-        guess = None
-        for j, direction in enumerate(dirs):
-            value, status, spent = _failure_acceleration(
-                sim, base, direction, max_acceleration=max_acceleration, resolution=resolution,
-                guess=guess)
-            failure[j], iterations[j] = value, spent
-            statuses.append(status)
-            guess = value if status == STATUS_FAILED else None
-            logger.info("shake direction %d: %.2f m/s^2 (%s, %d Newton iterations)", j, value,
-                        status, spent)
-            if progress is not None:
-                progress(j, value)
-        sim.state = base
-    finally:
-        sim.settings = settings
-    return ShakeResult(dirs, failure, tuple(statuses), iterations, max_acceleration, resolution,
-                       held, time.process_time() - start)
+    dirs = _unit_directions(directions)
+    held = _hold(sim, squeeze_force, pickup)
+    return _directional_test(sim, held, dirs, lambda d: (lambda a, state: -a * d),
+                             cap=max_acceleration, resolution=resolution, kind=KIND_LINEAR,
+                             start=start, progress=progress)
+
+
+def run_twist(sim: Simulator, *, squeeze_force: float,
+              max_angular_acceleration: float = DEFAULT_MAX_ANGULAR_ACCELERATION,
+              resolution: float = DEFAULT_ANGULAR_RESOLUTION,
+              directions: ArrayLike | None = None, pickup: bool = True,
+              progress: Callable[[int, float], None] | None = None) -> ShakeResult:
+    """Pickup, then the quasi-static twist test ("angular instability") along every direction.
+
+    The gripper's angular acceleration alpha about the axis along d through the grasp centre p
+    (DefGraspSim re-centres the hand so that the point between the fingertips is on the twist
+    axis) loads each vertex with the Euler force -m alpha d x (x - p), applied as a lagged load
+    (fixed at the positions each level starts from; the Euler force is not conservative).
+
+    Limitation: only the Euler term is modelled. DefGraspSim ramps alpha at 2500 rad/s^3, so at
+    its 1250 rad/s^2 cap the angular velocity is 312 rad/s and the centrifugal load
+    omega^2 r dominates; a quasi-static test has no angular velocity, so its failure levels
+    measure the torque capacity of the grasp, not DefGraspSim's dynamic twist.
+    """
+    start = time.process_time()
+    dirs = _unit_directions(directions)
+    held = _hold(sim, squeeze_force, pickup)
+    centre = sim.scene.grasp.X_object_grasp @ np.array(
+        [0.0, 0.0, sim.scene.gripper.geometry.standoff, 1.0])
+
+    def load_along(d: NDArray[np.float64]) -> BodyLoad:
+        return lambda alpha, state: -alpha * np.cross(d, state.positions - centre[:3])
+
+    return _directional_test(sim, held, dirs, load_along, cap=max_angular_acceleration,
+                             resolution=resolution, kind=KIND_ANGULAR, start=start,
+                             progress=progress)
 
 
 def run_dynamic_shake(sim: Simulator, *, direction: ArrayLike, time_step: float = 2e-3,
@@ -355,7 +425,9 @@ def run_dynamic_shake(sim: Simulator, *, direction: ArrayLike, time_step: float 
     The gripper acceleration ramps as a(t) = min(max_acceleration, jerk t); in the gripper frame
     the object feels -a(t) d. The fingers stay locked; the run stops when a finger has no
     contact left (DefGraspSim's failure rule) and returns the commanded acceleration then, or
-    ``max_acceleration`` if the ramp reaches the cap.
+    ``max_acceleration`` if the ramp reaches the cap. Friction is referenced to the previous
+    time step (it acts on velocities), so the friction anchor is released; the state is
+    restored afterwards.
 
     Args:
         sim: Simulator after :func:`run_shake`'s set-up (pickup done, gravity off), or after a
