@@ -4,9 +4,10 @@
 Run: ``PYTHONPATH=src python benchmarks/squeeze.py [--sizes 10 6.2 4.6] [--runs 3 2 1]``
 
 Prints, per mesh: the median wall time of the whole squeeze (settle + approach + 20 force steps;
-mesh generation and the first-run numba compilation excluded), Newton iterations, and the CPU
-time split into elastic (FEM energy/gradient/Hessian and the J^T H J assembly), contact (all
-ipctk calls: collision sets, barrier/friction derivatives, CCD), linear solve and other.
+mesh generation and the first-run numba compilation excluded), its CPU time, Newton iterations,
+and the wall-time split into elastic (FEM energy/gradient/Hessian and the J^T H J assembly),
+contact (ipctk: collision sets, barrier/friction derivatives, CCD), linear solve and other
+(friction lagging, bookkeeping; the per-step contact report and stresses are not in the split).
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def main() -> None:
                         help="gmsh element sizes [mm]")
     parser.add_argument("--runs", type=int, nargs="+", default=[3, 2, 1],
                         help="runs per size (median reported)")
-    parser.add_argument("--ipc-threads", type=int, default=None)
+    parser.add_argument("--ipc-threads", type=int, default=1, help="ipctk threads")
     args = parser.parse_args()
     settings = SolverSettings(ipc_threads=args.ipc_threads)
     warm = cylinder_tet_mesh(0.03, 0.1, edge_length=0.01)

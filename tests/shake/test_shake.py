@@ -10,7 +10,7 @@ from softgrasp.geometry.primitives import cylinder_tet_mesh
 from softgrasp.sim.protocols import ProtocolSqueeze
 from softgrasp.sim.scene import Grasp, Gripper, Scene
 from softgrasp.sim.settings import SolverSettings
-from softgrasp.sim.shake import PickupResult, ShakeResult, run_pickup, run_shake
+from softgrasp.sim.shake import PickupResult, ShakeResult, run_pickup, run_shake, run_twist
 from softgrasp.sim.simulator import Simulator
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
@@ -46,6 +46,22 @@ def test_failure_acceleration_in_the_pad_plane_matches_coulomb(cylinder):
     coulomb = 2 * 0.8 * normal_force / frame.object_mass
     assert result.pickup.success and result.statuses == ("failed",)
     assert result.failure_accelerations[0] == pytest.approx(coulomb, rel=0.10)
+
+
+def test_twist_about_the_closing_axis_matches_the_friction_torque(cylinder):
+    # Torque capacity mu * sum_i lambda_i rho_i of the two patches against the Euler load
+    # I alpha about the closing axis through the grasp centre.
+    sim = squeezed(cylinder, youngs_modulus=2e6, force=10.0)
+    axis = np.array([1.0, 0.0, 0.0])
+    result = run_twist(sim, squeeze_force=10.0, directions=[axis], resolution=10.0)
+    frame = sim.contact_frame()
+    centre = sim.scene.grasp.X_object_grasp[:3, 3] + 0.10 * sim.scene.grasp.X_object_grasp[:3, 2]
+    arm = np.linalg.norm(np.cross(axis, frame.points - centre), axis=1)
+    capacity = 0.8 * frame.normal_forces @ arm
+    inertia = sim.masses @ np.linalg.norm(np.cross(axis, sim.state.positions - centre), axis=1) ** 2
+    assert result.kind == "angular" and result.statuses == ("failed",)
+    assert result.failure_accelerations[0] == pytest.approx(capacity / inertia, rel=0.10)
+    assert "angular_instability_rad_s2" in result.as_dict()
 
 
 def test_weak_grasp_fails_pickup_and_records_zeros(cylinder):

@@ -41,6 +41,7 @@ slower only at 1.3k DOF (11-21 against 10-15 ms), where the solve is cheap anywa
 
 from __future__ import annotations
 
+import os
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -134,8 +135,8 @@ class PardisoSolver:
     located and initialised), and it reuses the symbolic analysis (METIS ordering) while the
     sparsity pattern of the upper triangle is unchanged, so a Newton loop whose Hessian keeps its
     pattern pays only the numeric factorisation. Not thread-safe: use one instance per thread.
-    MKL threading follows ``MKL_NUM_THREADS``. The analysis reuse calls pypardiso's private
-    ``_call_pardiso`` with phase 23 (tested with pypardiso 0.4.7: pin it).
+    MKL threading follows ``MKL_NUM_THREADS`` (set to 1 when unset). The analysis reuse calls
+    pypardiso's private ``_call_pardiso`` with phase 23 (tested with pypardiso 0.4.7: pin it).
 
     Args:
         reuse_analysis: Reuse the symbolic analysis while the pattern is unchanged (default);
@@ -143,6 +144,9 @@ class PardisoSolver:
     """
 
     def __init__(self, *, reuse_analysis: bool = True) -> None:
+        # One MKL thread unless the user chose otherwise: at these sizes PARDISO's threads spin
+        # against ipctk's pool (78 ms vs ~10 ms per solve at 1.3k DOF). MKL reads it when loaded.
+        os.environ.setdefault("MKL_NUM_THREADS", "1")
         import pypardiso
 
         self.name = "pardiso" if reuse_analysis else "pardiso-reanalyse"

@@ -4,8 +4,7 @@ The problem supplies the energy, its gradient and a PSD (projected + shifted) He
 largest collision-free fraction of a step. Each iteration:
 
 1. solve H dq = -g with a sparse Cholesky factorisation;
-2. converged if |dq|_inf < tol (then the tiny step is still taken), or once a full (alpha = 1)
-   step with |dq|_inf < tol has been taken (no confirming solve);
+2. converged if |dq|_inf < tol (the tiny step is still taken when collision free);
 3. clamp |dq|_inf to ``max_step`` (unbounded steps crash CCD, ``solver-notes.md`` §4.1 item 4);
 4. alpha = CCD fraction, then Armijo backtracking from alpha (the line-search energies reuse the
    CCD candidates).
@@ -57,6 +56,10 @@ class NewtonProblem(Protocol):
 
     def end_line_search(self) -> None:
         """Release whatever :meth:`begin_line_search` prepared."""
+        ...
+
+    def motion(self, q0: NDArray[np.float64], q: NDArray[np.float64]) -> float:
+        """Largest displacement [m] of the physical body between two iterates."""
         ...
 
 
@@ -162,18 +165,22 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, settings: Solve
             problem.end_line_search()
         timings["line_search"] += time.perf_counter() - t2
         if not accepted:
-            if step_norm < 100 * settings.newton_tolerance:
+            if step_norm < 10 * settings.newton_tolerance:
                 # Energy round-off stalls the line search this close to the tolerance: accept.
+                logger.warning("step %d: line search stalled at |dq| = %.2e m (< 10 tol); "
+                               "accepted as converged", step, step_norm)
                 return q, NewtonReport(True, iteration + 1, step_norm, g_norm, energy,
                                        backtracks, min_ccd, timings)
             raise SolverDivergedError(
-                f"line search collapsed (step fraction {alpha:.3e}, |dq| = {step_norm:.3e} m)",
+                f"line search collapsed (step fraction {alpha:.3e}, |dq| = {step_norm:.3e} m, "
+                f"decrement {-slope:.3e} J at energy {energy:.6e} J)",
                 step=step, residual=step_norm, iterations=iteration + 1)
         q = trial
-        if alpha >= 1.0 and step_norm < settings.newton_tolerance:
-            # A full Newton step below the tolerance was taken: converged (no confirming solve).
-            return q, NewtonReport(True, iteration + 1, step_norm, g_norm, e_trial, backtracks,
-                                   min_ccd, timings)
+        if settings.max_motion is not None and problem.motion(q0, q) > settings.max_motion:
+            raise SolverDivergedError(
+                f"motion grows without bound ({problem.motion(q0, q) * 1e3:.1f} mm > "
+                f"{settings.max_motion * 1e3:.1f} mm in one solve)", step=step,
+                residual=step_norm, iterations=iteration + 1)
         logger.debug("newton %d: E=%.9e |g|=%.3e |dq|=%.3e alpha=%.3g", iteration, energy,
                      g_norm, step_norm, alpha)
     raise SolverDivergedError(

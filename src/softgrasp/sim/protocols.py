@@ -133,7 +133,7 @@ class ProtocolSqueeze:
             "newton_iterations", "residual_m", "wall_time_s")}
         positions, von_mises, energies = [], [], []
         for index, force in enumerate(levels):
-            result = sim.step(ForceDrive(force), step_index=index)
+            result = sim.step(ForceDrive(force), step_index=index, extrapolate=index > 0)
             report = sim.contact_report()
             frame = sim.contact_frame(report=report)
             frames.append(frame)
@@ -171,7 +171,7 @@ class ProtocolSqueeze:
 def _metadata(sim: Simulator, protocol: ProtocolSqueeze, levels: list[float]) -> dict:
     import scipy
 
-    import softgrasp
+    from softgrasp._version import __version__
     from softgrasp.sim import _ipc
 
     material = sim.scene.material
@@ -191,7 +191,7 @@ def _metadata(sim: Simulator, protocol: ProtocolSqueeze, levels: list[float]) ->
         "vertex_count": sim.mesh.vertex_count,
         "tet_count": sim.mesh.tet_count,
         "object_mass_kg": sim.object_mass,
-        "versions": {"softgrasp": softgrasp.__version__, "numpy": np.__version__,
+        "versions": {"softgrasp": __version__, "numpy": np.__version__,
                      "scipy": scipy.__version__, "ipctk": _ipc.ipctk_version()},
     }
 

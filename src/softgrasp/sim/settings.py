@@ -43,8 +43,15 @@ class SolverSettings:
             collapse (divergence).
         time_step: Implicit-Euler time step [s] for dynamic steps; None means quasi-static
             (no inertia).
+        max_motion: If set, a Newton iterate that has moved an object vertex farther than this
+            from the start of the solve [m] ends it with SolverDivergedError ("motion grows
+            without bound"). The shake uses it to stop solves with no nearby equilibrium early;
+            None (default) never stops on motion.
         linear_solver: Name passed to :func:`softgrasp.fem.linear_solver.make_linear_solver`.
-        ipc_threads: Threads ipctk may use (None leaves ipctk's default).
+        ipc_threads: Threads ipctk may use, process-wide (None leaves ipctk's default). The
+            default 1 makes runs reproducible: with more TBB threads ipctk 1.6.1 occasionally
+            adds or drops a near-zero-weight IMPROVED_MAX_APPROX pair between two builds at the
+            same positions, and on 2 cores the CPU time is the same.
 
     Raises:
         InvalidConfigError: on a non-finite or out-of-range value (the message names it).
@@ -62,8 +69,9 @@ class SolverSettings:
     friction_lag_passes: int = 1
     min_step_fraction: float = 1e-10
     time_step: float | None = None
+    max_motion: float | None = None
     linear_solver: str = "auto"
-    ipc_threads: int | None = None
+    ipc_threads: int | None = 1
 
     def __post_init__(self) -> None:
         positive = ("dhat", "eps_v", "newton_tolerance", "max_step", "finger_stiffness",
@@ -73,7 +81,7 @@ class SolverSettings:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise InvalidConfigError(f"SolverSettings.{name} must be finite and > 0, "
                                          f"got {value!r}")
-        for name in ("barrier_stiffness", "time_step"):
+        for name in ("barrier_stiffness", "time_step", "max_motion"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 raise InvalidConfigError(f"SolverSettings.{name} must be None or finite and > 0,"

@@ -70,6 +70,11 @@ KIND_LINEAR, KIND_ANGULAR = "linear", "angular"
 SHAKE_NEWTON_ITERATIONS = 40
 """Newton iterations allowed per shake level: near capacity a level needs 5-35 (solver-notes
 §3.6); a level that needs more is treated as having no equilibrium."""
+SHAKE_MAX_MOTION = 5e-3
+"""A shake level whose solve moves a vertex by more than this [m] has no nearby equilibrium:
+the object is sliding out ("motion grows without bound"). About 10x the motion of a level that
+holds (elastic deformation and micro-slip: 0.3-0.5 mm at 20 m/s^2, solver-notes §3.6), so it
+only cuts failing solves short; the Coulomb tests check that it moves no answer."""
 SHAKE_LAG_PASSES = 2
 """Normal-force lag passes per shake level (solver-notes §6: two to three for hold/shake)."""
 
@@ -149,24 +154,25 @@ class ShakeResult:
     def as_dict(self) -> dict[str, float | int | bool | str]:
         """Flat JSON-able values with unit-suffixed names."""
         if self.kind == KIND_LINEAR:
-            mean_name, min_name, value, unit = ("linear_instability", "min_failure_accel",
-                                                "failure_accel", "m_s2")
+            test, mean_name, min_name, value, unit = (
+                "shake", "linear_instability", "min_failure_accel", "failure_accel", "m_s2")
         else:
-            mean_name, min_name, value, unit = ("angular_instability", "min_failure_ang_accel",
-                                                "failure_ang_accel", "rad_s2")
+            test, mean_name, min_name, value, unit = (
+                "twist", "angular_instability", "min_failure_ang_accel", "failure_ang_accel",
+                "rad_s2")
         out: dict[str, float | int | bool | str] = {
             f"{mean_name}_{unit}": self.mean,
             f"{min_name}_{unit}": self.minimum,
             "pickup_success": self.pickup.success,
             "pickup_reason": self.pickup.reason,
             "pickup_sag_m": self.pickup.sag,
-            f"{self.kind}_newton_iterations": int(self.iterations.sum()),
-            f"{self.kind}_wall_time_s": self.wall_time_s,
+            f"{test}_newton_iterations": int(self.iterations.sum()),
+            f"{test}_wall_time_s": self.wall_time_s,
         }
         for j, (level, status) in enumerate(zip(self.failure_accelerations, self.statuses,
                                                 strict=True)):
             out[f"{value}_{j:02d}_{unit}"] = float(level)
-            out[f"{self.kind}_status_{j:02d}"] = status
+            out[f"{test}_status_{j:02d}"] = status
         return out
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -238,8 +244,9 @@ def run_pickup(sim: Simulator, *, squeeze_force: float) -> PickupResult:
     sim.anchor_friction()
     sim.remove_platform()
     settings = sim.settings
-    sim.settings = dataclasses.replace(settings, friction_lag_passes=max(
-        SHAKE_LAG_PASSES, settings.friction_lag_passes))
+    sim.settings = dataclasses.replace(
+        settings, friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes),
+        max_motion=SHAKE_MAX_MOTION if settings.max_motion is None else settings.max_motion)
     try:
         result = sim.step(ForceDrive(squeeze_force), step_index=0, time_increment=0.0)
     except SolverDivergedError as error:
@@ -320,7 +327,8 @@ def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float
     sim.settings = dataclasses.replace(
         settings, max_newton_iterations=min(settings.max_newton_iterations,
                                             SHAKE_NEWTON_ITERATIONS),
-        friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes))
+        friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes),
+        max_motion=SHAKE_MAX_MOTION if settings.max_motion is None else settings.max_motion)
     statuses = []
     try:
         # Lock the fingers and switch gravity off: the base state of every direction.

@@ -171,7 +171,7 @@ class _StepProblem:
         shift[-1] += h_d
         if self.inertia is not None:
             shift[:-1] += np.repeat(self.inertia.masses, 3) / self.inertia.time_step ** 2
-        h = h + sim._jt @ h_c @ sim._j + sp.diags(shift, format="csr")
+        h = h + (sim._jt @ h_c @ sim._j + sp.diags(shift, format="csr"))  # one large sum
         t3 = time.perf_counter()
         self.timings["elastic"] += (t1 - t0) + (t3 - t2)
         self.timings["contact"] += t2 - t1
@@ -187,6 +187,9 @@ class _StepProblem:
 
     def end_line_search(self) -> None:
         self.sim.contact.end_line_search()
+
+    def motion(self, q0: NDArray, q: NDArray) -> float:
+        return float(np.abs(q[:-1] - q0[:-1]).max(initial=0.0))
 
 
 class Simulator:
@@ -240,6 +243,8 @@ class Simulator:
         self.state = SimState(0.0, mesh.rest_positions, np.zeros((n, 3)), 0.0, np.zeros(2))
         self._set_offsets(self.state.finger_offsets)
         self._friction_anchor: NDArray | None = None
+        self._last_force = 0.0
+        self._last_force_step: tuple[float, NDArray] | None = None
         self.timings = {"elastic": 0.0, "contact": 0.0, "solve": 0.0, "other": 0.0}
 
     # ------------------------------------------------------------------ kinematics
@@ -406,13 +411,16 @@ class Simulator:
         self._friction_anchor = None
 
     def step(self, drive: DisplacementDrive | ForceDrive | None = None, *, step_index: int = 0,
-             time_increment: float = 1.0) -> StepResult:
+             time_increment: float = 1.0, extrapolate: bool = False) -> StepResult:
         """Solve one load (or time) step and advance :attr:`state`.
 
         Args:
             drive: Finger control; None holds the closing DOF where it is.
             step_index: Index used in error messages.
             time_increment: Added to the state time [s] (the time step when dynamic).
+            extrapolate: Start Newton from the previous force step's increment, scaled by the
+                force increments (a linear predictor, kept only if it is collision free and
+                lowers the energy). Only for consecutive :class:`ForceDrive` steps.
 
         Raises:
             SolverDivergedError: if Newton fails (the state is left unchanged).
@@ -432,6 +440,9 @@ class Simulator:
         reference = self._friction_anchor
         self.contact.lag_friction(start, reference)
         problem = _StepProblem(self, drive, inertia)
+        q_start = q.copy()
+        if extrapolate and isinstance(drive, ForceDrive):
+            q = self._predict(problem, q, drive.force)
         iterations = 0
         solve_time = 0.0
         report = None
@@ -443,6 +454,9 @@ class Simulator:
                                  step=step_index)
             iterations += report.iterations
             solve_time += report.timings["solve"]
+        if isinstance(drive, ForceDrive):
+            self._last_force_step = (drive.force - self._last_force, q - q_start)
+            self._last_force = drive.force
         positions = self._object_positions(q)
         velocities = np.zeros_like(positions)
         if inertia is not None:
@@ -459,20 +473,43 @@ class Simulator:
 
     # ------------------------------------------------------------------ hold and shake
     def set_body_acceleration(self, acceleration: ArrayLike) -> None:
-        """Set the body load per unit mass [m/s^2], shape (3,), object frame.
+        """Set the body load per unit mass [m/s^2], object frame: shape (3,) or per vertex
+        (vertex_count, 3).
 
         It starts as the scene's gravity. In the gripper frame a frame acceleration a adds
-        -a (d'Alembert), so the shake test sets ``gravity - a`` (or ``-a`` with gravity off).
+        -a (d'Alembert), so the shake test sets ``gravity - a`` (or ``-a`` with gravity off);
+        the twist test sets a per-vertex Euler load, held constant during a solve.
         """
         a = np.asarray(acceleration, dtype=float)
-        if a.shape != (3,) or not np.isfinite(a).all():
-            raise InvalidConfigError(f"body acceleration must be a finite (3,) vector, got {a!r}")
+        if a.shape not in ((3,), (self.mesh.vertex_count, 3)) or not np.isfinite(a).all():
+            raise InvalidConfigError(
+                f"body acceleration must be a finite (3,) or ({self.mesh.vertex_count}, 3) "
+                f"array, got shape {a.shape}")
         self.body_acceleration = a.copy()
         self._gravity_gradient = gravity_gradient(self.masses, a).ravel()
 
     def remove_platform(self) -> None:
         """Take the platform plane away (pickup); the object is then held by the fingers only."""
         self.contact.remove_plane()
+
+    def _predict(self, problem: _StepProblem, q: NDArray, force: float) -> NDArray:
+        if self._last_force_step is None:
+            return q
+        previous_delta, previous_increment = self._last_force_step
+        if previous_delta == 0:
+            return q
+        increment = (force - self._last_force) / previous_delta * previous_increment
+        size = float(np.abs(increment).max(initial=0.0))
+        if not 0 < size <= self.settings.max_step:
+            return q
+        energy = problem.energy(q)
+        alpha = problem.begin_line_search(q, increment)
+        try:
+            trial = q + alpha * increment
+            accepted = alpha > 0 and problem.energy(trial) < energy
+        finally:
+            problem.end_line_search()
+        return trial if accepted else q
 
     # ------------------------------------------------------------------ reporting
     def contact_report(self, state: SimState | None = None) -> _ipc.ContactReport:
