@@ -71,6 +71,9 @@ def test_generation_is_deterministic():
 
 
 def test_cache_round_trip(private_object_cache):
+    objects._MEMO.pop(("box", "coarse"), None)  # another test may have loaded it already
+    for stale in (private_object_cache / "objects").glob("box-coarse-*.npz"):
+        stale.unlink()
     mesh = load_object("box")
     files = sorted(p.name for p in (private_object_cache / "objects").glob("box-coarse-*.npz"))
     assert len(files) == 1
