@@ -103,3 +103,21 @@ def test_shake_result_round_trip(tmp_path):
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(TrajectoryFormatError, match="bad.json"):
         ShakeResult.load(tmp_path / "bad.json")
+
+
+def test_cli_shake_prints_sixteen_directions_and_saves_both_files(tmp_path, capsys):
+    from softgrasp.cli import main
+
+    out = tmp_path / "grasp.h5"
+    side = ["0", "0.1", "0", str(np.sqrt(0.5)), str(np.sqrt(0.5)), "0", "0"]
+    code = main(["shake", "builtin:cylinder", "--pose", *side, "--steps", "3",
+                 "--max-acceleration", "10", "--resolution", "5", "--out", str(out),
+                 "--no-progress"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "linear instability (mean)" in text
+    assert sum(line.strip().split()[0].isdigit() for line in text.splitlines()
+               if line.startswith("  ")) == 16
+    result = ShakeResult.load(tmp_path / "grasp.shake.json")
+    assert result.failure_accelerations.shape == (16,) and out.exists()
+    assert (result.failure_accelerations <= 10).all() and result.pickup.success
