@@ -76,6 +76,8 @@ the object is sliding out ("motion grows without bound"). About 10x the motion o
 holds (elastic deformation and micro-slip: 0.3-0.5 mm at 20 m/s^2, solver-notes §3.6), so it
 only cuts failing solves short; the Coulomb tests check that it moves no answer."""
 SHAKE_LAG_PASSES = 2
+BRACKET_STEPS = 4
+"""First bracketing step around a guess, in units of the resolution (2 m/s^2 for the shake)."""
 """Normal-force lag passes per shake level (solver-notes §6: two to three for hold/shake)."""
 
 SHAKE_FILE_FORMAT = "softgrasp.shake"
@@ -281,14 +283,32 @@ def _failure_level(sim: Simulator, base: SimState, load: BodyLoad, *, cap: float
 
     sim.state = base
     lo, hi = 0.0, cap
-    # A good guess (the previous direction's answer) narrows the bracket with one solve.
-    if guess is not None and resolution <= guess < cap:
-        if holds(guess):
-            lo = guess
+    if guess is None:
+        if holds(cap):
+            return cap, STATUS_HELD, iterations
+    else:
+        # Search outwards from the guess (the previous direction's answer; neighbouring
+        # directions fail at similar levels) in doubling steps, then bisect the bracket.
+        step = BRACKET_STEPS * resolution
+        level = min(max(guess, resolution), cap)
+        if holds(level):
+            lo = level
+            while lo < cap:
+                level = min(cap, lo + step)
+                if not holds(level):
+                    hi = level
+                    break
+                lo, step = level, 2 * step
+            else:
+                return cap, STATUS_HELD, iterations
         else:
-            hi = guess
-    if hi == cap and holds(cap):
-        return cap, STATUS_HELD, iterations
+            hi = level
+            while hi - step > 0:
+                level = hi - step
+                if holds(level):
+                    lo = level
+                    break
+                hi, step = level, 2 * step
     while hi - lo > resolution:
         middle = 0.5 * (lo + hi)
         if holds(middle):
