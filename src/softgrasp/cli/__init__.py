@@ -25,6 +25,9 @@ COMMANDS = (
     ("squeeze", "_squeeze", "squeeze an object at one grasp pose and save the trajectory"),
     ("metrics", "_metrics", "grasp quality metrics of a saved trajectory, per frame"),
     ("shake", "_shake", "ground truth: pickup and the 16-direction shake test of one grasp"),
+    ("plan", "_plan", "rank grasp candidates on a mesh or scan and export the best"),
+    ("run", "_run", "run an experiment (monotonicity, force_sweep, timing, plan) into a folder"),
+    ("report", "_report", "figures and the self-contained HTML report of a run directory"),
 )
 
 

@@ -1,16 +1,24 @@
-"""The main job on a built-in example: metrics of the shipped example grasp trajectory.
+"""The main job on a built-in object: sample 50 grasps, squeeze and score them, rank, report.
 
-Loads ``example_trajectory.npz`` (an analytic two-pad grasp on a soft cylinder, made by
-``scripts/make_example_trajectory.py``), computes epsilon, volume and the gravity-resistant
-metric for every frame and prints them, then the values where the grip force reaches 5 N.
+Runs ``softgrasp plan builtin:box`` with its defaults (50 antipodal candidates on the coarse box,
+each squeezed to DefGraspSim's target force in 10 load steps and scored at every step; ranked by
+the gravity-resistant metric Q_sec; the smallest squeeze force reaching Q_sec = 0.05 N per
+grasp) and writes the run directory with the top 10 grasps (DefGraspSim ``poses`` file and JSON),
+the results table, figures and the HTML report. About two minutes on a 2-core laptop.
+
+The metrics of a saved trajectory without simulating: ``softgrasp metrics
+src/softgrasp/data/example_trajectory.npz`` (an analytic two-pad grasp shipped with the package).
 """
 
 from __future__ import annotations
 
 import argparse
 from importlib import resources
+from pathlib import Path
 
-from softgrasp.cli import _metrics
+from softgrasp.cli import _plan
+
+DEMO_OBJECT = "builtin:box"
 
 
 def example_trajectory_path() -> str:
@@ -19,16 +27,16 @@ def example_trajectory_path() -> str:
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--target-force", type=float, default=5.0, metavar="N",
-                        help="also report the frame where the grip force first reaches N newtons")
+    parser.add_argument("--out", type=Path, default=Path("runs/demo"), help="run directory")
+    parser.add_argument("--candidates", type=int, default=50, help="grasp candidates")
+    parser.add_argument("--workers", type=int, default=0, help="worker processes (0: per core)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
-    path = example_trajectory_path()
-    print(f"softgrasp demo: metrics of the example trajectory {path}")
-    print("(analytic two-pad grasp on a 0.28 kg soft cylinder, grip force 0.5..10 N)\n")
-    common = dict(trajectory=path, friction=0.8, edges=8, budget="B1", reference="contacts",
-                  b3=False, json=False)
-    _metrics.run(argparse.Namespace(target_force=None, **common))
-    print(f"\nat the first frame with grip force >= {args.target_force} N:")
-    return _metrics.run(argparse.Namespace(target_force=args.target_force, **common))
+    print(f"softgrasp demo: plan grasps on {DEMO_OBJECT} ({args.candidates} candidates) into "
+          f"{args.out}")
+    return _plan.run(argparse.Namespace(
+        mesh=DEMO_OBJECT, candidates=args.candidates, top=10, metric="gravity", quality=0.05,
+        out=args.out, steps=10, resolution="coarse", workers=args.workers, seed=0,
+        target_vertices=1500, no_progress=args.no_progress))

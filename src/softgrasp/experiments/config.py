@@ -62,6 +62,73 @@ class ShakeConfig:
 
 
 @dataclass(frozen=True)
+class AnalysisConfig:
+    """Monotonicity analysis (``metrics-spec.md`` §6.2–§6.3); the values are stated with results.
+
+    Attributes:
+        bootstrap: Bootstrap resamples of the Spearman / Kendall intervals.
+        confidence: Level of those intervals.
+        seed: Seed of the bootstrap.
+        window: Moving-mean window of Mon (1 = no smoothing).
+        gs_ties: P2 handling of equal ground truth: ``"average"`` or ``"id"``.
+        p1_key: P1 sort key: ``"force"`` (total squeeze force) or ``"time"`` (load step).
+        plateau_fraction: Force sweeps: the plateau starts at the first force from which the
+            curve stays within ``1 - plateau_fraction`` (relative) of its final value (for at
+            least three levels).
+    """
+
+    bootstrap: int = 1000
+    confidence: float = 0.95
+    seed: int = 0
+    window: int = 1
+    gs_ties: str = "average"
+    p1_key: str = "force"
+    plateau_fraction: float = 0.95
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """Force sweep (the paper's Fig. 7): the object and grasps drawn one curve each.
+
+    Attributes:
+        object: Object of the per-grasp figure ("" = the first object).
+        grasps: Grasp indices on that object (empty = the first three that succeeded).
+    """
+
+    object: str = ""
+    grasps: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class TimingConfig:
+    """Timing (the paper's Table II): grasps per resolution of each object.
+
+    Attributes:
+        resolutions: Mesh resolutions to time (~400, 1500, 3000, 5500 vertices).
+        grasps_per_resolution: Grasps timed per object and resolution (median reported).
+    """
+
+    resolutions: tuple[str, ...] = ("coarse", "medium", "fine", "timing")
+    grasps_per_resolution: int = 2
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """Grasp planning.
+
+    Attributes:
+        metric: Ranking metric: ``"gravity"`` (Q_sec, budget B1), ``"gravity_b3"`` (Q_sec, B3),
+            ``"epsilon"`` or ``"volume"``.
+        top: Grasps exported.
+        quality: Quality [N] whose smallest reaching grip force is reported (None: skip).
+    """
+
+    metric: str = "gravity"
+    top: int = 10
+    quality: float | None = None
+
+
+@dataclass(frozen=True)
 class ExperimentConfig:
     """One experiment, resolved.
 
@@ -72,6 +139,8 @@ class ExperimentConfig:
         grasps_per_object: Grasp candidates sampled per object.
         seed: Seed of the grasp sampler (one stream per object).
         workers: Worker processes (0 = one per core).
+        mesh: A tet mesh file to use instead of built-in objects ("" = built-in objects).
+        save_trajectories: Write each grasp's trajectory to ``trajectories/<task>.h5``.
     """
 
     name: str = "monotonicity"
@@ -80,10 +149,16 @@ class ExperimentConfig:
     grasps_per_object: int = 60
     seed: int = 0
     workers: int = 0
+    mesh: str = ""
+    save_trajectories: bool = True
     material: MaterialConfig = field(default_factory=MaterialConfig)
     squeeze: SqueezeConfig = field(default_factory=SqueezeConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     shake: ShakeConfig = field(default_factory=ShakeConfig)
+    analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
+    sweep: SweepConfig = field(default_factory=SweepConfig)
+    timing: TimingConfig = field(default_factory=TimingConfig)
+    plan: PlanConfig = field(default_factory=PlanConfig)
 
     def __post_init__(self) -> None:
         if self.grasps_per_object < 1:
@@ -100,6 +175,24 @@ class ExperimentConfig:
             raise InvalidConfigError("squeeze.force_levels must all be > 0 N")
         if not self.shake.resolution > 0 or not self.shake.max_acceleration > 0:
             raise InvalidConfigError("shake.resolution and shake.max_acceleration must be > 0")
+        if self.name not in EXPERIMENTS:
+            raise InvalidConfigError(f"name must be one of {EXPERIMENTS}, got {self.name!r}")
+        if self.metrics.budget not in ("B1", "B2", "B3"):
+            raise InvalidConfigError(f"metrics.budget must be B1, B2 or B3, got "
+                                     f"{self.metrics.budget!r}")
+        if self.analysis.gs_ties not in ("average", "id"):
+            raise InvalidConfigError("analysis.gs_ties must be 'average' or 'id'")
+        if self.analysis.p1_key not in ("force", "time"):
+            raise InvalidConfigError("analysis.p1_key must be 'force' or 'time'")
+        if self.analysis.bootstrap < 0 or not 0 < self.analysis.confidence < 1:
+            raise InvalidConfigError("analysis.bootstrap must be >= 0 and confidence in (0, 1)")
+        if not 0 < self.analysis.plateau_fraction <= 1:
+            raise InvalidConfigError("analysis.plateau_fraction must be in (0, 1]")
+        if self.plan.metric not in PLAN_METRICS:
+            raise InvalidConfigError(f"plan.metric must be one of {tuple(PLAN_METRICS)}, got "
+                                     f"{self.plan.metric!r}")
+        if self.plan.top < 1 or self.timing.grasps_per_resolution < 1:
+            raise InvalidConfigError("plan.top and timing.grasps_per_resolution must be >= 1")
 
     @property
     def worker_count(self) -> int:
@@ -113,6 +206,14 @@ class ExperimentConfig:
     def with_overrides(self, **changes: Any) -> ExperimentConfig:
         """A copy with top-level fields replaced (used by CLI flags)."""
         return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan")
+"""Experiment kinds (``name``)."""
+
+PLAN_METRICS = {"gravity": "q_sec_n", "gravity_b3": "q_sec_b3_n", "epsilon": "epsilon_n",
+                "volume": "volume_n6"}
+"""Ranking metric -> result column."""
 
 
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:
@@ -169,6 +270,30 @@ def load_config(path: str | os.PathLike) -> ExperimentConfig:
     except tomllib.TOMLDecodeError as error:
         raise InvalidConfigError(f"{path} is not valid TOML: {error}") from error
     return config_from_dict(data)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise InvalidConfigError(f"cannot write {value!r} as TOML")
+
+
+def config_toml(config: ExperimentConfig) -> str:
+    """The resolved configuration as TOML that :func:`load_config` reads back (None is omitted)."""
+    data = config.to_dict()
+    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items()
+             if not isinstance(v, dict) and v is not None]
+    for key, table in data.items():
+        if isinstance(table, dict):
+            lines.append(f"\n[{key}]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items() if v is not None)
+    return "\n".join(lines) + "\n"
 
 
 def config_json(config: ExperimentConfig) -> str:

@@ -85,7 +85,8 @@ def plot_quality_vs_force(forces: ArrayLike, curves: Mapping[str, ArrayLike],
                           out_stem: str | os.PathLike, *, title: str = "",
                           ylabel: str = "normalised quality",
                           plateau_onsets: Mapping[str, float] | None = None,
-                          normalise: bool = True) -> list[Path]:
+                          normalise: bool = True,
+                          xlabel: str = "grip force [N]") -> list[Path]:
     """Quality against grip force, one curve per label (the paper's Figs. 5 and 7).
 
     Args:
@@ -93,6 +94,7 @@ def plot_quality_vs_force(forces: ArrayLike, curves: Mapping[str, ArrayLike],
         curves: Label -> quality per force level, shape (f,).
         plateau_onsets: Label -> force [N] where the curve reaches its plateau (marked).
         normalise: Min-max normalise each curve.
+        xlabel: Label of the force axis (e.g. the total squeeze force).
     """
     plt = _pyplot()
     f = np.asarray(forces, dtype=float)
@@ -107,7 +109,7 @@ def plot_quality_vs_force(forces: ArrayLike, curves: Mapping[str, ArrayLike],
             ax.annotate(f"plateau {onset:.1f} N", (onset, np.nanmax(v)), fontsize=7,
                         color=line.get_color(), xytext=(3, -10 - 10 * i),
                         textcoords="offset points")
-    ax.set_xlabel("grip force [N]")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.legend(fontsize=7)

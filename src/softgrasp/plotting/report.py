@@ -31,6 +31,9 @@ class Scene3D:
         contacts: Contact points [m], shape (k, 3).
         contact_fingers: Finger id per contact (0 left, 1 right), shape (k,).
         caption: Text shown under the viewer.
+        color_label, color_unit, color_scale: Legend of the colour: ``displacement * scale``
+            shown in ``unit`` (default millimetres).
+        points_label: Legend of the marked points.
     """
 
     positions: ArrayLike
@@ -39,6 +42,10 @@ class Scene3D:
     contacts: ArrayLike = field(default_factory=lambda: np.zeros((0, 3)))
     contact_fingers: ArrayLike = field(default_factory=lambda: np.zeros(0, dtype=int))
     caption: str = ""
+    color_label: str = "displacement"
+    color_unit: str = "mm"
+    color_scale: float = 1e3
+    points_label: str = "contacts: white = left, pink = right finger"
 
     def to_json(self) -> str:
         def rounded(a, digits=6):
@@ -50,6 +57,8 @@ class Scene3D:
             "displacement": rounded(self.displacement, 8),
             "contacts": rounded(np.asarray(self.contacts).reshape(-1, 3)),
             "fingers": np.asarray(self.contact_fingers, dtype=int).tolist(),
+            "legend": {"label": self.color_label, "unit": self.color_unit,
+                       "scale": float(self.color_scale), "points": self.points_label},
         })
 
 
@@ -102,8 +111,8 @@ function softgraspViewer(canvas, scene){
       '#ffffff';ctx.strokeStyle='#000';ctx.beginPath();ctx.arc(q[0],q[1],3,0,7);ctx.fill();
       ctx.stroke();});
     ctx.fillStyle='#000';ctx.font='12px sans-serif';
-    ctx.fillText('displacement 0 .. '+(dmax*1000).toFixed(2)+' mm; contacts: white = left, '+
-      'pink = right finger; drag to rotate, wheel to zoom',8,canvas.height-8);}
+    const g=scene.legend;ctx.fillText(g.label+' 0 .. '+(dmax*g.scale).toFixed(2)+' '+g.unit+
+      '; '+g.points+'; drag to rotate, wheel to zoom',8,canvas.height-8);}
   canvas.onmousedown=e=>{drag=[e.clientX,e.clientY]};window.addEventListener('mouseup',
     ()=>{drag=null});canvas.onmousemove=e=>{if(!drag)return;yaw+=(e.clientX-drag[0])*0.01;
     pitch+=(e.clientY-drag[1])*0.01;drag=[e.clientX,e.clientY];draw()};

@@ -124,7 +124,7 @@ class ShakeResult:
         max_acceleration: The cap [m/s^2 or rad/s^2].
         resolution: Bisection resolution [m/s^2 or rad/s^2].
         pickup: The pickup that preceded the test.
-        wall_time_s: CPU time of pickup + test [s].
+        cpu_time_s: CPU time of pickup + test in this process [s].
         kind: "linear" (shake) or "angular" (twist).
     """
 
@@ -135,7 +135,7 @@ class ShakeResult:
     max_acceleration: float
     resolution: float
     pickup: PickupResult
-    wall_time_s: float
+    cpu_time_s: float
     kind: str = KIND_LINEAR
 
     @property
@@ -169,7 +169,7 @@ class ShakeResult:
             "pickup_reason": self.pickup.reason,
             "pickup_sag_m": self.pickup.sag,
             f"{test}_newton_iterations": int(self.iterations.sum()),
-            f"{test}_wall_time_s": self.wall_time_s,
+            f"{test}_cpu_time_s": self.cpu_time_s,
         }
         for j, (level, status) in enumerate(zip(self.failure_accelerations, self.statuses,
                                                 strict=True)):
@@ -189,7 +189,7 @@ class ShakeResult:
             "max_level": self.max_acceleration,
             "resolution": self.resolution,
             "pickup": dataclasses.asdict(self.pickup),
-            "wall_time_s": self.wall_time_s,
+            "cpu_time_s": self.cpu_time_s,
             "mean_level": self.mean,
         }
         return write_text_atomic(path, json.dumps(data, indent=1))
@@ -207,7 +207,7 @@ class ShakeResult:
                        np.array(data["failure_levels"], dtype=float),
                        tuple(data["statuses"]), np.array(data["iterations"], dtype=np.int64),
                        float(data["max_level"]), float(data["resolution"]),
-                       PickupResult(**pickup), float(data["wall_time_s"]), data["kind"])
+                       PickupResult(**pickup), float(data["cpu_time_s"]), data["kind"])
         except (OSError, ValueError, KeyError, TypeError) as error:
             raise TrajectoryFormatError(f"cannot read a shake result from {path}: {error}"
                                         ) from error

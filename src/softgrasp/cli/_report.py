@@ -1,0 +1,81 @@
+"""Draw the figures and write the self-contained HTML report of a run directory.
+
+Reads ``results.csv``, ``analysis.json``, ``config.json``, ``environment.json`` and the chosen
+grasp's trajectory; writes ``figures/*.png|svg`` and ``report.html`` (no external resources).
+Never re-simulates. The chosen grasp (3D view and force-space picture) is the successful grasp
+with the largest Q_sec unless ``--grasp TASK_ID`` is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+
+def add_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dir", type=Path, help="run directory (from `softgrasp run`/`plan`)")
+    parser.add_argument("--grasp", default=None, metavar="TASK_ID",
+                        help="grasp shown in 3D (default: the best by Q_sec)")
+    parser.add_argument("--reanalyse", action="store_true",
+                        help="rebuild analysis.json from results.csv first")
+
+
+FIGURE_FUNCTIONS = {"metric_vs_ground_truth": "plot_metric_vs_ground_truth",
+                    "quality_vs_force": "plot_quality_vs_force", "timing": "plot_timing"}
+
+
+def draw_figures(run_dir: str | os.PathLike, figures) -> dict[str, Path]:
+    """Draw each :class:`~softgrasp.experiments.results.FigureSpec` to ``figures/<stem>``;
+    returns stem -> SVG path."""
+    from softgrasp.plotting import figures as plotting
+
+    folder = Path(run_dir) / "figures"
+    drawn = {}
+    for spec in figures:
+        function = getattr(plotting, FIGURE_FUNCTIONS[spec.kind])
+        args = dict(spec.args)
+        if spec.kind == "timing" and args.get("reference"):
+            args["reference"] = {k: tuple(v) for k, v in args["reference"].items()}
+        paths = function(out_stem=folder / spec.stem, **args)
+        drawn[spec.stem] = next(p for p in paths if p.suffix == ".svg")
+    return drawn
+
+
+def write_run_report(run_dir: str | os.PathLike, *, grasp: str | None = None,
+                     reanalyse: bool = False) -> Path:
+    """Figures and ``report.html`` of a run directory; returns the report's path."""
+    from softgrasp.experiments.report import report_sections
+    from softgrasp.experiments.results import load_analysis, read_results
+    from softgrasp.experiments.run import analyse_run
+    from softgrasp.plotting.report import Scene3D, Section, write_report
+
+    run_dir = Path(run_dir)
+    analysis = analyse_run(run_dir) if reanalyse else load_analysis(run_dir)
+    rows = read_results(run_dir)
+    title, contents, footer = report_sections(run_dir, rows, analysis=analysis, grasp=grasp)
+    sections = []
+    for content in contents:
+        drawn = draw_figures(run_dir, content.figures)
+        scene = None
+        if content.scene is not None:
+            s = content.scene
+            scene = Scene3D(positions=s.positions, faces=s.faces, displacement=s.values,
+                            contacts=s.points, contact_fingers=s.point_groups, caption=s.caption,
+                            **dict(s.legend))
+        sections.append(Section(
+            heading=content.heading, paragraphs=content.paragraphs, tables=content.tables,
+            figures=[(spec.caption, drawn[spec.stem]) for spec in content.figures],
+            scene=scene))
+    return write_report(run_dir / "report.html", title, sections, footer=footer)
+
+
+def run(args: argparse.Namespace) -> int:
+    from softgrasp.errors import InvalidInputError
+
+    if not (args.run_dir / "results.csv").exists():
+        raise InvalidInputError(f"{args.run_dir} is not a finished run directory (no "
+                                "results.csv); run `softgrasp run` first")
+    path = write_run_report(args.run_dir, grasp=args.grasp, reanalyse=args.reanalyse)
+    print(f"report: {path}")
+    return 0

@@ -1,0 +1,81 @@
+"""Run an experiment (monotonicity, force_sweep, timing, plan) into one run directory.
+
+EXPERIMENT is a configuration file (``.toml``) or an experiment name, looked up as
+``configs/<name>.toml`` (working directory, then the source checkout) or else that experiment's
+defaults. The run directory gets ``config.toml``, ``config.json``, ``environment.json``,
+``results.csv`` (one row per grasp), ``trajectories/*.h5``, ``figures/`` and ``report.html``.
+Running again with the same configuration resumes: finished grasps are skipped. Flags override a
+few configuration fields.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+
+def add_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("experiment", metavar="EXPERIMENT|CONFIG.toml",
+                        help="monotonicity, force_sweep, timing, plan, ci_small or a .toml file")
+    parser.add_argument("--out-dir", type=Path, default=None,
+                        help="run directory (default: runs/<config name>-<seed>)")
+    parser.add_argument("--objects", default=None, metavar="A,B",
+                        help="comma-separated built-in objects (overrides the config)")
+    parser.add_argument("--grasps", type=int, default=None, metavar="N",
+                        help="grasp candidates per object")
+    parser.add_argument("--resolution", choices=("coarse", "medium", "fine", "timing"),
+                        default=None, help="mesh resolution of the built-in objects")
+    parser.add_argument("--workers", type=int, default=None, metavar="W",
+                        help="worker processes (0: one per core)")
+    parser.add_argument("--seed", type=int, default=None, help="grasp sampler seed")
+    parser.add_argument("--no-shake", action="store_true", help="skip the shake ground truth")
+    parser.add_argument("--shake-resolution", type=float, default=None, metavar="A",
+                        help="bisection resolution of the shake [m/s^2] (overrides the config)")
+    parser.add_argument("--ray", default=None, metavar="ADDRESS",
+                        help="run the tasks on Ray (auto, local or ray://host:port; needs "
+                             "pip install softgrasp[ray])")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from softgrasp.cli._report import write_run_report
+    from softgrasp.experiments.run import resolve_config, run_experiment
+
+    config, text = resolve_config(args.experiment)
+    objects = tuple(o.strip() for o in args.objects.split(",") if o.strip()) \
+        if args.objects else None
+    config = config.with_overrides(objects=objects, grasps_per_object=args.grasps,
+                                   resolution=args.resolution, workers=args.workers,
+                                   seed=args.seed)
+    shake = config.shake
+    if args.no_shake:
+        shake = dataclasses.replace(shake, enabled=False)
+    if args.shake_resolution is not None:
+        shake = dataclasses.replace(shake, resolution=args.shake_resolution)
+    config = dataclasses.replace(config, shake=shake)
+    stem = Path(str(args.experiment)).stem
+    out_dir = args.out_dir or Path("runs") / f"{stem}-seed{config.seed}"
+    start = time.perf_counter()
+    result = run_experiment(config, out_dir, config_text=text, ray_address=args.ray,
+                            progress=not args.no_progress)
+    report = write_run_report(result.run_dir)
+    statuses: dict[str, int] = {}
+    for row in result.rows:
+        statuses[str(row.get("status"))] = statuses.get(str(row.get("status")), 0) + 1
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
+    print(f"{config.name}: {len(result.rows)} grasps ({counts}), {result.tasks_run} run now, "
+          f"in {time.perf_counter() - start:.1f} s")
+    for caption, rows in result.analysis.tables[:1]:
+        print(caption)
+        for row in rows:
+            print("  " + "  ".join(f"{k}={_short(v)}" for k, v in row.items()))
+    print(f"results: {result.run_dir / 'results.csv'}")
+    print(f"report: {report}")
+    return 0
+
+
+def _short(value) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)

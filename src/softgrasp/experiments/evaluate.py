@@ -1,0 +1,368 @@
+"""Per-grasp evaluation: squeeze, metrics at the target force, optional shake ground truth.
+
+Everything here is module-level and picklable, so :func:`softgrasp.experiments.runner.run_tasks`
+(process pool) and the Ray path can ship it to workers. A task's payload is a plain JSON dict
+built by :func:`grasp_payload`; :func:`evaluate_grasp` turns it into one flat result row whose
+column names carry their units (``q_sec_n``, ``volume_n6``, ``linear_instability_m_s2``, ...).
+
+Per grasp:
+
+1. the mesh (a built-in object at a resolution, or a tet mesh file; cached per process), the
+   :class:`~softgrasp.fem.Material` and the :class:`~softgrasp.sim.scene.Grasp`;
+2. the squeeze to the target total force (DefGraspSim's F* unless given) in ``steps`` load steps,
+   or through explicit force levels (a force sweep), with the ground truth (shake) when enabled;
+3. metrics of every load step (B1 and, if enabled, B3), so a row carries the whole curve
+   (``curve_*`` columns, for protocol P1 and the force sweeps) and the values at the frame where
+   the total squeeze force first reaches the target (protocol P2);
+4. the trajectory saved (atomically) to ``run_dir/trajectories/<task_id>.h5``.
+
+The simulation is a parameter (``simulate``), so orchestration tests pass a fake and the ground
+truth can be swapped; :func:`default_simulate` uses :mod:`softgrasp.sim.shake` when it exists.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import logging
+import math
+import os
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from softgrasp._version import __version__
+from softgrasp.errors import ContactDataWarning, InvalidConfigError
+from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.experiments.runner import Task
+from softgrasp.fem.material import Material
+from softgrasp.geometry.mesh import TetMesh
+
+logger = logging.getLogger(__name__)
+
+GRAVITY = 9.81
+"""|g| [m/s^2] for the object weight columns (the metrics' STANDARD_GRAVITY)."""
+
+DIRECTION_COUNT = 16
+"""Shake / gravity directions (the Deserno set)."""
+
+CURVE_COLUMNS = {  # row column -> FrameMetrics field
+    "curve_epsilon_n": "epsilon",
+    "curve_volume_n6": "volume",
+    "curve_q_sec_n": "q_sec",
+    "curve_q_dir_n": "q_dir",
+    "curve_q_sec_b3_n": "q_sec_b3",
+    "curve_q_dir_b3_n": "q_dir_b3",
+    "curve_finger_count": "finger_count",
+}
+"""Per-load-step metric columns (lists, one value per load step)."""
+
+METRIC_COLUMNS = {  # row column -> FrameMetrics field, at the target frame
+    "epsilon_n": "epsilon",
+    "volume_n6": "volume",
+    "force_closure": "force_closure",
+    "hull_status": "hull_status",
+    "q_sec_n": "q_sec",
+    "q_dir_n": "q_dir",
+    "q_sec_uncapped_n": "q_sec_uncapped",
+    "q_dir_uncapped_n": "q_dir_uncapped",
+    "q_sec_b3_n": "q_sec_b3",
+    "q_dir_b3_n": "q_dir_b3",
+    "q_sec_b3_uncapped_n": "q_sec_b3_uncapped",
+    "q_dir_b3_uncapped_n": "q_dir_b3_uncapped",
+    "q_proj_n": "q_proj",
+    "contact_count": "contact_count",
+    "finger_count": "finger_count",
+    "metric_flags": "flags",
+}
+"""Metric columns at the target frame."""
+
+
+class GroundTruth(Protocol):
+    """What the shake returns (:class:`softgrasp.sim.shake.ShakeResult`'s fields used here)."""
+
+    failure_accelerations: Any
+    mean: float
+    minimum: float
+    pickup_success: bool
+    statuses: Sequence[str]
+    wall_time_s: float
+
+
+Simulate = Callable[..., tuple[Any, GroundTruth | None]]
+"""``simulate(mesh, material, grasp, *, target_force, steps, levels, settings, shake,
+max_acceleration, resolution, callback) -> (Trajectory, ShakeResult | None)``; ``callback`` is
+called after every squeeze load step (it times the end of the squeeze)."""
+
+
+def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
+                     target_force: float | None, steps: int, levels: Sequence[float] | None,
+                     settings: Any = None, shake: bool = False, max_acceleration: float = 50.0,
+                     resolution: float = 0.5, callback: Callable | None = None
+                     ) -> tuple[Any, GroundTruth | None]:
+    """The simulator: :func:`~softgrasp.sim.protocols.simulate_squeeze`, or, with ``shake``,
+    :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake).
+
+    Raises:
+        InvalidConfigError: ``shake`` with explicit force levels, or when
+            :mod:`softgrasp.sim.shake` is not available.
+    """
+    if not shake:
+        from softgrasp.sim.protocols import simulate_squeeze
+
+        return simulate_squeeze(mesh, material, grasp, target_force=target_force, steps=steps,
+                                levels=levels, settings=settings, callback=callback), None
+    if levels:
+        raise InvalidConfigError("the shake ground truth needs a target force and steps, not "
+                                 "explicit squeeze.force_levels; set shake.enabled = false")
+    try:
+        from softgrasp.sim.shake import simulate_grasp_test
+    except ImportError as error:
+        raise InvalidConfigError(
+            "the shake ground truth needs softgrasp.sim.shake, which is not available "
+            f"({error}); set shake.enabled = false (or --no-shake)") from error
+    return simulate_grasp_test(mesh, material, grasp, target_force=target_force, steps=steps,
+                               settings=settings, shake=True, max_acceleration=max_acceleration,
+                               resolution=resolution, callback=callback)
+
+
+@functools.lru_cache(maxsize=8)
+def load_mesh(source: str, resolution: str = "coarse") -> TetMesh:
+    """A built-in object (by name) at ``resolution``, or a tet mesh file; cached per process."""
+    from softgrasp.objects import list_objects, load_object
+
+    if source in list_objects() and not Path(source).exists():
+        return load_object(source, resolution)
+    from softgrasp.io.meshes import read_tet_mesh
+
+    return read_tet_mesh(source)
+
+
+def object_seed(seed: int, object_index: int) -> int:
+    """The sampler seed of object ``object_index``: one independent stream per object."""
+    state = np.random.SeedSequence([int(seed), int(object_index)]).generate_state(1)
+    return int(state[0])
+
+
+def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, grasp_index: int,
+                  pose: Sequence[float], sampler_seed: int, run_dir: str | os.PathLike | None,
+                  task_id: str, object_name: str | None = None) -> dict[str, Any]:
+    """The JSON payload of one grasp task.
+
+    Args:
+        config: The experiment configuration (material, squeeze, metrics, shake sections).
+        source: Built-in object name or tet mesh path.
+        resolution: Built-in mesh resolution.
+        grasp_index: Index of the grasp among the object's candidates.
+        pose: DefGraspSim pose [px, py, pz, qw, qx, qy, qz] [m].
+        sampler_seed: Seed the candidates were sampled with (recorded in the row).
+        run_dir: Run directory (trajectories go to ``run_dir/trajectories``); None: not saved.
+        task_id: The task id (names the trajectory file).
+        object_name: Name in the tables (default: ``source``'s stem).
+    """
+    trajectory = ""
+    if run_dir is not None and config.save_trajectories:
+        trajectory = str(Path(run_dir) / "trajectories" / f"{task_id}.h5")
+    return {
+        "source": str(source),
+        "object": object_name or Path(str(source)).stem,
+        "resolution": resolution,
+        "grasp_index": int(grasp_index),
+        "pose": [float(v) for v in pose],
+        "sampler_seed": int(sampler_seed),
+        "material": dataclasses.asdict(config.material),
+        "squeeze": {"target_force": config.squeeze.target_force, "steps": config.squeeze.steps,
+                    "force_levels": list(config.squeeze.force_levels)},
+        "metrics": dataclasses.asdict(config.metrics),
+        "shake": dataclasses.asdict(config.shake),
+        "trajectory_path": trajectory,
+    }
+
+
+def _target_frame(applied: np.ndarray, target: float) -> int | None:
+    """First load step whose total squeeze force reaches ``target`` [N] (relative 1e-9)."""
+    reached = np.flatnonzero(applied >= target * (1 - 1e-9))
+    return int(reached[0]) if reached.size else None
+
+
+def _float(value: Any) -> Any:
+    if isinstance(value, bool | str):
+        return value
+    if isinstance(value, int | np.integer):
+        return int(value)
+    return float(value)
+
+
+def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str, Any]:
+    """Evaluate one grasp task (see the module docstring); the runner's ``evaluate``.
+
+    Args:
+        task: A task whose payload came from :func:`grasp_payload`.
+        simulate: The simulation (default :func:`default_simulate`); tests pass a fake.
+
+    Returns:
+        One flat row: identifiers and seeds, ``vertex_count``, the target and reached force,
+        metrics at the target frame (``epsilon_n``, ``volume_n6``, ``q_sec_n``, ``q_dir_n``,
+        their B3 and uncapped variants, ``radial_load_00_n``..``15``), the per-step curves
+        (``curve_*``), the ground truth (``linear_instability_m_s2``,
+        ``failure_accel_00_m_s2``..``15``, ``pickup_success``; NaN without a shake) and wall
+        times (``squeeze_wall_time_s`` up to the last squeeze step, ``metrics_wall_time_s``,
+        ``shake_wall_time_s``: pickup + shake) and CPU times of this process
+        (``simulate_cpu_time_s``: squeeze and shake; ``metrics_cpu_time_s``;
+        ``shake_cpu_time_s``), steadier than wall times on a shared machine.
+
+    Raises:
+        SoftGraspError: an invalid grasp or a diverged solver (recorded by the runner).
+    """
+    from softgrasp.metrics.frame import trajectory_metrics
+    from softgrasp.sim.protocols import defgraspsim_target_force
+    from softgrasp.sim.scene import Grasp
+    from softgrasp.sim.settings import SolverSettings
+
+    simulate = default_simulate if simulate is None else simulate
+    p = task.payload
+    mesh = load_mesh(p["source"], p["resolution"])
+    material = Material(**p["material"])
+    grasp = Grasp.from_pose(p["pose"], grasp_id=p["grasp_index"])
+    metric_options = dict(p["metrics"])
+    friction = float(metric_options["friction"])
+    settings = SolverSettings(friction=friction)
+    squeeze = p["squeeze"]
+    levels = [float(v) for v in squeeze.get("force_levels") or ()] or None
+    target = squeeze.get("target_force")
+    if target is None:
+        target = max(levels) if levels else defgraspsim_target_force(mesh, material, friction)
+    shake = p["shake"]
+    marks: list[float] = []
+    start, cpu_start = time.perf_counter(), time.process_time()
+    trajectory, truth = simulate(
+        mesh, material, grasp, target_force=None if levels else target,
+        steps=int(squeeze["steps"]), levels=levels, settings=settings,
+        shake=bool(shake["enabled"]), max_acceleration=float(shake["max_acceleration"]),
+        resolution=float(shake["resolution"]),
+        callback=lambda *_: marks.append(time.perf_counter()))
+    end = time.perf_counter()
+    simulate_cpu = time.process_time() - cpu_start
+    # ShakeResult.cpu_time_s is the CPU time of pickup + shake; the wall split comes from the
+    # time of the last squeeze step (callback)
+    shake_cpu = float(truth.cpu_time_s) if truth is not None else math.nan
+    squeeze_end = marks[-1] if marks else end - (0.0 if truth is None else shake_cpu)
+    metrics_start, metrics_cpu_start = time.perf_counter(), time.process_time()
+    with warnings.catch_warnings(record=True) as caught:  # recorded in the row, not printed
+        warnings.simplefilter("always", ContactDataWarning)
+        series = trajectory_metrics(trajectory, **metric_options)
+    for item in caught:
+        if not issubclass(item.category, ContactDataWarning):
+            warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+    contact_warnings = [str(w.message) for w in caught
+                        if issubclass(w.category, ContactDataWarning)]
+    metrics_time = time.perf_counter() - metrics_start
+    metrics_cpu = time.process_time() - metrics_cpu_start
+
+    applied = np.asarray(trajectory.scalars.get("applied_force_n", 2 * trajectory.grip_force),
+                         dtype=float)
+    frame_index = _target_frame(applied, float(target))
+    mass = float(trajectory.frames[0].object_mass)
+    row: dict[str, Any] = {
+        "object": p["object"], "grasp_index": p["grasp_index"], "resolution": p["resolution"],
+        "source": p["source"], "sampler_seed": p["sampler_seed"], "pose": list(p["pose"]),
+        "vertex_count": mesh.vertex_count, "tet_count": mesh.tet_count,
+        "object_mass_kg": mass, "weight_n": mass * GRAVITY,
+        "target_force_n": float(target), "target_frame": -1 if frame_index is None else frame_index,
+        "budget": metric_options["budget"], "friction": friction,
+        "youngs_modulus_pa": material.youngs_modulus, "softgrasp_version": __version__,
+    }
+    if frame_index is None:  # the target force was never reached: metrics are NaN
+        logger.warning("%s: the squeeze never reached %.3f N", task.task_id, target)
+        row.update({name: math.nan for name in METRIC_COLUMNS})
+        row.update({"reached_force_n": math.nan, "grip_force_n": math.nan})
+        row.update({f"radial_load_{j:02d}_n": math.nan for j in range(DIRECTION_COUNT)})
+    else:
+        at = series[frame_index]
+        values = at.as_dict()
+        row.update({column: _float(values[name]) for column, name in METRIC_COLUMNS.items()})
+        row["reached_force_n"] = float(applied[frame_index])
+        row["grip_force_n"] = float(at.grip_force)
+        row.update({f"radial_load_{j:02d}_n": float(v) for j, v in enumerate(at.radial_loads)})
+    weight = row["weight_n"]
+    row["q_sec_over_weight"] = row["q_sec_n"] / weight
+    row["q_sec_b3_over_weight"] = row["q_sec_b3_n"] / weight
+    row["curve_force_n"] = applied.tolist()
+    row["curve_grip_force_n"] = [float(v) for v in trajectory.grip_force]
+    for column, name in CURVE_COLUMNS.items():
+        row[column] = [_float(v) for v in series.column(name)]
+    accelerations = (np.full(DIRECTION_COUNT, math.nan) if truth is None
+                     else np.asarray(truth.failure_accelerations, dtype=float))
+    row["linear_instability_m_s2"] = math.nan if truth is None else float(truth.mean)
+    row["min_failure_accel_m_s2"] = math.nan if truth is None else float(truth.minimum)
+    row["pickup_success"] = None if truth is None else bool(truth.pickup_success)
+    row["shake_statuses"] = "" if truth is None else ";".join(truth.statuses)
+    pickup = getattr(truth, "pickup", None)
+    row["pickup_reason"] = str(getattr(pickup, "reason", ""))
+    row.update({f"failure_accel_{j:02d}_m_s2": float(a) for j, a in enumerate(accelerations)})
+    scalars = trajectory.scalars
+    row["newton_iterations_total"] = (int(np.sum(scalars["newton_iterations"]))
+                                      if "newton_iterations" in scalars else -1)
+    row["squeeze_wall_time_s"] = squeeze_end - start
+    row["metrics_wall_time_s"] = metrics_time
+    row["shake_wall_time_s"] = end - squeeze_end if truth is not None else math.nan
+    row["shake_cpu_time_s"] = shake_cpu
+    row["metric_wall_time_s"] = row["squeeze_wall_time_s"] + metrics_time  # Table II "metric"
+    row["simulate_cpu_time_s"] = simulate_cpu  # this process's CPU: squeeze (+ shake)
+    row["metrics_cpu_time_s"] = metrics_cpu
+    row["contact_warning_count"] = len(contact_warnings)
+    row["contact_warning_first"] = contact_warnings[0] if contact_warnings else ""
+    row["trajectory"] = ""
+    if p.get("trajectory_path"):
+        path = Path(p["trajectory_path"])
+        path.parent.mkdir(parents=True, exist_ok=True)
+        trajectory.save(path)
+        row["trajectory"] = str(Path("trajectories") / path.name)
+    return row
+
+
+def object_sources(config: ExperimentConfig) -> list[tuple[str, str]]:
+    """(source, table name) of each object of the experiment: the mesh file, or built-ins."""
+    if config.mesh:
+        return [(config.mesh, Path(config.mesh).stem)]
+    from softgrasp.objects import list_objects
+
+    names = config.objects or list_objects()
+    unknown = sorted(set(names) - set(list_objects()))
+    if unknown:
+        raise InvalidConfigError(f"unknown object(s) {unknown}; built-in: {list_objects()}")
+    return [(name, name) for name in names]
+
+
+def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None, *,
+                    resolution: str | None = None, count: int | None = None,
+                    id_suffix: str = "") -> list[Task]:
+    """Sample ``count`` antipodal candidates per object and make one task per grasp.
+
+    The sampler seed of object i is :func:`object_seed` (config.seed, i), so adding objects or
+    candidates never changes earlier ones; it is recorded in every row. Task ids are
+    ``<object><id_suffix>-g<index:03d>``.
+    """
+    from softgrasp.sampling import sample_antipodal_grasps
+
+    resolution = resolution or config.resolution
+    count = count or config.grasps_per_object
+    tasks = []
+    for object_index, (source, name) in enumerate(object_sources(config)):
+        mesh = load_mesh(source, resolution)
+        seed = object_seed(config.seed, object_index)
+        candidates = sample_antipodal_grasps(mesh, count=count, friction=config.metrics.friction,
+                                             rng=seed)
+        if len(candidates.poses) < count:
+            logger.warning("%s: only %d of %d grasp candidates found", name,
+                           len(candidates.poses), count)
+        for index, pose in enumerate(candidates.poses):
+            task_id = f"{name}{id_suffix}-g{index:03d}"
+            tasks.append(Task(task_id, grasp_payload(
+                config, source=source, resolution=resolution, grasp_index=index, pose=pose,
+                sampler_seed=seed, run_dir=run_dir, task_id=task_id, object_name=name)))
+    return tasks

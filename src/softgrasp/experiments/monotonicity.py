@@ -1,0 +1,161 @@
+"""The paper's Table I / Fig. 4 experiment: does each metric rank grasps like the shake test?
+
+Per object, ``grasps_per_object`` antipodal candidates (default 60) are squeezed to DefGraspSim's
+target force and shaken (ground truth: linear instability = mean failure acceleration over the 16
+directions [m/s^2], higher = better). For every metric this module reports, per object and
+averaged over objects:
+
+* protocol P2 (``metrics-spec.md`` §6.3): the metric at the frame where the total squeeze force
+  reaches the target, sorted by ascending ground truth (ties: ``analysis.gs_ties``), signed
+  monotonicity Mon_s and Mon_CH, and Spearman rho / Kendall tau_b over the grasps with
+  percentile bootstrap intervals (``analysis.bootstrap`` resamples, ``analysis.seed``);
+* protocol P1: per grasp, Mon_CH of the metric over its squeeze (from the first load step with
+  both fingers in contact to the target step), keyed by the total squeeze force
+  (``analysis.p1_key``), averaged over grasps, then over objects.
+
+Mon uses the spec defaults: tie tolerance tau = 1e-9 max|y|, ties ``"strict"`` (denominator
+n - 1), moving-mean window ``analysis.window``. Grasps whose squeeze failed (status not ok), whose
+ground truth is missing, or whose metric is NaN are left out of that metric's scores (counted).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.experiments.evaluate import candidate_tasks
+from softgrasp.experiments.results import Analysis, FigureSpec, finite, group_by, ok_rows
+from softgrasp.experiments.runner import Task
+
+METRICS = {  # metric key -> (column at the target, per-step curve column, label)
+    "epsilon": ("epsilon_n", "curve_epsilon_n", "epsilon (B1)"),
+    "volume": ("volume_n6", "curve_volume_n6", "GWS volume (B1)"),
+    "q_sec": ("q_sec_n", "curve_q_sec_n", "Q_sec (B1)"),
+    "q_dir": ("q_dir_n", "curve_q_dir_n", "Q_dir (B1)"),
+    "q_sec_b3": ("q_sec_b3_n", "curve_q_sec_b3_n", "Q_sec (B3)"),
+    "q_dir_b3": ("q_dir_b3_n", "curve_q_dir_b3_n", "Q_dir (B3)"),
+}
+"""The metrics compared; B1 is the paper-literal budget, B3 the per-contact limit."""
+
+GROUND_TRUTH = "linear_instability_m_s2"
+
+PHYSICS_NOTE = (
+    "With the paper-literal budget B1 (unit total normal force, scaled by the squeeze force) "
+    "the gravity metric scales like F/n for n contacts, so Q_sec rarely reaches its m g "
+    "plateau; with B3 (a limit per contact) it does. Both are reported.")
+
+
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+    """One task per candidate grasp of every object."""
+    return candidate_tasks(config, run_dir)
+
+
+def _p1_curve(row: Mapping[str, Any], curve_column: str, key: str) -> tuple[np.ndarray,
+                                                                             np.ndarray | None]:
+    """The squeeze part of a grasp's metric curve (both fingers touching, up to the target)."""
+    values = finite(row.get(curve_column) or [])
+    forces = finite(row.get("curve_force_n") or [])
+    fingers = finite(row.get("curve_finger_count") or [])
+    if values.size == 0 or values.size != forces.size:
+        return np.zeros(0), None
+    both = np.flatnonzero(fingers == 2) if fingers.size == values.size else np.arange(values.size)
+    if both.size == 0:
+        return np.zeros(0), None
+    stop = int(row["target_frame"]) + 1 if int(row.get("target_frame", -1)) >= 0 else values.size
+    part = slice(int(both[0]), max(int(both[0]), stop))
+    y, f = values[part], forces[part]
+    keep = np.isfinite(y) & np.isfinite(f)
+    return y[keep], (f[keep] if key == "force" else None)
+
+
+def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Analysis:
+    """Per-object and mean monotonicity of each metric (P1 and P2); Table I and Fig. 4 data."""
+    from softgrasp.metrics.monotonicity import protocol_p1, protocol_p2
+
+    a = config.analysis
+    good = [r for r in ok_rows(rows)
+            if r.get(GROUND_TRUTH) is not None and math.isfinite(float(r[GROUND_TRUTH]))]
+    by_object = group_by(good, "object")
+    failed = len(rows) - len(ok_rows(rows))
+    per_object_rows: list[dict[str, Any]] = []
+    summary_rows: list[dict[str, Any]] = []
+    figure_metrics: dict[str, dict[str, list[float]]] = {name: {} for name in by_object}
+    mon_for_legend: dict[str, dict[str, float]] = {name: {} for name in by_object}
+    for metric, (column, curve_column, label) in METRICS.items():
+        values, truths, curves, keys = {}, {}, {}, {}
+        for name, group in by_object.items():
+            m = finite([r.get(column) for r in group])
+            gt = finite([r[GROUND_TRUTH] for r in group])
+            keep = np.isfinite(m)
+            if keep.sum() >= 2:
+                values[name], truths[name] = m[keep], gt[keep]
+            figure_metrics[name][metric] = m.tolist()
+            pairs = [_p1_curve(r, curve_column, a.p1_key) for r in group]
+            pairs = [(y, k) for y, k in pairs if y.size >= 2]
+            if pairs:
+                curves[name] = [y for y, _ in pairs]
+                keys[name] = [k if k is not None else np.arange(y.size, dtype=float)
+                              for y, k in pairs]
+        if not values:
+            continue
+        p2 = protocol_p2(values, truths, gs_ties=a.gs_ties, window=a.window,
+                         bootstrap=a.bootstrap, seed=a.seed)
+        p1 = protocol_p1(curves, keys, window=a.window) if curves else None
+        for name, result in p2.per_object.items():
+            c = result.correlations
+            mon_for_legend[name][metric] = result.mon_signed
+            per_object_rows.append({
+                "object": name, "metric": label, "grasps": c.sample_count,
+                "p1_mon_ch": p1.per_object.get(name, math.nan) if p1 else math.nan,
+                "p2_mon_signed": result.mon_signed, "p2_mon_ch": result.mon_ch,
+                "spearman": c.spearman, "spearman_ci_low": c.spearman_ci[0],
+                "spearman_ci_high": c.spearman_ci[1], "kendall": c.kendall,
+                "kendall_ci_low": c.kendall_ci[0], "kendall_ci_high": c.kendall_ci[1]})
+        summary_rows.append({
+            "metric": label, "objects": len(p2.per_object),
+            "p1_mon_ch": p1.mean if p1 else math.nan, "p2_mon_signed": p2.mean_mon_signed,
+            "p2_mon_ch": p2.mean_mon_ch, "spearman": p2.mean_spearman,
+            "kendall": p2.mean_kendall})
+    figures = []
+    for name, group in by_object.items():
+        shown = {k: figure_metrics[name][k] for k in ("epsilon", "volume", "q_sec", "q_dir")
+                 if k in figure_metrics[name]}
+        figures.append(FigureSpec(
+            kind="metric_vs_ground_truth", stem=f"monotonicity_{name}",
+            caption=f"{name}: normalised metrics of {len(group)} grasps sorted by the shake "
+                    "ground truth (Fig. 4); legend: P2 signed monotonicity Mon_s",
+            args={"ground_truth": [float(r[GROUND_TRUTH]) for r in group], "metrics": shown,
+                  "title": name, "monotonicity": {k: v for k, v in mon_for_legend[name].items()
+                                                  if k in shown}}))
+    parameters = {
+        "P1": {"key": "total squeeze force" if a.p1_key == "force" else "load step",
+               "frames": "first step with both fingers in contact .. the target step",
+               "score": "Mon_CH (|n+ - n-| / (n - 1))", "tau": "1e-9 max|y|",
+               "ties": "strict", "window": a.window, "average": "grasps, then objects"},
+        "P2": {"value": "metric at the first step whose total squeeze force reaches the target",
+               "order": "ascending linear instability", "gs_ties": a.gs_ties,
+               "scores": "Mon_s (signed), Mon_CH", "tau": "1e-9 max|y|", "window": a.window,
+               "correlations": "Spearman rho, Kendall tau_b",
+               "bootstrap": a.bootstrap, "confidence": a.confidence, "bootstrap_seed": a.seed},
+        "ground_truth": "mean failure acceleration over 16 shake directions (m/s^2, capped at "
+                        f"{config.shake.max_acceleration:g}, resolution "
+                        f"{config.shake.resolution:g})",
+        "target_force": "DefGraspSim F* = (1 + log10(E)/10) m g / mu" if
+                        config.squeeze.target_force is None else
+                        f"{config.squeeze.target_force:g} N",
+    }
+    summary = {"grasps": len(rows), "grasps_scored": len(good), "grasps_failed": failed,
+               "objects": list(by_object), "table": summary_rows}
+    paragraphs = [
+        f"{len(good)} of {len(rows)} grasps have a squeeze and a ground truth ({failed} failed "
+        "and are listed in results.csv with their status).",
+        PHYSICS_NOTE]
+    return Analysis(experiment="monotonicity", summary=summary, parameters=parameters,
+                    tables=(("Average over objects (Table I)", summary_rows),
+                            ("Per object", per_object_rows)),
+                    figures=tuple(figures), paragraphs=tuple(paragraphs))

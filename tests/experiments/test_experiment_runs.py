@@ -1,0 +1,194 @@
+"""Run directories of every experiment with a fake evaluation: resume, statuses, outputs."""
+
+import argparse
+import functools
+import json
+import re
+
+import pytest
+from _fakes import fake_evaluate, read_log
+
+from softgrasp.errors import InvalidConfigError
+from softgrasp.experiments.config import (
+    ExperimentConfig,
+    ShakeConfig,
+    SqueezeConfig,
+    TimingConfig,
+    config_from_dict,
+    config_toml,
+    load_config,
+)
+from softgrasp.experiments.results import load_analysis, read_results
+from softgrasp.experiments.run import resolve_config, run_experiment
+
+OBJECTS = ("box", "tall_cylinder")
+
+
+def small_config(name="monotonicity", **changes):
+    base = ExperimentConfig(name=name, objects=OBJECTS, grasps_per_object=4, workers=1,
+                            squeeze=SqueezeConfig(steps=5))
+    return base.with_overrides(**changes)
+
+
+def render(run_dir):
+    from softgrasp.cli._report import write_run_report
+
+    return write_run_report(run_dir)
+
+
+def test_resume_after_a_crash_skips_finished_grasps(tmp_path):
+    config = small_config()
+    log = tmp_path / "calls.txt"
+    crashing = functools.partial(fake_evaluate, call_log=str(log), crash_on="tall_cylinder-g002")
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        run_experiment(config, tmp_path / "run", evaluate=crashing, progress=False)
+    first = read_log(log)
+    assert first[-1] == "tall_cylinder-g002" and len(first) == 7
+    log.unlink()
+    result = run_experiment(config, tmp_path / "run", progress=False,
+                            evaluate=functools.partial(fake_evaluate, call_log=str(log)))
+    assert read_log(log) == ["tall_cylinder-g002", "tall_cylinder-g003"]
+    assert result.tasks_run == 2 and len(result.rows) == 8
+    again = run_experiment(config, tmp_path / "run", evaluate=crashing, progress=False)
+    assert again.tasks_run == 0
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_monotonicity_outputs_are_consistent(tmp_path, workers):
+    config = small_config(workers=workers)
+    run_dir = tmp_path / "run"
+    text = config_toml(config)
+    result = run_experiment(config, run_dir, config_text=text, evaluate=fake_evaluate,
+                            progress=False)
+    rows = read_results(run_dir)
+    assert len(rows) == len(result.rows) == len(list((run_dir / "tasks").glob("*.json"))) == 8
+    statuses = {r["task_id"]: r["status"] for r in rows}
+    assert statuses["box-g001"] == "diverged" and statuses["tall_cylinder-g001"] == "diverged"
+    assert sum(s == "ok" for s in statuses.values()) == 6
+    assert rows[0]["curve_force_n"] and isinstance(rows[0]["curve_force_n"][0], float)
+    # config.json round-trips, config.toml is the text given, environment is recorded
+    assert config_from_dict(json.loads((run_dir / "config.json").read_text())) == config
+    assert (run_dir / "config.toml").read_text() == text
+    assert load_config(run_dir / "config.toml") == config
+    env = json.loads((run_dir / "environment.json").read_text())
+    assert env["packages"]["numpy"] and "git_revision" in env
+    analysis = load_analysis(run_dir)
+    table = {r["metric"]: r for r in analysis.summary["table"]}
+    assert set(table) >= {"epsilon (B1)", "Q_sec (B1)", "Q_sec (B3)", "GWS volume (B1)"}
+    for entry in table.values():  # the fake metric is a noisy increasing function of the truth
+        assert -1 <= entry["p2_mon_signed"] <= 1 and -1 <= entry["spearman"] <= 1
+    assert analysis.parameters["P2"]["bootstrap"] == config.analysis.bootstrap
+    report = render(run_dir)
+    for obj in OBJECTS:
+        assert (run_dir / "figures" / f"monotonicity_{obj}.png").exists()
+        assert (run_dir / "figures" / f"monotonicity_{obj}.svg").exists()
+    page = report.read_text()
+    assert "<svg" in page and "softgraspViewer" in page and "Radial loads" in page
+    assert not re.search(r"""(src|href)\s*=\s*["']?https?:""", page)  # self-contained
+
+
+def test_a_different_config_in_the_same_run_dir_is_refused(tmp_path):
+    run_experiment(small_config(), tmp_path / "run", evaluate=fake_evaluate, progress=False)
+    with pytest.raises(InvalidConfigError, match="different configuration"):
+        run_experiment(small_config(seed=3), tmp_path / "run", evaluate=fake_evaluate,
+                       progress=False)
+
+
+def test_force_sweep_and_timing_and_plan(tmp_path):
+    sweep = small_config("force_sweep", squeeze=SqueezeConfig(force_levels=(1.0, 2.0, 3.0, 4.0)))
+    result = run_experiment(sweep, tmp_path / "sweep", evaluate=fake_evaluate, progress=False)
+    onsets = result.analysis.summary["plateau_onsets_n"]
+    assert set(onsets) >= {"Q_sec (B1)", "Q_sec (B3)"}
+    plateau = {r["budget"]: r for r in result.analysis.summary["plateau_reached"]}
+    assert plateau["B3"]["reach_m_g_plateau_at_max_force"] >= \
+        plateau["B1"]["reach_m_g_plateau_at_max_force"]
+    render(tmp_path / "sweep")
+    assert (tmp_path / "sweep" / "figures" / "quality_vs_force_average.svg").exists()
+    assert (tmp_path / "sweep" / "figures" / "quality_vs_force_box.svg").exists()
+
+    timing = small_config("timing", timing=TimingConfig(resolutions=("coarse",),
+                                                        grasps_per_resolution=2))
+    result = run_experiment(timing, tmp_path / "timing", evaluate=fake_evaluate, progress=False)
+    assert [r["resolution"] for r in result.analysis.summary["table"]] == ["coarse"]
+    render(tmp_path / "timing")
+    assert (tmp_path / "timing" / "figures" / "timing.svg").exists()
+
+    from softgrasp.experiments.plan import plan_config
+    from softgrasp.io.grasps import read_grasps
+
+    config = plan_config("box", candidates=5, top=2, quality=0.05, workers=1, steps=4)
+    result = run_experiment(config, tmp_path / "plan", evaluate=fake_evaluate, progress=False)
+    top = read_grasps(tmp_path / "plan" / "top_grasps.h5")
+    assert top.shape == (2, 7)
+    ranking = json.loads((tmp_path / "plan" / "ranking.json").read_text())["grasps"]
+    assert [g["rank"] for g in ranking] == list(range(1, len(ranking) + 1))
+    assert ranking[0]["q_sec_n"] >= ranking[-1]["q_sec_n"]
+    assert len(ranking) == 4  # grasp 1 diverged and is not ranked
+    assert (read_grasps(tmp_path / "plan" / "top_grasps.json") == top).all()
+    assert ranking[0]["min_squeeze_force_n"] <= ranking[0]["target_force_n"]
+
+
+def test_named_experiments_and_cli_overrides(tmp_path, monkeypatch):
+    config, text = resolve_config("ci_small")
+    assert config.grasps_per_object == 3 and "CI size" in text
+    config, _ = resolve_config("force_sweep")
+    assert config.squeeze.force_levels[-1] == 20.0
+    with pytest.raises(InvalidConfigError):
+        resolve_config("no_such_experiment")
+    from softgrasp.cli import _run
+
+    parser = argparse.ArgumentParser()
+    _run.add_args(parser)
+    args = parser.parse_args(["ci_small", "--objects", "box", "--grasps", "2", "--no-shake",
+                              "--out-dir", str(tmp_path / "cli"), "--workers", "1",
+                              "--no-progress"])
+    from softgrasp.experiments.run import run_experiment as real
+
+    monkeypatch.setitem(real.__kwdefaults__, "evaluate", fake_evaluate)
+    assert _run.run(args) == 0
+    saved = json.loads((tmp_path / "cli" / "config.json").read_text())
+    assert saved["objects"] == ["box"] and saved["grasps_per_object"] == 2
+    assert saved["shake"]["enabled"] is False
+    assert (tmp_path / "cli" / "report.html").exists()
+
+
+def test_ray_path_without_ray_says_how_to_install(tmp_path, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_ray(name, *args, **kwargs):
+        if name == "ray":
+            raise ImportError("No module named 'ray'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_ray)
+    with pytest.raises(InvalidConfigError, match=r"pip install softgrasp\[ray\]"):
+        run_experiment(small_config(), tmp_path / "run", ray_address="local",
+                       evaluate=fake_evaluate, progress=False)
+
+
+def test_unknown_config_keys_and_values_are_rejected():
+    with pytest.raises(InvalidConfigError, match="unknown key"):
+        config_from_dict({"plan": {"metrik": "gravity"}})
+    with pytest.raises(InvalidConfigError, match="plan.metric"):
+        config_from_dict({"plan": {"metric": "speed"}})
+    with pytest.raises(InvalidConfigError, match="name"):
+        config_from_dict({"name": "shake_everything"})
+    assert ExperimentConfig(shake=ShakeConfig(enabled=False)).shake.enabled is False
+
+
+def test_report_command_rebuilds_figures_and_page(tmp_path, capsys):
+    from softgrasp.cli import _report
+
+    run_experiment(small_config(), tmp_path / "run", evaluate=fake_evaluate, progress=False)
+    args = argparse.Namespace(run_dir=tmp_path / "run", grasp="box-g002", reanalyse=True)
+    assert _report.run(args) == 0
+    assert "report.html" in capsys.readouterr().out
+    page = (tmp_path / "run" / "report.html").read_text()
+    assert "Gravity metric in force space: box-g002" in page
+    missing = argparse.Namespace(run_dir=tmp_path / "nothing", grasp=None, reanalyse=False)
+    from softgrasp.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="not a finished run"):
+        _report.run(missing)
