@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
@@ -29,16 +27,3 @@ def sphere_surface():
 
     sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.04)
     return np.asarray(sphere.vertices, float), np.asarray(sphere.faces, np.int64)
-
-
-@pytest.fixture(scope="session", autouse=True)
-def private_object_cache(tmp_path_factory):
-    """Point ``SOFTGRASP_CACHE`` at a fresh folder (the CLI tests mesh built-in objects)."""
-    folder = tmp_path_factory.mktemp("softgrasp-cache")
-    previous = os.environ.get("SOFTGRASP_CACHE")
-    os.environ["SOFTGRASP_CACHE"] = str(folder)
-    yield folder
-    if previous is None:
-        os.environ.pop("SOFTGRASP_CACHE", None)
-    else:
-        os.environ["SOFTGRASP_CACHE"] = previous

@@ -46,22 +46,29 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    return run_with_unit_check("mesh", _run, args)
+
+
+def run_with_unit_check(command: str, body, args: argparse.Namespace) -> int:
+    """Run ``body(args)`` with mesh warnings on stderr and a unit mistake as an error (exit 2).
+
+    Used by the commands that read a user's mesh (``mesh``, ``sample``).
+    """
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        print(f"softgrasp {command}: warning: {message}", file=sys.stderr)
+
     with warnings.catch_warnings():
         warnings.simplefilter("always")
-        warnings.showwarning = _show_warning
+        warnings.showwarning = show
         if not args.no_unit_check:  # a unit mistake is an error here: the output would be wrong
             warnings.filterwarnings("error", message=".*bounding box is",
                                     category=MeshQualityWarning)
         try:
-            return _run(args)
+            return body(args)
         except (SoftGraspError, MeshQualityWarning) as error:
             hint = " (or pass --no-unit-check)" if isinstance(error, MeshQualityWarning) else ""
-            print(f"softgrasp mesh: error: {error}{hint}", file=sys.stderr)
+            print(f"softgrasp {command}: error: {error}{hint}", file=sys.stderr)
             return 2
-
-
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    print(f"softgrasp mesh: warning: {message}", file=sys.stderr)
 
 
 def _stage(index: int, total: int, text: str) -> float:

@@ -9,12 +9,10 @@ grasps; without one, the seed used is printed so the run can be repeated.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-import warnings
 from pathlib import Path
 
-from softgrasp.errors import MeshQualityWarning, SoftGraspError
+from softgrasp.cli._mesh import run_with_unit_check
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -40,22 +38,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    with warnings.catch_warnings():
-        warnings.simplefilter("always")
-        warnings.showwarning = _show_warning
-        if not args.no_unit_check:  # a unit mistake is an error here: the output would be wrong
-            warnings.filterwarnings("error", message=".*bounding box is",
-                                    category=MeshQualityWarning)
-        try:
-            return _run(args)
-        except (SoftGraspError, MeshQualityWarning) as error:
-            hint = " (or pass --no-unit-check)" if isinstance(error, MeshQualityWarning) else ""
-            print(f"softgrasp sample: error: {error}{hint}", file=sys.stderr)
-            return 2
-
-
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    print(f"softgrasp sample: warning: {message}", file=sys.stderr)
+    return run_with_unit_check("sample", _run, args)
 
 
 def _run(args: argparse.Namespace) -> int:

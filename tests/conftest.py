@@ -1,4 +1,4 @@
-"""The object tests use a private mesh cache, so they never touch the user's cache folder."""
+"""Fixtures for the whole suite."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 @pytest.fixture(scope="session", autouse=True)
 def private_object_cache(tmp_path_factory):
-    """Point ``SOFTGRASP_CACHE`` at a fresh folder for the whole session."""
+    """Point ``SOFTGRASP_CACHE`` at a fresh folder, so tests never touch the user's mesh cache."""
     folder = tmp_path_factory.mktemp("softgrasp-cache")
     previous = os.environ.get("SOFTGRASP_CACHE")
     os.environ["SOFTGRASP_CACHE"] = str(folder)
