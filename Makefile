@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) on PATH"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev,scan]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,scan,ray]"
 	touch $(STAMP)
 
 demo: $(STAMP)
