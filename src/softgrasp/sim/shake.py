@@ -6,7 +6,9 @@ Protocol (``defgraspsim-protocol.md`` §1.7-§1.8, ``solver-notes.md`` §3.6):
    is held against gravity by the same squeeze force (force control), friction anchored at the
    post-squeeze state. Success: an equilibrium exists with both fingers in contact. Then the
    fingers are locked where they are (displacement control), as DefGraspSim does.
-2. **Shake.** Gravity off, fingers locked. For each of the 16 Deserno directions d (fixed in the
+2. **Shake.** Back to the post-squeeze state (the pickup only decides whether there is a grasp,
+   its sag is not carried over, as in DefGraspSim's gravity-free shake mode), gravity off,
+   fingers locked. For each of the 16 Deserno directions d (fixed in the
    object frame, the same table as the gravity metric) the gripper's acceleration a along d is
    raised; in the gripper frame that is the body load -rho a d on the object. A level *holds*
    when an equilibrium exists with both fingers touching the object. The failure acceleration is
@@ -70,11 +72,12 @@ KIND_LINEAR, KIND_ANGULAR = "linear", "angular"
 SHAKE_NEWTON_ITERATIONS = 40
 """Newton iterations allowed per shake level: near capacity a level needs 5-35 (solver-notes
 §3.6); a level that needs more is treated as having no equilibrium."""
-SHAKE_MAX_MOTION = 5e-3
+SHAKE_MAX_MOTION = 2e-2
 """A shake level whose solve moves a vertex by more than this [m] has no nearby equilibrium:
-the object is sliding out ("motion grows without bound"). About 10x the motion of a level that
-holds (elastic deformation and micro-slip: 0.3-0.5 mm at 20 m/s^2, solver-notes §3.6), so it
-only cuts failing solves short; the Coulomb tests check that it moves no answer."""
+the object is sliding out ("motion grows without bound"). Each level starts from the last level
+that held, and a holding level moves vertices by elastic deformation, micro-slip (0.3-0.5 mm at
+20 m/s^2, solver-notes §3.6) and some pivoting; 20 mm is well beyond that even for the 15 cm
+banana, so it only cuts failing solves short. The Coulomb tests check that it moves no answer."""
 SHAKE_LAG_PASSES = 2
 BRACKET_STEPS = 4
 """First bracketing step around a guess, in units of the resolution (2 m/s^2 for the shake)."""
@@ -246,9 +249,10 @@ def run_pickup(sim: Simulator, *, squeeze_force: float) -> PickupResult:
     sim.anchor_friction()
     sim.remove_platform()
     settings = sim.settings
+    # No motion cut-off here: an off-centre grasp may pivot by centimetres at its far end
+    # before friction balances the gravity torque, and that is still a hold.
     sim.settings = dataclasses.replace(
-        settings, friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes),
-        max_motion=SHAKE_MAX_MOTION if settings.max_motion is None else settings.max_motion)
+        settings, friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes))
     try:
         result = sim.step(ForceDrive(squeeze_force), step_index=0, time_increment=0.0)
     except SolverDivergedError as error:
@@ -378,11 +382,22 @@ def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float
 
 
 def _hold(sim: Simulator, squeeze_force: float, pickup: bool) -> PickupResult:
+    """Pickup (or not), then put the simulator back in the post-squeeze state.
+
+    The directional tests start from the squeezed state with gravity off, as DefGraspSim's
+    gravity-free ``lin_acc``/``ang_acc`` modes do: the pickup under gravity decides whether there
+    is a grasp to test, but its sag (an off-centre grasp can pivot by centimetres) is not carried
+    into the shake. Friction stays anchored at the post-squeeze state.
+    """
+    squeezed = sim.state
     if pickup:
-        return run_pickup(sim, squeeze_force=squeeze_force)
-    sim.anchor_friction()
-    sim.remove_platform()
-    return PickupResult(True, "skipped", 0.0, sim.contact_frame().contact_counts(), 0)
+        held = run_pickup(sim, squeeze_force=squeeze_force)
+    else:
+        sim.anchor_friction()
+        sim.remove_platform()
+        held = PickupResult(True, "skipped", 0.0, sim.contact_frame().contact_counts(), 0)
+    sim.state = squeezed
+    return held
 
 
 def run_shake(sim: Simulator, *, squeeze_force: float,
