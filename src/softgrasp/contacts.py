@@ -17,8 +17,9 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from softgrasp._arrays import readonly
 from softgrasp._files import atomic_path
 from softgrasp.errors import InvalidContactsError, TrajectoryFormatError
 
@@ -29,11 +30,6 @@ FINGER_LEFT, FINGER_RIGHT = 0, 1
 FILE_FORMAT = "softgrasp.trajectory"
 FILE_VERSION = 1
 
-
-def _readonly(values: ArrayLike, dtype) -> NDArray:
-    out = np.array(values, dtype=dtype, order="C", copy=True)
-    out.flags.writeable = False
-    return out
 
 
 def _check_finite(name: str, values: NDArray) -> None:
@@ -117,7 +113,7 @@ class ContactFrame:
                     raise InvalidContactsError(
                         f"ContactFrame.finger_ids must be 0 (left) or 1 (right), got {bad}"
                     )
-            values = _readonly(raw, dtype)
+            values = readonly(raw, dtype)
             _check_finite(name, values)
             object.__setattr__(self, name, values)
         for name, shape in optional.items():
@@ -131,7 +127,7 @@ class ContactFrame:
                 raise InvalidContactsError(
                     f"ContactFrame.{name} must have shape {shape} or be None, got {raw.shape}"
                 )
-            values = _readonly(raw, np.float64)
+            values = readonly(raw, np.float64)
             _check_finite(name, values)
             object.__setattr__(self, name, values)
         for name in ("closing_axis", "lateral_axis"):
@@ -241,7 +237,7 @@ class Trajectory:
         for attr in ("scalars", "fields"):
             checked = {}
             for name, values in dict(getattr(self, attr)).items():
-                array = _readonly(values, None if np.asarray(values).dtype.kind in "iub" else float)
+                array = readonly(values, None if np.asarray(values).dtype.kind in "iub" else float)
                 if array.ndim == 0 or len(array) != len(frames):
                     raise InvalidContactsError(
                         f"Trajectory.{attr}[{name!r}] must have a leading axis of length "

@@ -10,13 +10,14 @@ import pytest
 import softgrasp
 
 PACKAGE = Path(softgrasp.__file__).parent
-BASE = {"errors", "tolerances", "_files", "_version"}
+BASE = {"errors", "tolerances", "_files", "_version", "_arrays"}
 
 # What each top-level part of softgrasp may import (besides itself and BASE); style-guide.md §3.1.
 ALLOWED = {
     "errors": set(),
     "_files": set(),
     "_version": set(),
+    "_arrays": set(),
     "tolerances": set(),
     "geometry": set(),
     "contacts": set(),

@@ -8,6 +8,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp._arrays import readonly
 from softgrasp.errors import InvalidMeshError
 
 # A tet whose volume is below this fraction of the mean tet volume is called degenerate.
@@ -17,11 +18,6 @@ DEGENERATE_VOLUME_FRACTION = 1e-10
 # opposite vertex when the tet has positive volume.
 _TET_FACES = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
 
-
-def _readonly(values: ArrayLike, dtype) -> NDArray:
-    out = np.array(values, dtype=dtype, order="C", copy=True)
-    out.flags.writeable = False
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,8 +55,8 @@ class TetMesh:
                 f"tets must be vertex ids in [0, {len(positions)}), got range "
                 f"[{tets.min()}, {tets.max()}]"
             )
-        object.__setattr__(self, "rest_positions", _readonly(positions, np.float64))
-        object.__setattr__(self, "tets", _readonly(tets, np.int64))
+        object.__setattr__(self, "rest_positions", readonly(positions, np.float64))
+        object.__setattr__(self, "tets", readonly(tets, np.int64))
         sorted_ids = np.sort(self.tets, axis=1)
         repeated = np.flatnonzero((sorted_ids[:, 1:] == sorted_ids[:, :-1]).any(axis=1))
         if repeated.size:

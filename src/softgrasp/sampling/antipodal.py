@@ -35,6 +35,7 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
+from softgrasp._arrays import readonly
 from softgrasp.errors import InvalidGraspError, InvalidInputError, SoftGraspWarning
 from softgrasp.geometry.gripper import GripperGeometry
 from softgrasp.geometry.mesh import TetMesh
@@ -43,11 +44,6 @@ from softgrasp.geometry.transforms import matrix_to_pose
 _BATCH = 64  # attempts per ray-casting batch
 _DOWN = np.array([0.0, 0.0, -1.0])
 
-
-def _readonly(values, dtype) -> NDArray:
-    out = np.array(values, dtype=dtype, order="C", copy=True)
-    out.flags.writeable = False
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,7 +86,7 @@ class GraspCandidates:
                 raise InvalidGraspError(f"GraspCandidates.{name} must have shape {shape}, got "
                                         f"{value.shape}")
             dtype = np.int64 if name == "attempt_ids" else np.float64
-            object.__setattr__(self, name, _readonly(value, dtype))
+            object.__setattr__(self, name, readonly(value, dtype))
         object.__setattr__(self, "rejections", MappingProxyType(dict(self.rejections)))
 
     def __len__(self) -> int:

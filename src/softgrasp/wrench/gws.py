@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp._arrays import readonly
 from softgrasp.contacts import FINGER_LEFT, ContactFrame
 from softgrasp.errors import ContactDataWarning, InvalidInputError
 from softgrasp.tolerances import DEFAULT_TOLERANCES, Tolerances
@@ -20,11 +21,6 @@ BUDGETS = ("B0", "B1", "B2", "B3")
 REFERENCES = ("contacts", "com", "pressure")
 """Torque reference points: contact centroid (paper), centre of mass, force-weighted centroid."""
 
-
-def _readonly(values: ArrayLike, dtype) -> NDArray:
-    out = np.array(values, dtype=dtype, order="C", copy=True)
-    out.flags.writeable = False
-    return out
 
 
 def _finite_array(name: str, values: ArrayLike, shape: tuple[int | None, ...]) -> NDArray:
@@ -113,10 +109,10 @@ def prepare_contacts(
             f"{tolerances.normal_min:g}), flipped {flipped} normals against the closing axis",
             ContactDataWarning, stacklevel=2)
     return PreparedContacts(
-        points=_readonly(frame.points[keep], np.float64),
-        normals=_readonly(normals, np.float64),
-        normal_forces=_readonly(forces[keep], np.float64),
-        finger_ids=_readonly(finger_ids, np.int8),
+        points=readonly(frame.points[keep], np.float64),
+        normals=readonly(normals, np.float64),
+        normal_forces=readonly(forces[keep], np.float64),
+        finger_ids=readonly(finger_ids, np.int8),
         dropped_count=dropped,
         flipped_count=flipped,
     )
@@ -173,9 +169,9 @@ class WrenchSpace:
                 f"got {len(owner)}")
         if self.budget not in BUDGETS:
             raise InvalidInputError(f"budget must be one of {BUDGETS}, got {self.budget!r}")
-        object.__setattr__(self, "wrenches", _readonly(wrenches, np.float64))
-        object.__setattr__(self, "owner", _readonly(owner, np.int64))
-        object.__setattr__(self, "reference_point", _readonly(
+        object.__setattr__(self, "wrenches", readonly(wrenches, np.float64))
+        object.__setattr__(self, "owner", readonly(owner, np.int64))
+        object.__setattr__(self, "reference_point", readonly(
             _finite_array("WrenchSpace.reference_point", self.reference_point, (3,)), np.float64))
         object.__setattr__(self, "torque_scale", check_torque_scale(self.torque_scale))
         object.__setattr__(self, "contact_count", int(self.contact_count))

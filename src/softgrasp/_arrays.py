@@ -1,0 +1,13 @@
+"""Small array helpers shared by every layer."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def readonly(values: ArrayLike, dtype=None) -> NDArray:
+    """A C-ordered copy of ``values`` (as ``dtype``) that cannot be written to."""
+    out = np.array(values, dtype=dtype, order="C", copy=True)
+    out.flags.writeable = False
+    return out
