@@ -117,5 +117,7 @@ def test_cli_lists_objects(capsys):
     rows = json.loads(capsys.readouterr().out)
     assert [row["name"] for row in rows] == list(NAMES)
     assert all(320 <= row["vertices"] <= 480 for row in rows)
-    assert _objects.run(parser.parse_args(["--density", "-1"])) == 2
+    from softgrasp.cli import main
+
+    assert main(["objects", "--density", "-1"]) == 2  # main turns the error into exit code 2
     assert "density" in capsys.readouterr().err

@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 import pytest
 
-from softgrasp.cli import _squeeze
+from softgrasp.cli import _squeeze, main
 from softgrasp.contacts import Trajectory
 from softgrasp.sim import DisplacementDrive, SolverSettings
 
@@ -54,6 +54,7 @@ def test_cli_squeeze_builtin_cylinder(tmp_path, capsys):
     ["builtin:cylinder", "--pose", "0", "0", "0.1", "0", "1", "0", "0", "--steps", "0"],
 ])
 def test_cli_squeeze_bad_input_exits_2(argv, capsys):
-    assert _squeeze.run(_parse([*argv, "--no-progress"])) == 2
+    # Through main, which turns softgrasp's own errors into one line and exit code 2.
+    assert main(["squeeze", *argv, "--no-progress"]) == 2
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1 and error[0].startswith("softgrasp squeeze: error:")

@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-
-from softgrasp.errors import SoftGraspError
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -25,14 +22,6 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        return _run(args)
-    except SoftGraspError as error:
-        print(f"softgrasp objects: error: {error}", file=sys.stderr)
-        return 2
-
-
-def _run(args: argparse.Namespace) -> int:
     from softgrasp.errors import InvalidInputError
     from softgrasp.io.meshes import mesh_quality
     from softgrasp.objects import list_objects, load_object, object_spec

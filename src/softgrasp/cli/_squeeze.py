@@ -69,16 +69,6 @@ def _grasp(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from softgrasp.errors import SoftGraspError
-
-    try:
-        return _run(args)
-    except SoftGraspError as error:
-        print(f"softgrasp squeeze: error: {error}", file=sys.stderr)
-        return 2
-
-
-def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from softgrasp.fem.material import Material
