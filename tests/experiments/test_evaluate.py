@@ -68,8 +68,11 @@ def test_sampling_is_reproducible_and_one_stream_per_object(tmp_path):
     config = ExperimentConfig(objects=("box", "capsule"), grasps_per_object=3)
     first = candidate_tasks(config, tmp_path)
     again = candidate_tasks(config.with_overrides(objects=("box",)), tmp_path)
-    assert [t.payload["pose"] for t in first[:3]] == [t.payload["pose"] for t in again]
+    box = [t for t in first if t.payload["object"] == "box"]
+    assert [t.payload["pose"] for t in box] == [t.payload["pose"] for t in again]
     assert len({t.task_id for t in first}) == 6
+    # Interleaved: a run stopped early still has grasps of every object.
+    assert [t.task_id for t in first[:2]] == ["box-g000", "capsule-g000"]
 
 
 def test_fake_evaluate_grasp_is_picklable():

@@ -43,12 +43,12 @@ def test_resume_after_a_crash_skips_finished_grasps(tmp_path):
     with pytest.raises(RuntimeError, match="simulated crash"):
         run_experiment(config, tmp_path / "run", evaluate=crashing, progress=False)
     first = read_log(log)
-    assert first[-1] == "tall_cylinder-g002" and len(first) == 7
+    assert first[-1] == "tall_cylinder-g002" and len(first) == 6  # objects interleave
     log.unlink()
     result = run_experiment(config, tmp_path / "run", progress=False,
                             evaluate=functools.partial(fake_evaluate, call_log=str(log)))
-    assert read_log(log) == ["tall_cylinder-g002", "tall_cylinder-g003"]
-    assert result.tasks_run == 2 and len(result.rows) == 8
+    assert read_log(log) == ["tall_cylinder-g002", "box-g003", "tall_cylinder-g003"]
+    assert result.tasks_run == 3 and len(result.rows) == 8
     again = run_experiment(config, tmp_path / "run", evaluate=crashing, progress=False)
     assert again.tasks_run == 0
 

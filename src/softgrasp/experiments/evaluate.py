@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import logging
 import math
 import os
@@ -345,14 +346,17 @@ def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None,
 
     The sampler seed of object i is :func:`object_seed` (config.seed, i), so adding objects or
     candidates never changes earlier ones; it is recorded in every row. Task ids are
-    ``<object><id_suffix>-g<index:03d>``.
+    ``<object><id_suffix>-g<index:03d>``. The tasks interleave the objects (grasp 0 of every
+    object, then grasp 1, ...), so a run that is stopped early still covers every object.
     """
     from softgrasp.sampling import sample_antipodal_grasps
 
     resolution = resolution or config.resolution
     count = count or config.grasps_per_object
-    tasks = []
+    per_object = []
     for object_index, (source, name) in enumerate(object_sources(config)):
+        tasks = []
+        per_object.append(tasks)
         mesh = load_mesh(source, resolution)
         seed = object_seed(config.seed, object_index)
         candidates = sample_antipodal_grasps(mesh, count=count, friction=config.metrics.friction,
@@ -365,4 +369,5 @@ def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None,
             tasks.append(Task(task_id, grasp_payload(
                 config, source=source, resolution=resolution, grasp_index=index, pose=pose,
                 sampler_seed=seed, run_dir=run_dir, task_id=task_id, object_name=name)))
-    return tasks
+    rounds = itertools.zip_longest(*per_object)
+    return [task for round_ in rounds for task in round_ if task is not None]

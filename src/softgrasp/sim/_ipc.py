@@ -44,6 +44,9 @@ __all__ = ["PINNED_IPCTK", "ContactModel", "ContactReport", "ipctk_version", "ma
            "plane_distances", "set_threads"]
 
 _PSD = ipctk.PSDProjectionMethod.CLAMP
+CCD_SKIP_FRACTION = 0.5
+"""The CCD narrow phase is skipped when twice the largest vertex motion of a step is below this
+fraction of the current clearance (the step cannot close more than half of the gap)."""
 
 
 def ipctk_version() -> str:
@@ -316,18 +319,38 @@ class ContactModel:
         """
         v0 = np.asarray(start, dtype=float)
         v1 = np.asarray(end, dtype=float)
+        # No two primitives can meet when every vertex moves by less than a quarter of the
+        # smallest gap (a point-triangle or edge-edge distance changes by at most twice the
+        # largest vertex motion), so the narrow phase, most of the CCD's cost, is skipped then.
+        motion = float(np.sqrt((np.square(v1 - v0).sum(axis=1)).max(initial=0.0)))
+        exact = 2.0 * motion >= CCD_SKIP_FRACTION * self.clearance(v0)
         step = 1.0
         candidates = []
         for layer, rows in self._layers():
             a, b = np.asfortranarray(v0[rows]), np.asfortranarray(v1[rows])
             cand = ipctk.Candidates()
             cand.build(layer.mesh, a, b, inflation_radius=self.dhat)
-            step = min(step, cand.compute_collision_free_stepsize(layer.mesh, a, b))
+            if exact:
+                step = min(step, cand.compute_collision_free_stepsize(layer.mesh, a, b))
             candidates.append(cand)
         self._line_candidates = tuple(candidates) if len(candidates) > 1 else (candidates[0],
                                                                                None)
         self._cache_positions = None
         return float(step)
+
+    def clearance(self, positions: ArrayLike) -> float:
+        """Smallest distance [m] between any two primitives that may collide, capped at d^.
+
+        Pairs farther apart than d^ are not in the collision sets, so d^ bounds them.
+        """
+        v = np.asarray(positions, dtype=float)
+        gap = self.dhat
+        for (layer, rows), collisions in zip(self._layers(), self._sets(v), strict=True):
+            if len(collisions):
+                squared = collisions.compute_minimum_distance(layer.mesh,
+                                                              np.asfortranarray(v[rows]))
+                gap = min(gap, float(np.sqrt(squared)))
+        return gap
 
     def end_line_search(self) -> None:
         """Forget the sweep candidates of :meth:`begin_line_search`."""
