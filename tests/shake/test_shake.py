@@ -121,3 +121,22 @@ def test_cli_shake_prints_sixteen_directions_and_saves_both_files(tmp_path, caps
     result = ShakeResult.load(tmp_path / "grasp.shake.json")
     assert result.failure_accelerations.shape == (16,) and out.exists()
     assert (result.failure_accelerations <= 10).all() and result.pickup.success
+
+
+def test_parallel_direction_chains_give_the_same_answers(cylinder):
+    directions = gravity_directions(16)[::4]  # two chains of two directions
+    results, reported = [], []
+    for workers in (1, 2):
+        sim = squeezed(cylinder, force=8.0)
+        seen: list[tuple[int, float]] = []
+        results.append(run_shake(sim, squeeze_force=8.0, directions=directions,
+                                 workers=workers, progress=lambda j, a, seen=seen:
+                                 seen.append((j, a))))
+        reported.append(sorted(seen))
+    serial, parallel = results
+    assert np.array_equal(serial.failure_accelerations, parallel.failure_accelerations)
+    assert serial.statuses == parallel.statuses
+    assert np.array_equal(serial.iterations, parallel.iterations)
+    assert reported[0] == reported[1] and [j for j, _ in reported[1]] == [0, 1, 2, 3]
+    # The forked chain's CPU time is counted.
+    assert parallel.cpu_time_s > 0.5 * serial.cpu_time_s

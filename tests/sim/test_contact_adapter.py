@@ -65,3 +65,24 @@ def test_fingers_do_not_see_the_platform():
                               barrier_stiffness=2e4, friction=0.5, eps_v=1e-5)
     assert model.collision_count(model.rest_positions) == 0
     assert np.isfinite(model.energy(model.rest_positions))
+
+
+def test_ccd_narrow_phase_is_skipped_only_where_no_collision_is_possible():
+    vertices, faces = _tet(1e-4)  # lowest vertex 0.1 mm above the plane, inside d^ = 0.2 mm
+    model = _model(vertices, faces)
+    start = model.rest_positions.copy()
+    assert model.clearance(start) == pytest.approx(1e-4, rel=1e-9)
+    down = np.zeros_like(start)
+    down[:len(vertices), 2] = -1.0
+    # 2 x 0.02 mm < half the 0.1 mm gap: the narrow phase is skipped, the step is safe.
+    assert model.begin_line_search(start, start + 2e-5 * down) == 1.0
+    model.end_line_search()
+    assert model.clearance(start + 2e-5 * down) == pytest.approx(8e-5, rel=1e-9)
+    # 0.3 mm would pass through the plane: the exact CCD runs and cuts the step.
+    alpha = model.begin_line_search(start, start + 3e-4 * down)
+    model.end_line_search()
+    assert 0.0 < alpha < 1e-4 / 3e-4
+    # Far from everything the clearance is d^ (pairs beyond d^ are not tracked).
+    far = model.rest_positions.copy()
+    far[:len(vertices), 2] += 0.01
+    assert model.clearance(far) == DHAT

@@ -9,6 +9,7 @@ trajectory is saved to --out and the shake result beside it as ``<out>.shake.jso
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -23,6 +24,9 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="acceleration cap [m/s^2] (DefGraspSim: 50)")
     parser.add_argument("--resolution", type=float, default=0.5, metavar="DA",
                         help="bisection resolution of each failure acceleration [m/s^2]")
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), metavar="W",
+                        help="processes for the direction chains (Linux; same answers for any "
+                             "count)")
 
 
 def shake_result_path(trajectory_path: Path) -> Path:
@@ -57,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
             bar.update(1)
 
         result = run_shake(sim, squeeze_force=force, max_acceleration=args.max_acceleration,
-                           resolution=args.resolution, progress=progress)
+                           resolution=args.resolution, progress=progress,
+                           workers=args.workers)
     pickup = result.pickup
     print(f"pickup: {'held' if pickup.success else 'FAILED'} ({pickup.reason}), "
           f"contacts {pickup.contact_counts[0]} | {pickup.contact_counts[1]}")

@@ -15,7 +15,9 @@ Protocol (``defgraspsim-protocol.md`` §1.7-§1.8, ``solver-notes.md`` §3.6):
    found by bracketing and bisection to ``resolution`` (0.5 m/s^2), capped at
    ``max_acceleration`` (50 m/s^2): a direction that holds at the cap records the cap, one that
    fails at once records 0. Every level starts from the converged state of the last level that
-   held, with friction anchored at the post-squeeze state.
+   held, with friction anchored at the post-squeeze state. The directions are searched in
+   :data:`CHAINS` fixed chains (each search starts from the previous direction's answer); the
+   chains are independent, so they can run in parallel processes with the same answers.
 3. **Linear instability** = the mean failure acceleration over the 16 directions (higher is
    better, as in the paper); the 16 values and the minimum are kept.
 
@@ -35,6 +37,7 @@ import dataclasses
 import json
 import logging
 import math
+import multiprocessing
 import os
 import time
 from collections.abc import Callable
@@ -79,9 +82,14 @@ that held, and a holding level moves vertices by elastic deformation, micro-slip
 20 m/s^2, solver-notes §3.6) and some pivoting; 20 mm is well beyond that even for the 15 cm
 banana, so it only cuts failing solves short. The Coulomb tests check that it moves no answer."""
 SHAKE_LAG_PASSES = 2
+"""Normal-force lag passes per shake level (solver-notes §6: two to three for hold/shake)."""
 BRACKET_STEPS = 4
 """First bracketing step around a guess, in units of the resolution (2 m/s^2 for the shake)."""
-"""Normal-force lag passes per shake level (solver-notes §6: two to three for hold/shake)."""
+CHAINS = 2
+"""The directions are searched in this many independent chains (consecutive blocks of the
+direction table). Within a chain each search starts from the previous direction's answer; the
+first direction of a chain starts cold. Fixed, so that the answers do not depend on how many
+processes run the chains."""
 
 SHAKE_FILE_FORMAT = "softgrasp.shake"
 
@@ -332,7 +340,8 @@ def _unit_directions(directions: ArrayLike | None) -> NDArray[np.float64]:
 def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float64],
                       load_along: Callable[[NDArray[np.float64]], BodyLoad], *, cap: float,
                       resolution: float, kind: str, start: float,
-                      progress: Callable[[int, float], None] | None) -> ShakeResult:
+                      progress: Callable[[int, float], None] | None,
+                      workers: int = 1) -> ShakeResult:
     """Lock the fingers, switch gravity off and find the failure level along each direction."""
     if not (cap > 0 and 0 < resolution <= cap):
         raise InvalidConfigError(f"need 0 < resolution <= cap, got {resolution}, {cap}")
@@ -340,9 +349,11 @@ def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float
     failure = np.zeros(count)
     iterations = np.zeros(count, dtype=np.int64)
 
+    child_cpu = 0.0
+
     def result(statuses: tuple[str, ...]) -> ShakeResult:
         return ShakeResult(dirs, failure, statuses, iterations, cap, resolution, held,
-                           time.process_time() - start, kind)
+                           time.process_time() - start + child_cpu, kind)
 
     if not held.success:
         logger.info("pickup failed (%s): every direction records 0", held.reason)
@@ -353,7 +364,7 @@ def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float
                                             SHAKE_NEWTON_ITERATIONS),
         friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes),
         max_motion=SHAKE_MAX_MOTION if settings.max_motion is None else settings.max_motion)
-    statuses = []
+    statuses = [STATUS_FAILED] * count
     try:
         # Lock the fingers and switch gravity off: the base state of every direction.
         sim.set_body_acceleration(np.zeros(3))
@@ -363,22 +374,84 @@ def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float
             # out; if it still finds no equilibrium, there is no grasp to test.
             return result((STATUS_NO_GRASP,) * count)
         base = sim.state
-        guess = None
-        for j, direction in enumerate(dirs):
-            value, status, spent = _failure_level(sim, base, load_along(direction), cap=cap,
-                                                  resolution=resolution, guess=guess)
-            failure[j], iterations[j] = value, spent
-            statuses.append(status)
-            guess = value if status == STATUS_FAILED else None
-            logger.info("%s direction %d: %.2f (%s, %d Newton iterations)", kind, j, value,
-                        status, spent)
-            if progress is not None:
-                progress(j, value)
+
+        def chain(indices: range, report: bool = True) -> list[tuple[int, float, str, int]]:
+            found, guess = [], None
+            for j in indices:
+                value, status, spent = _failure_level(sim, base, load_along(dirs[j]), cap=cap,
+                                                      resolution=resolution, guess=guess)
+                guess = value if status == STATUS_FAILED else None
+                logger.info("%s direction %d: %.2f (%s, %d Newton iterations)", kind, j,
+                            value, status, spent)
+                if report and progress is not None:
+                    progress(j, value)
+                found.append((j, value, status, spent))
+            return found
+
+        bounds = np.linspace(0, count, min(CHAINS, count) + 1).round().astype(int)
+        chains = [range(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        found, child_cpu, forked = _run_chains(chain, chains, workers)
+        for j, value, status, spent in found:
+            failure[j], iterations[j], statuses[j] = value, spent, status
+            if progress is not None and forked and j >= chains[0].stop:
+                progress(j, value)  # the children's directions, once they are back
         sim.state = base
         sim.set_body_acceleration(np.zeros(3))
     finally:
         sim.settings = settings
     return result(tuple(statuses))
+
+
+def _run_chains(chain: Callable[..., list], chains: list[range], workers: int
+                ) -> tuple[list, float, bool]:
+    """Run the chains, all but the first in forked child processes when ``workers`` > 1.
+
+    A forked child starts with the parent's simulator in the base state, so each chain does the
+    same arithmetic wherever it runs. Without the fork start method (not Linux) the chains run
+    one after another. Returns the chains' (index, level, status, iterations), the CPU time
+    the children spent [s] and whether any chain ran in a child.
+    """
+    workers = min(workers, len(chains))
+    if workers > 1 and "fork" not in multiprocessing.get_all_start_methods():
+        logger.info("parallel shake needs the fork start method; running the chains serially")
+        workers = 1
+    if workers <= 1:
+        return [item for indices in chains for item in chain(indices)], 0.0, False
+    context = multiprocessing.get_context("fork")
+    children = []
+    for index, indices in enumerate(chains[1:], start=1):
+        receiver, sender = context.Pipe(duplex=False)
+        process = context.Process(target=_chain_child, args=(chain, indices, sender),
+                                  name=f"softgrasp-shake-chain-{index}", daemon=True)
+        process.start()
+        sender.close()
+        children.append((process, receiver))
+    found, child_cpu = chain(chains[0]), 0.0
+    for process, receiver in children:
+        try:
+            outcome, payload = receiver.recv()
+        except EOFError:
+            outcome, payload = "error", "the process died"
+        finally:
+            receiver.close()
+            process.join()
+        if outcome == "error":
+            raise RuntimeError(f"shake chain {process.name} failed: {payload}")
+        found.extend(payload[0])
+        child_cpu += payload[1]
+    return found, child_cpu, True
+
+
+def _chain_child(chain: Callable[[range], list], indices: range, sender) -> None:
+    """Body of a forked chain process: run the chain, send (outcome, payload) back."""
+    try:
+        cpu = time.process_time()
+        found = chain(indices, False)
+        sender.send(("ok", (found, time.process_time() - cpu)))
+    except BaseException as error:  # noqa: BLE001 - reported to the parent, which raises
+        sender.send(("error", f"{type(error).__name__}: {error}"))
+    finally:
+        sender.close()
 
 
 def _hold(sim: Simulator, squeeze_force: float, pickup: bool) -> PickupResult:
@@ -404,7 +477,8 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
               max_acceleration: float = DEFAULT_MAX_ACCELERATION,
               resolution: float = DEFAULT_RESOLUTION, directions: ArrayLike | None = None,
               pickup: bool = True,
-              progress: Callable[[int, float], None] | None = None) -> ShakeResult:
+              progress: Callable[[int, float], None] | None = None,
+              workers: int = 1) -> ShakeResult:
     """Pickup, then the quasi-static shake along every direction.
 
     Args:
@@ -416,6 +490,8 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
         pickup: Run the pickup (platform removal under gravity) first; False shakes straight
             from the squeezed state, as DefGraspSim's gravity-free ``lin_acc`` mode.
         progress: Called with (direction index, failure acceleration) after each direction.
+        workers: Processes for the direction chains (:data:`CHAINS` of them; forked, Linux
+            only). The answers are the same for any number of workers.
 
     Returns:
         The shake result; a failed pickup records 0 for every direction (not an exception).
@@ -426,14 +502,15 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
     held = _hold(sim, squeeze_force, pickup)
     return _directional_test(sim, held, dirs, lambda d: (lambda a, state: -a * d),
                              cap=max_acceleration, resolution=resolution, kind=KIND_LINEAR,
-                             start=start, progress=progress)
+                             start=start, progress=progress, workers=workers)
 
 
 def run_twist(sim: Simulator, *, squeeze_force: float,
               max_angular_acceleration: float = DEFAULT_MAX_ANGULAR_ACCELERATION,
               resolution: float = DEFAULT_ANGULAR_RESOLUTION,
               directions: ArrayLike | None = None, pickup: bool = True,
-              progress: Callable[[int, float], None] | None = None) -> ShakeResult:
+              progress: Callable[[int, float], None] | None = None,
+              workers: int = 1) -> ShakeResult:
     """Pickup, then the quasi-static twist test ("angular instability") along every direction.
 
     The gripper's angular acceleration alpha about the axis along d through the grasp centre p
@@ -445,6 +522,8 @@ def run_twist(sim: Simulator, *, squeeze_force: float,
     its 1250 rad/s^2 cap the angular velocity is 312 rad/s and the centrifugal load
     omega^2 r dominates; a quasi-static test has no angular velocity, so its failure levels
     measure the torque capacity of the grasp, not DefGraspSim's dynamic twist.
+
+    The arguments are those of :func:`run_shake`, with the cap and resolution in rad/s^2.
     """
     start = time.process_time()
     dirs = _unit_directions(directions)
@@ -457,7 +536,7 @@ def run_twist(sim: Simulator, *, squeeze_force: float,
 
     return _directional_test(sim, held, dirs, load_along, cap=max_angular_acceleration,
                              resolution=resolution, kind=KIND_ANGULAR, start=start,
-                             progress=progress)
+                             progress=progress, workers=workers)
 
 
 def run_dynamic_shake(sim: Simulator, *, direction: ArrayLike, time_step: float = 2e-3,
@@ -512,7 +591,8 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
                         shake: bool = True,
                         max_acceleration: float = DEFAULT_MAX_ACCELERATION,
                         resolution: float = DEFAULT_RESOLUTION,
-                        callback=None) -> tuple[Trajectory, ShakeResult | None]:
+                        callback=None, workers: int = 1
+                        ) -> tuple[Trajectory, ShakeResult | None]:
     """Squeeze, then (optionally) pickup and shake: the metric data and its ground truth.
 
     Args:
@@ -523,6 +603,7 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
         shake: Run the pickup and the shake after the squeeze.
         max_acceleration, resolution: Shake cap and bisection resolution [m/s^2].
         callback: Per-squeeze-step callback (see :meth:`ProtocolSqueeze.run`).
+        workers: Processes for the shake's direction chains (see :func:`run_shake`).
     """
     sim = Simulator(Scene(mesh, material, grasp, Gripper() if gripper is None else gripper),
                     settings)
@@ -532,5 +613,5 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
         return trajectory, None
     force = protocol.force_levels(sim)[-1]
     result = run_shake(sim, squeeze_force=force, max_acceleration=max_acceleration,
-                       resolution=resolution)
+                       resolution=resolution, workers=workers)
     return trajectory, result
