@@ -134,9 +134,12 @@ class PardisoSolver:
     The solver keeps one PARDISO handle for its lifetime (creating a handle costs ~100 ms: MKL is
     located and initialised), and it reuses the symbolic analysis (METIS ordering) while the
     sparsity pattern of the upper triangle is unchanged, so a Newton loop whose Hessian keeps its
-    pattern pays only the numeric factorisation. Not thread-safe: use one instance per thread.
-    MKL threading follows ``MKL_NUM_THREADS`` (set to 1 when unset). The analysis reuse calls
-    pypardiso's private ``_call_pardiso`` with phase 23 (tested with pypardiso 0.4.7: pin it).
+    pattern pays only the numeric factorisation. (Factorising on the union of the patterns seen,
+    so that contact pairs coming and going never force a new analysis, was measured and is no
+    faster: the extra fill-in costs what the analyses save.) Not thread-safe: use one instance per
+    thread. MKL threading follows ``MKL_NUM_THREADS`` (set to 1 when unset). The analysis reuse
+    calls pypardiso's private ``_call_pardiso`` with phase 23 (tested with pypardiso 0.4.7: pin
+    it).
 
     Args:
         reuse_analysis: Reuse the symbolic analysis while the pattern is unchanged (default);
@@ -153,22 +156,31 @@ class PardisoSolver:
         self._solver = pypardiso.PyPardisoSolver(mtype=2)
         self._pattern: tuple[NDArray, NDArray] | None = None
         self.reuse_analysis = reuse_analysis
+        self.analyses = 0
 
     def solve(self, matrix, rhs) -> NDArray[np.float64]:
         from pypardiso.pardiso_wrapper import PyPardisoError
 
         a, b = _check(matrix, rhs)
-        upper = sp.triu(a, format="csr")
-        upper.sort_indices()
-        if (np.diff(upper.indptr) == 0).any():
+        n = a.shape[0]
+        a.sum_duplicates()  # canonical: sorted column indices, no duplicates
+        # The upper triangle by a mask (scipy's triu costs as much as a small factorisation).
+        rows = np.repeat(np.arange(n, dtype=np.int32), np.diff(a.indptr))
+        keep = a.indices >= rows
+        counts = np.bincount(rows[keep], minlength=n)
+        if counts.min(initial=1) == 0:
             raise LinearSolveError(
-                f"matrix ({a.shape[0]}x{a.shape[0]}) has an empty row: not positive definite"
+                f"matrix ({n}x{n}) has an empty row: not positive definite"
             )
+        indptr = np.zeros(n + 1, dtype=np.int32)
+        np.cumsum(counts, out=indptr[1:])
+        indices = a.indices[keep].astype(np.int32, copy=False)
+        upper = sp.csr_matrix((a.data[keep], indices, indptr), shape=(n, n))
         same_pattern = (
             self.reuse_analysis
             and self._pattern is not None
-            and np.array_equal(self._pattern[0], upper.indptr)
-            and np.array_equal(self._pattern[1], upper.indices)
+            and np.array_equal(self._pattern[0], indptr)
+            and np.array_equal(self._pattern[1], indices)
         )
         solver = self._solver
         solver.set_iparm(12, 0)  # CSR input, no transpose
@@ -178,11 +190,12 @@ class PardisoSolver:
         except PyPardisoError as error:
             self._pattern = None
             raise LinearSolveError(
-                f"PARDISO failed on the {a.shape[0]}x{a.shape[0]} matrix: {error} (error -4 "
+                f"PARDISO failed on the {n}x{n} matrix: {error} (error -4 "
                 "is a zero or negative pivot: the matrix is not positive definite; add a "
                 "diagonal shift)"
             ) from None
-        self._pattern = (upper.indptr.copy(), upper.indices.copy())
+        self.analyses += not same_pattern
+        self._pattern = (indptr, indices)
         return np.asarray(x, dtype=np.float64).reshape(b.shape)
 
     def __del__(self) -> None:
