@@ -46,14 +46,17 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     good = ok_rows(rows)
     table = []
     for resolution, group in group_by(good, "resolution").items():
+        # A grasp that fails pickup has no shake to time: its ground-truth time is left out.
+        held = [r for r in group if r.get("pickup_success") is True]
         table.append({
             "resolution": resolution, "grasps": len(group),
             "vertex_count_median": _median([r["vertex_count"] for r in group]),
             "squeeze_s": _median([r["squeeze_wall_time_s"] for r in group]),
             "metrics_s": _median([r["metrics_wall_time_s"] for r in group]),
             "metric_total_s": _median([r["metric_wall_time_s"] for r in group]),
-            "ground_truth_s": _median([r["shake_wall_time_s"] for r in group]),
-            "ground_truth_cpu_s": _median([r.get("shake_cpu_time_s") for r in group]),
+            "ground_truth_grasps": len(held),
+            "ground_truth_s": _median([r["shake_wall_time_s"] for r in held]),
+            "ground_truth_cpu_s": _median([r.get("shake_cpu_time_s") for r in held]),
             "simulate_cpu_s": _median([r.get("simulate_cpu_time_s") for r in group]),
             "metrics_cpu_s": _median([r.get("metrics_cpu_time_s") for r in group]),
             "newton_iterations": _median([r["newton_iterations_total"] for r in group])})
@@ -79,7 +82,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                  "workers": config.worker_count},
         parameters={"statistic": "median over grasps and objects per resolution",
                     "metric_time": "squeeze (FEM + IPC) + metrics (B1 and B3) of every step",
-                    "ground_truth_time": "shake after the squeeze",
+                    "ground_truth_time": "pickup + shake after the squeeze, over the grasps "
+                                         "whose pickup held",
                     "steps": config.squeeze.steps, "workers": config.worker_count},
         tables=(("Wall time per grasp (this machine)", table),
                 ("The paper's Table II", paper)),
