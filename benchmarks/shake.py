@@ -34,15 +34,16 @@ SIDE_GRASP = (0.0, 0.1, 0.0, np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0)
 def grasp_test_once(mesh, workers: int = 1) -> dict:
     sim = Simulator(Scene(mesh, Material(), Grasp.from_pose(SIDE_GRASP)))
     protocol = ProtocolSqueeze(steps=10)
-    wall, cpu = time.perf_counter(), time.process_time()
+    wall = time.perf_counter()
     protocol.run(sim)
     squeeze_wall = time.perf_counter() - wall
     force = protocol.force_levels(sim)[-1]
-    wall, cpu = time.perf_counter(), time.process_time()
+    wall = time.perf_counter()
     result = run_shake(sim, squeeze_force=force, workers=workers)
     frame = sim.contact_frame()
     normal = 0.5 * (frame.finger_force(0) + frame.finger_force(1))
-    return {"wall": time.perf_counter() - wall, "cpu": time.process_time() - cpu,
+    # ShakeResult.cpu_time_s counts the forked chain process too (process_time does not).
+    return {"wall": time.perf_counter() - wall, "cpu": result.cpu_time_s,
             "squeeze_wall": squeeze_wall, "iterations": int(result.iterations.sum()),
             "result": result, "coulomb": 2 * 0.8 * normal / frame.object_mass, "force": force}
 
