@@ -53,6 +53,35 @@ def test_resume_after_a_crash_skips_finished_grasps(tmp_path):
     assert again.tasks_run == 0
 
 
+def test_a_stopped_run_is_tabled_and_reported_as_partial(tmp_path, capsys):
+    from softgrasp.cli import main
+
+    config = small_config()
+    crashing = functools.partial(fake_evaluate, crash_on="box-g002")
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        run_experiment(config, tmp_path / "run", evaluate=crashing, progress=False)
+    assert main(["report", str(tmp_path / "run"), "--partial"]) == 0
+    assert "4 of 8 grasps finished" in capsys.readouterr().out
+    rows = read_results(tmp_path / "run")
+    assert [r["task_id"] for r in rows] == ["box-g000", "tall_cylinder-g000", "box-g001",
+                                            "tall_cylinder-g001"]
+    analysis = load_analysis(tmp_path / "run")
+    assert analysis.summary["tasks_finished"] == 4 and analysis.summary["tasks_total"] == 8
+    assert analysis.paragraphs[0].startswith("Partial run: 4 of 8")
+    assert "Partial run" in (tmp_path / "run" / "report.html").read_text()
+    # Finishing the run replaces the partial table and analysis.
+    run_experiment(config, tmp_path / "run", evaluate=fake_evaluate, progress=False)
+    assert len(read_results(tmp_path / "run")) == 8
+    assert "tasks_finished" not in load_analysis(tmp_path / "run").summary
+
+
+def test_partial_report_of_an_empty_directory_is_a_clear_error(tmp_path, capsys):
+    from softgrasp.cli import main
+
+    assert main(["report", str(tmp_path), "--partial"]) == 2
+    assert "not a run directory" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_monotonicity_outputs_are_consistent(tmp_path, workers):
     config = small_config(workers=workers)

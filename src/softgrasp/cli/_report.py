@@ -2,8 +2,9 @@
 
 Reads ``results.csv``, ``analysis.json``, ``config.json``, ``environment.json`` and the chosen
 grasp's trajectory; writes ``figures/*.png|svg`` and ``report.html`` (no external resources).
-Never re-simulates. The chosen grasp (3D view and force-space picture) is the successful grasp
-with the largest Q_sec unless ``--grasp TASK_ID`` is given.
+Never re-simulates; ``--partial`` first tables the grasps a stopped run has finished. The
+chosen grasp (3D view and force-space picture) is the successful grasp with the largest Q_sec
+unless ``--grasp TASK_ID`` is given.
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="grasp shown in 3D (default: the best by Q_sec)")
     parser.add_argument("--reanalyse", action="store_true",
                         help="rebuild analysis.json from results.csv first")
+    parser.add_argument("--partial", action="store_true",
+                        help="a stopped (or still running) run: table and analyse the grasps "
+                             "finished so far first")
 
 
 FIGURE_FUNCTIONS = {"metric_vs_ground_truth": "plot_metric_vs_ground_truth",
@@ -73,6 +77,11 @@ def write_run_report(run_dir: str | os.PathLike, *, grasp: str | None = None,
 def run(args: argparse.Namespace) -> int:
     from softgrasp.errors import InvalidInputError
 
+    if args.partial:
+        from softgrasp.experiments.run import tabulate_finished
+
+        finished, total = tabulate_finished(args.run_dir)
+        print(f"{args.run_dir}: {finished} of {total} grasps finished")
     if not (args.run_dir / "results.csv").exists():
         raise InvalidInputError(f"{args.run_dir} is not a finished run directory (no "
                                 "results.csv); run `softgrasp run` first")

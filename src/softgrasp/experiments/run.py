@@ -194,6 +194,43 @@ def analyse_run(run_dir: str | os.PathLike, config: ExperimentConfig | None = No
     return analysis
 
 
+def _write_results(run_dir: Path, rows: Sequence[Mapping[str, Any]]) -> None:
+    first = ["task_id", "status", "message", "object", "grasp_index"]
+    columns = list(dict.fromkeys(first + [k for row in rows for k in row]))
+    write_csv(run_dir / "results.csv", rows, columns)
+
+
+def tabulate_finished(run_dir: str | os.PathLike) -> tuple[int, int]:
+    """Table and analysis of the grasps finished so far, for a run that was stopped (or is
+    still running): ``results.csv`` and ``analysis.json`` from ``tasks/*.json``, in task order.
+
+    A partial analysis says so in its summary (``tasks_finished``, ``tasks_total``) and in its
+    first paragraph. Resuming the run later rewrites both files. Returns (finished, total).
+    """
+    run_dir = Path(run_dir)
+    try:
+        ids = [t["task_id"] for t in json.loads((run_dir / "tasks.json").read_text())]
+        config = config_from_dict(json.loads((run_dir / "config.json").read_text()))
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise InvalidConfigError(f"{run_dir} is not a run directory ({error}); start it with "
+                                 "`softgrasp run`") from error
+    by_id = {row["task_id"]: row for row in load_results(run_dir)}
+    rows = [by_id[i] for i in ids if i in by_id]
+    if not rows:
+        raise InvalidConfigError(f"{run_dir}: no grasp has finished yet")
+    _write_results(run_dir, rows)
+    analysis = EXPERIMENT_MODULES[config.name].analyse(read_results(run_dir), config)
+    if len(rows) < len(ids):
+        analysis = dataclasses.replace(
+            analysis, summary={**analysis.summary, "tasks_finished": len(rows),
+                               "tasks_total": len(ids)},
+            paragraphs=(f"Partial run: {len(rows)} of {len(ids)} grasps had finished when "
+                        "this table was made; `softgrasp run` with the same configuration "
+                        "and run directory finishes the rest.", *analysis.paragraphs))
+    write_text_atomic(run_dir / "analysis.json", analysis.to_json())
+    return len(rows), len(ids)
+
+
 def run_experiment(config: ExperimentConfig, out_dir: str | os.PathLike, *,
                    config_text: str | None = None, ray_address: str | None = None,
                    evaluate: Callable[[Task], Mapping[str, Any]] = evaluate_grasp,
@@ -222,9 +259,7 @@ def run_experiment(config: ExperimentConfig, out_dir: str | os.PathLike, *,
         rows = run_tasks(tasks, evaluate, run_dir, workers=min(config.worker_count,
                                                                max(1, todo)),
                          progress=progress, description=config.name)
-    first = ["task_id", "status", "message", "object", "grasp_index"]
-    columns = list(dict.fromkeys(first + [k for row in rows for k in row]))
-    write_csv(run_dir / "results.csv", rows, columns)
+    _write_results(run_dir, rows)
     typed = read_results(run_dir)
     analysis = module.analyse(typed, config)
     write_text_atomic(run_dir / "analysis.json", analysis.to_json())
