@@ -1,5 +1,7 @@
 """Pickup and the quasi-static shake test against Coulomb's law; failures record 0."""
 
+import multiprocessing
+
 import numpy as np
 import pytest
 
@@ -69,11 +71,13 @@ def test_weak_grasp_fails_pickup_and_records_zeros(cylinder):
     sim = squeezed(cylinder, force=1.0, friction=0.2, steps=3)
     pickup = run_pickup(sim, squeeze_force=1.0)
     assert not pickup.success and pickup.reason in ("diverged", "lost_contact")
-    sim = squeezed(cylinder, force=1.0, friction=0.2, steps=3)
-    result = run_shake(sim, squeeze_force=1.0)
-    assert not result.pickup_success
-    np.testing.assert_array_equal(result.failure_accelerations, np.zeros(16))
-    assert set(result.statuses) == {"no_grasp"} and result.mean == 0.0
+    for workers in (1, 2):  # with 2 the forked chain has started: the failed pickup stops it
+        sim = squeezed(cylinder, force=1.0, friction=0.2, steps=3)
+        result = run_shake(sim, squeeze_force=1.0, workers=workers)
+        assert not result.pickup_success
+        np.testing.assert_array_equal(result.failure_accelerations, np.zeros(16))
+        assert set(result.statuses) == {"no_grasp"} and result.mean == 0.0
+    assert not multiprocessing.active_children()
 
 
 def test_a_grasp_that_fails_at_once_records_zero_and_is_deterministic(cylinder):

@@ -337,42 +337,49 @@ def _unit_directions(directions: ArrayLike | None) -> NDArray[np.float64]:
     return dirs
 
 
-def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float64],
-                      load_along: Callable[[NDArray[np.float64]], BodyLoad], *, cap: float,
-                      resolution: float, kind: str, start: float,
-                      progress: Callable[[int, float], None] | None,
+def _directional_test(sim: Simulator, dirs: NDArray[np.float64],
+                      load_along: Callable[[NDArray[np.float64]], BodyLoad], *,
+                      squeeze_force: float, pickup: bool, cap: float, resolution: float,
+                      kind: str, start: float, progress: Callable[[int, float], None] | None,
                       workers: int = 1) -> ShakeResult:
-    """Lock the fingers, switch gravity off and find the failure level along each direction."""
+    """Pickup, then lock the fingers, switch gravity off and find the failure level along each
+    direction.
+
+    The directional tests start from the squeezed state with gravity off, as DefGraspSim's
+    gravity-free ``lin_acc``/``ang_acc`` modes do: the pickup under gravity decides whether there
+    is a grasp to test, but its sag (an off-centre grasp can pivot by centimetres) is not carried
+    into the shake. Friction stays anchored at the post-squeeze state. Because the pickup and the
+    directions are independent, the base state (fingers locked, gravity off) is solved first and
+    the forked chains start before the pickup runs; a failed pickup cancels them.
+    """
     if not (cap > 0 and 0 < resolution <= cap):
         raise InvalidConfigError(f"need 0 < resolution <= cap, got {resolution}, {cap}")
+    if pickup and not (math.isfinite(squeeze_force) and squeeze_force > 0):
+        raise InvalidConfigError(f"squeeze_force must be > 0 N, got {squeeze_force}")
     count = len(dirs)
     failure = np.zeros(count)
     iterations = np.zeros(count, dtype=np.int64)
-
+    statuses = [STATUS_FAILED] * count
     child_cpu = 0.0
 
-    def result(statuses: tuple[str, ...]) -> ShakeResult:
+    def result(held: PickupResult, statuses: tuple[str, ...]) -> ShakeResult:
         return ShakeResult(dirs, failure, statuses, iterations, cap, resolution, held,
                            time.process_time() - start + child_cpu, kind)
 
-    if not held.success:
-        logger.info("pickup failed (%s): every direction records 0", held.reason)
-        return result((STATUS_NO_GRASP,) * count)
-    settings = sim.settings
-    sim.settings = dataclasses.replace(
+    squeezed, settings, gravity = sim.state, sim.settings, sim.body_acceleration.copy()
+    sim.anchor_friction()
+    sim.remove_platform()
+    shake_settings = dataclasses.replace(
         settings, max_newton_iterations=min(settings.max_newton_iterations,
                                             SHAKE_NEWTON_ITERATIONS),
         friction_lag_passes=max(SHAKE_LAG_PASSES, settings.friction_lag_passes),
         max_motion=SHAKE_MAX_MOTION if settings.max_motion is None else settings.max_motion)
-    statuses = [STATUS_FAILED] * count
+    forked = None
     try:
         # Lock the fingers and switch gravity off: the base state of every direction.
+        sim.settings = shake_settings
         sim.set_body_acceleration(np.zeros(3))
-        ok, _ = _solve_level(sim, DisplacementDrive(sim.state.closing), step_index=0)
-        if not ok:
-            # Without gravity and with locked fingers a held object has nothing pulling it
-            # out; if it still finds no equilibrium, there is no grasp to test.
-            return result((STATUS_NO_GRASP,) * count)
+        base_ok, _ = _solve_level(sim, DisplacementDrive(squeezed.closing), step_index=0)
         base = sim.state
 
         def chain(indices: range, report: bool = True) -> list[tuple[int, float, str, int]]:
@@ -390,56 +397,97 @@ def _directional_test(sim: Simulator, held: PickupResult, dirs: NDArray[np.float
 
         bounds = np.linspace(0, count, min(CHAINS, count) + 1).round().astype(int)
         chains = [range(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-        found, child_cpu, forked = _run_chains(chain, chains, workers)
+        if base_ok and _forking(workers, len(chains)):
+            forked = _ForkedChains(chain, chains[1:])
+        # The pickup, with the caller's settings and gravity, from the squeezed state.
+        sim.settings = settings
+        sim.set_body_acceleration(gravity)
+        sim.state = squeezed
+        if pickup:
+            held = run_pickup(sim, squeeze_force=squeeze_force)
+        else:
+            held = PickupResult(True, "skipped", 0.0, sim.contact_frame().contact_counts(), 0)
+        if not held.success:
+            logger.info("pickup failed (%s): every direction records 0", held.reason)
+            return result(held, (STATUS_NO_GRASP,) * count)
+        if not base_ok:
+            # Without gravity and with locked fingers a held object has nothing pulling it
+            # out; if it still finds no equilibrium, there is no grasp to test.
+            return result(held, (STATUS_NO_GRASP,) * count)
+        sim.settings = shake_settings
+        sim.set_body_acceleration(np.zeros(3))
+        found = chain(chains[0]) if forked else [item for c in chains for item in chain(c)]
+        if forked is not None:
+            late, child_cpu = forked.collect()
+            forked = None
+            for j, value, _, _ in late:
+                if progress is not None:
+                    progress(j, value)  # the children's directions, once they are back
+            found += late
         for j, value, status, spent in found:
             failure[j], iterations[j], statuses[j] = value, spent, status
-            if progress is not None and forked and j >= chains[0].stop:
-                progress(j, value)  # the children's directions, once they are back
         sim.state = base
         sim.set_body_acceleration(np.zeros(3))
     finally:
+        if forked is not None:
+            forked.cancel()
         sim.settings = settings
-    return result(tuple(statuses))
+    return result(held, tuple(statuses))
 
 
-def _run_chains(chain: Callable[..., list], chains: list[range], workers: int
-                ) -> tuple[list, float, bool]:
-    """Run the chains, all but the first in forked child processes when ``workers`` > 1.
+def _forking(workers: int, chains: int) -> bool:
+    """Whether to run chains in forked processes (fork is only safe to rely on on Linux)."""
+    if min(workers, chains) <= 1:
+        return False
+    if "fork" not in multiprocessing.get_all_start_methods():
+        logger.info("parallel shake needs the fork start method; running the chains serially")
+        return False
+    return True
+
+
+class _ForkedChains:
+    """Chains running in forked child processes, one per chain.
 
     A forked child starts with the parent's simulator in the base state, so each chain does the
-    same arithmetic wherever it runs. Without the fork start method (not Linux) the chains run
-    one after another. Returns the chains' (index, level, status, iterations), the CPU time
-    the children spent [s] and whether any chain ran in a child.
+    same arithmetic wherever it runs.
     """
-    workers = min(workers, len(chains))
-    if workers > 1 and "fork" not in multiprocessing.get_all_start_methods():
-        logger.info("parallel shake needs the fork start method; running the chains serially")
-        workers = 1
-    if workers <= 1:
-        return [item for indices in chains for item in chain(indices)], 0.0, False
-    context = multiprocessing.get_context("fork")
-    children = []
-    for index, indices in enumerate(chains[1:], start=1):
-        receiver, sender = context.Pipe(duplex=False)
-        process = context.Process(target=_chain_child, args=(chain, indices, sender),
-                                  name=f"softgrasp-shake-chain-{index}", daemon=True)
-        process.start()
-        sender.close()
-        children.append((process, receiver))
-    found, child_cpu = chain(chains[0]), 0.0
-    for process, receiver in children:
-        try:
-            outcome, payload = receiver.recv()
-        except EOFError:
-            outcome, payload = "error", "the process died"
-        finally:
-            receiver.close()
+
+    def __init__(self, chain: Callable[..., list], chains: list[range]):
+        context = multiprocessing.get_context("fork")
+        self.children = []
+        for index, indices in enumerate(chains, start=1):
+            receiver, sender = context.Pipe(duplex=False)
+            process = context.Process(target=_chain_child, args=(chain, indices, sender),
+                                      name=f"softgrasp-shake-chain-{index}", daemon=True)
+            process.start()
+            sender.close()
+            self.children.append((process, receiver))
+
+    def collect(self) -> tuple[list, float]:
+        """Wait for every child: their (index, level, status, iterations) and CPU time [s]."""
+        found, cpu = [], 0.0
+        children, self.children = self.children, []
+        for process, receiver in children:
+            try:
+                outcome, payload = receiver.recv()
+            except EOFError:
+                outcome, payload = "error", "the process died"
+            finally:
+                receiver.close()
+                process.join()
+            if outcome == "error":
+                raise RuntimeError(f"shake chain {process.name} failed: {payload}")
+            found.extend(payload[0])
+            cpu += payload[1]
+        return found, cpu
+
+    def cancel(self) -> None:
+        """Stop the children that are still running (failed pickup, error)."""
+        for process, receiver in self.children:
+            process.terminate()
             process.join()
-        if outcome == "error":
-            raise RuntimeError(f"shake chain {process.name} failed: {payload}")
-        found.extend(payload[0])
-        child_cpu += payload[1]
-    return found, child_cpu, True
+            receiver.close()
+        self.children = []
 
 
 def _chain_child(chain: Callable[[range], list], indices: range, sender) -> None:
@@ -452,25 +500,6 @@ def _chain_child(chain: Callable[[range], list], indices: range, sender) -> None
         sender.send(("error", f"{type(error).__name__}: {error}"))
     finally:
         sender.close()
-
-
-def _hold(sim: Simulator, squeeze_force: float, pickup: bool) -> PickupResult:
-    """Pickup (or not), then put the simulator back in the post-squeeze state.
-
-    The directional tests start from the squeezed state with gravity off, as DefGraspSim's
-    gravity-free ``lin_acc``/``ang_acc`` modes do: the pickup under gravity decides whether there
-    is a grasp to test, but its sag (an off-centre grasp can pivot by centimetres) is not carried
-    into the shake. Friction stays anchored at the post-squeeze state.
-    """
-    squeezed = sim.state
-    if pickup:
-        held = run_pickup(sim, squeeze_force=squeeze_force)
-    else:
-        sim.anchor_friction()
-        sim.remove_platform()
-        held = PickupResult(True, "skipped", 0.0, sim.contact_frame().contact_counts(), 0)
-    sim.state = squeezed
-    return held
 
 
 def run_shake(sim: Simulator, *, squeeze_force: float,
@@ -499,10 +528,10 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
     """
     start = time.process_time()
     dirs = _unit_directions(directions)
-    held = _hold(sim, squeeze_force, pickup)
-    return _directional_test(sim, held, dirs, lambda d: (lambda a, state: -a * d),
-                             cap=max_acceleration, resolution=resolution, kind=KIND_LINEAR,
-                             start=start, progress=progress, workers=workers)
+    return _directional_test(sim, dirs, lambda d: (lambda a, state: -a * d),
+                             squeeze_force=squeeze_force, pickup=pickup, cap=max_acceleration,
+                             resolution=resolution, kind=KIND_LINEAR, start=start,
+                             progress=progress, workers=workers)
 
 
 def run_twist(sim: Simulator, *, squeeze_force: float,
@@ -527,15 +556,15 @@ def run_twist(sim: Simulator, *, squeeze_force: float,
     """
     start = time.process_time()
     dirs = _unit_directions(directions)
-    held = _hold(sim, squeeze_force, pickup)
     centre = sim.scene.grasp.X_object_grasp @ np.array(
         [0.0, 0.0, sim.scene.gripper.geometry.standoff, 1.0])
 
     def load_along(d: NDArray[np.float64]) -> BodyLoad:
         return lambda alpha, state: -alpha * np.cross(d, state.positions - centre[:3])
 
-    return _directional_test(sim, held, dirs, load_along, cap=max_angular_acceleration,
-                             resolution=resolution, kind=KIND_ANGULAR, start=start,
+    return _directional_test(sim, dirs, load_along, squeeze_force=squeeze_force, pickup=pickup,
+                             cap=max_angular_acceleration, resolution=resolution,
+                             kind=KIND_ANGULAR, start=start,
                              progress=progress, workers=workers)
 
 
