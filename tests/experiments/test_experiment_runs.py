@@ -211,12 +211,14 @@ def test_report_command_rebuilds_figures_and_page(tmp_path, capsys):
     from softgrasp.cli import _report
 
     run_experiment(small_config(), tmp_path / "run", evaluate=fake_evaluate, progress=False)
-    args = argparse.Namespace(run_dir=tmp_path / "run", grasp="box-g002", reanalyse=True)
+    args = argparse.Namespace(run_dir=tmp_path / "run", grasp="box-g002", reanalyse=True,
+                              partial=False)
     assert _report.run(args) == 0
     assert "report.html" in capsys.readouterr().out
     page = (tmp_path / "run" / "report.html").read_text()
     assert "Gravity metric in force space: box-g002" in page
-    missing = argparse.Namespace(run_dir=tmp_path / "nothing", grasp=None, reanalyse=False)
+    missing = argparse.Namespace(run_dir=tmp_path / "nothing", grasp=None, reanalyse=False,
+                                 partial=False)
     from softgrasp.errors import InvalidInputError
 
     with pytest.raises(InvalidInputError, match="not a finished run"):

@@ -84,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{args.run_dir}: {finished} of {total} grasps finished")
     if not (args.run_dir / "results.csv").exists():
         raise InvalidInputError(f"{args.run_dir} is not a finished run directory (no "
-                                "results.csv); run `softgrasp run` first")
+                                "results.csv); run `softgrasp run` first, or give --partial for a "
+                                "stopped run")
     path = write_run_report(args.run_dir, grasp=args.grasp, reanalyse=args.reanalyse)
     print(f"report: {path}")
     return 0
