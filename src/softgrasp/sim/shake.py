@@ -407,16 +407,19 @@ def _directional_test(sim: Simulator, dirs: NDArray[np.float64],
             held = run_pickup(sim, squeeze_force=squeeze_force)
         else:
             held = PickupResult(True, "skipped", 0.0, sim.contact_frame().contact_counts(), 0)
-        if not held.success:
-            logger.info("pickup failed (%s): every direction records 0", held.reason)
-            return result(held, (STATUS_NO_GRASP,) * count)
-        if not base_ok:
+        if not held.success or not base_ok:
             # Without gravity and with locked fingers a held object has nothing pulling it
-            # out; if it still finds no equilibrium, there is no grasp to test.
+            # out; if the base state still has no equilibrium, there is no grasp to test.
+            logger.info("no grasp to shake (pickup %s, base state %s): every direction "
+                        "records 0", held.reason, "ok" if base_ok else "diverged")
+            sim.state = squeezed
             return result(held, (STATUS_NO_GRASP,) * count)
         sim.settings = shake_settings
         sim.set_body_acceleration(np.zeros(3))
-        found = chain(chains[0]) if forked else [item for c in chains for item in chain(c)]
+        if forked is None:
+            found = [item for indices in chains for item in chain(indices)]
+        else:
+            found = chain(chains[0])
         if forked is not None:
             late, child_cpu = forked.collect()
             forked = None
@@ -524,7 +527,8 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
 
     Returns:
         The shake result; a failed pickup records 0 for every direction (not an exception).
-        Afterwards ``sim.state`` is the held base state (fingers locked, gravity off).
+        Afterwards ``sim.state`` is the held base state (fingers locked, gravity off), or
+        the squeezed state when there was no grasp to shake.
     """
     start = time.process_time()
     dirs = _unit_directions(directions)
