@@ -223,3 +223,21 @@ def test_report_command_rebuilds_figures_and_page(tmp_path, capsys):
 
     with pytest.raises(InvalidInputError, match="not a finished run"):
         _report.run(missing)
+
+
+def test_timing_ground_truth_counts_only_grasps_whose_pickup_held():
+    from softgrasp.experiments import timing
+
+    def row(pickup, shake_s):
+        return {"status": "ok", "resolution": "coarse", "vertex_count": 400,
+                "squeeze_wall_time_s": 1.0, "metrics_wall_time_s": 0.5,
+                "metric_wall_time_s": 1.5, "shake_wall_time_s": shake_s,
+                "shake_cpu_time_s": shake_s, "simulate_cpu_time_s": 1.0 + shake_s,
+                "metrics_cpu_time_s": 0.5, "newton_iterations_total": 10,
+                "pickup_success": pickup}
+
+    rows = [row(True, 40.0), row(False, 0.3), row(True, 60.0)]
+    (entry,) = timing.analyse(rows, small_config("timing")).summary["table"]
+    assert entry["grasps"] == 3 and entry["ground_truth_grasps"] == 2
+    assert entry["ground_truth_s"] == 50.0 and entry["ground_truth_cpu_s"] == 50.0
+    assert entry["metric_total_s"] == 1.5

@@ -142,5 +142,6 @@ def test_parallel_direction_chains_give_the_same_answers(cylinder):
     assert serial.statuses == parallel.statuses
     assert np.array_equal(serial.iterations, parallel.iterations)
     assert reported[0] == reported[1] and [j for j, _ in reported[1]] == [0, 1, 2, 3]
-    # The forked chain's CPU time is counted.
-    assert parallel.cpu_time_s > 0.5 * serial.cpu_time_s
+    # The forked chain's CPU time is counted (measured: 1.16x the serial CPU time with it,
+    # 0.77x without it).
+    assert parallel.cpu_time_s > 0.95 * serial.cpu_time_s

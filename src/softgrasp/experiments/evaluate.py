@@ -91,7 +91,7 @@ class GroundTruth(Protocol):
     minimum: float
     pickup_success: bool
     statuses: Sequence[str]
-    wall_time_s: float
+    cpu_time_s: float
 
 
 Simulate = Callable[..., tuple[Any, GroundTruth | None]]

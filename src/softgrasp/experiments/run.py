@@ -179,15 +179,18 @@ def run_tasks_ray(tasks: Sequence[Task], evaluate: Callable[[Task], Mapping[str,
         bar.close()
         if started_here:
             ray.shutdown()
-    by_id = {row["task_id"]: row for row in load_results(run_dir)}
-    return [by_id[t.task_id] for t in tasks if t.task_id in by_id]
+    return load_results(run_dir, [t.task_id for t in tasks])
+
+
+def _run_config(run_dir: Path) -> ExperimentConfig:
+    """The resolved configuration a run directory was made with."""
+    return config_from_dict(json.loads((run_dir / "config.json").read_text()))
 
 
 def analyse_run(run_dir: str | os.PathLike, config: ExperimentConfig | None = None) -> Analysis:
     """(Re)build ``analysis.json`` of a run from its ``results.csv``."""
     run_dir = Path(run_dir)
-    if config is None:
-        config = config_from_dict(json.loads((run_dir / "config.json").read_text()))
+    config = _run_config(run_dir) if config is None else config
     rows = read_results(run_dir)
     analysis = EXPERIMENT_MODULES[config.name].analyse(rows, config)
     write_text_atomic(run_dir / "analysis.json", analysis.to_json())
@@ -210,12 +213,11 @@ def tabulate_finished(run_dir: str | os.PathLike) -> tuple[int, int]:
     run_dir = Path(run_dir)
     try:
         ids = [t["task_id"] for t in json.loads((run_dir / "tasks.json").read_text())]
-        config = config_from_dict(json.loads((run_dir / "config.json").read_text()))
+        config = _run_config(run_dir)
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise InvalidConfigError(f"{run_dir} is not a run directory ({error}); start it with "
                                  "`softgrasp run`") from error
-    by_id = {row["task_id"]: row for row in load_results(run_dir)}
-    rows = [by_id[i] for i in ids if i in by_id]
+    rows = load_results(run_dir, ids)
     if not rows:
         raise InvalidConfigError(f"{run_dir}: no grasp has finished yet")
     _write_results(run_dir, rows)

@@ -73,10 +73,16 @@ def task_path(run_dir: Path, task_id: str) -> Path:
     return Path(run_dir) / "tasks" / f"{task_id}.json"
 
 
-def load_results(run_dir: str | os.PathLike) -> list[dict[str, Any]]:
-    """All finished task results of a run, sorted by task id."""
+def load_results(run_dir: str | os.PathLike, task_ids: Iterable[str] | None = None
+                 ) -> list[dict[str, Any]]:
+    """The finished task results of a run: all, sorted by task id, or those of ``task_ids``
+    that have finished, in that order."""
     folder = Path(run_dir) / "tasks"
-    return [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+    rows = [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+    if task_ids is None:
+        return rows
+    by_id = {row["task_id"]: row for row in rows}
+    return [by_id[i] for i in task_ids if i in by_id]
 
 
 def run_tasks(tasks: Iterable[Task], evaluate: Callable[[Task], Mapping[str, Any]],
@@ -128,5 +134,4 @@ def run_tasks(tasks: Iterable[Task], evaluate: Callable[[Task], Mapping[str, Any
                         finish(future.result())
     finally:
         bar.close()
-    by_id = {row["task_id"]: row for row in load_results(run_dir)}
-    return [by_id[i] for i in ids if i in by_id]
+    return load_results(run_dir, ids)

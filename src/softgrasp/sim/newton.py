@@ -59,7 +59,7 @@ class NewtonProblem(Protocol):
         ...
 
     def motion(self, q0: NDArray[np.float64], q: NDArray[np.float64]) -> float:
-        """Largest displacement [m] of the physical body between two iterates."""
+        """Largest coordinate change [m] of the physical body between two iterates."""
         ...
 
 
@@ -176,11 +176,13 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, settings: Solve
                 f"decrement {-slope:.3e} J at energy {energy:.6e} J)",
                 step=step, residual=step_norm, iterations=iteration + 1)
         q = trial
-        if settings.max_motion is not None and problem.motion(q0, q) > settings.max_motion:
-            raise SolverDivergedError(
-                f"motion grows without bound ({problem.motion(q0, q) * 1e3:.1f} mm > "
-                f"{settings.max_motion * 1e3:.1f} mm in one solve)", step=step,
-                residual=step_norm, iterations=iteration + 1)
+        if settings.max_motion is not None:
+            moved = problem.motion(q0, q)
+            if moved > settings.max_motion:
+                raise SolverDivergedError(
+                    f"motion grows without bound ({moved * 1e3:.1f} mm > "
+                    f"{settings.max_motion * 1e3:.1f} mm in one solve)", step=step,
+                    residual=step_norm, iterations=iteration + 1)
         logger.debug("newton %d: E=%.9e |g|=%.3e |dq|=%.3e alpha=%.3g", iteration, energy,
                      g_norm, step_norm, alpha)
     raise SolverDivergedError(

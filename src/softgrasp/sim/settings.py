@@ -43,10 +43,10 @@ class SolverSettings:
             collapse (divergence).
         time_step: Implicit-Euler time step [s] for dynamic steps; None means quasi-static
             (no inertia).
-        max_motion: If set, a Newton iterate that has moved an object vertex farther than this
-            from the start of the solve [m] ends it with SolverDivergedError ("motion grows
-            without bound"). The shake uses it to stop solves with no nearby equilibrium early;
-            None (default) never stops on motion.
+        max_motion: If set, a Newton iterate that has moved an object vertex by more than this
+            along any axis from the start of the solve [m] ends it with SolverDivergedError
+            ("motion grows without bound"). The shake uses it to stop solves with no nearby
+            equilibrium early; None (default) never stops on motion.
         linear_solver: Name passed to :func:`softgrasp.fem.linear_solver.make_linear_solver`.
         ipc_threads: Threads ipctk may use, process-wide (None leaves ipctk's default). The
             default 1 makes runs reproducible: with more TBB threads ipctk 1.6.1 occasionally

@@ -76,11 +76,13 @@ SHAKE_NEWTON_ITERATIONS = 40
 """Newton iterations allowed per shake level: near capacity a level needs 5-35 (solver-notes
 §3.6); a level that needs more is treated as having no equilibrium."""
 SHAKE_MAX_MOTION = 2e-2
-"""A shake level whose solve moves a vertex by more than this [m] has no nearby equilibrium:
-the object is sliding out ("motion grows without bound"). Each level starts from the last level
-that held, and a holding level moves vertices by elastic deformation, micro-slip (0.3-0.5 mm at
-20 m/s^2, solver-notes §3.6) and some pivoting; 20 mm is well beyond that even for the 15 cm
-banana, so it only cuts failing solves short. The Coulomb tests check that it moves no answer."""
+"""A shake level whose solve moves a vertex by more than this [m] along any axis has no nearby
+equilibrium: the object is sliding out ("motion grows without bound"). Each level starts from
+the last level that held, and a holding level moves vertices by elastic deformation, micro-slip
+(0.3-0.5 mm at 20 m/s^2, solver-notes §3.6) and pivoting. Pivoting can come close to the cut-off
+on tall objects: on two tall-cylinder grasps, levels that held moved by up to 19.4 and 18.7 mm
+(4.1 and 6.4 mm on the short cylinder), so there a hold that needs more than 20 mm counts as a
+failure. The Coulomb tests check that the cut-off moves no answer in the pad plane."""
 SHAKE_LAG_PASSES = 2
 """Normal-force lag passes per shake level (solver-notes §6: two to three for hold/shake)."""
 BRACKET_STEPS = 4
@@ -244,14 +246,18 @@ def _solve_level(sim: Simulator, drive, *, step_index: int) -> tuple[bool, int]:
     return True, result.iterations
 
 
+def _check_squeeze_force(squeeze_force: float) -> None:
+    if not (math.isfinite(squeeze_force) and squeeze_force > 0):
+        raise InvalidConfigError(f"squeeze_force must be > 0 N, got {squeeze_force}")
+
+
 def run_pickup(sim: Simulator, *, squeeze_force: float) -> PickupResult:
     """Remove the platform and hold the object against gravity with ``squeeze_force`` [N].
 
     ``sim`` must hold the squeezed state (after :meth:`ProtocolSqueeze.run`). On success the
     state is the held one; friction stays anchored at the post-squeeze state.
     """
-    if not (math.isfinite(squeeze_force) and squeeze_force > 0):
-        raise InvalidConfigError(f"squeeze_force must be > 0 N, got {squeeze_force}")
+    _check_squeeze_force(squeeze_force)
     squeezed = sim.state
     com_before = sim.mesh.center_of_mass(squeezed.positions)
     sim.anchor_friction()
@@ -354,8 +360,8 @@ def _directional_test(sim: Simulator, dirs: NDArray[np.float64],
     """
     if not (cap > 0 and 0 < resolution <= cap):
         raise InvalidConfigError(f"need 0 < resolution <= cap, got {resolution}, {cap}")
-    if pickup and not (math.isfinite(squeeze_force) and squeeze_force > 0):
-        raise InvalidConfigError(f"squeeze_force must be > 0 N, got {squeeze_force}")
+    if pickup:
+        _check_squeeze_force(squeeze_force)  # before the base solve and the fork
     count = len(dirs)
     failure = np.zeros(count)
     iterations = np.zeros(count, dtype=np.int64)
@@ -420,7 +426,6 @@ def _directional_test(sim: Simulator, dirs: NDArray[np.float64],
             found = [item for indices in chains for item in chain(indices)]
         else:
             found = chain(chains[0])
-        if forked is not None:
             late, child_cpu = forked.collect()
             forked = None
             for j, value, _, _ in late:
