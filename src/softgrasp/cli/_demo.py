@@ -4,7 +4,8 @@ Runs ``softgrasp plan builtin:box`` with its defaults (50 antipodal candidates o
 each squeezed to DefGraspSim's target force in 10 load steps and scored at every step; ranked by
 the gravity-resistant metric Q_sec; the smallest squeeze force reaching Q_sec = 0.05 N per
 grasp) and writes the run directory with the top 10 grasps (DefGraspSim ``poses`` file and JSON),
-the results table, figures and the HTML report. About two minutes on a 2-core laptop.
+the results table, figures and the HTML report. About a minute on a 2-core machine (49.6 s
+measured from a fresh clone).
 
 The metrics of a saved trajectory without simulating: ``softgrasp metrics
 src/softgrasp/data/example_trajectory.npz`` (an analytic two-pad grasp shipped with the package).
