@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from numpy.typing import NDArray
 from _fem_meshes import box_grid, deformed
 
 from softgrasp.fem.inertia import lumped_masses, mass_matrix
 from softgrasp.fem.linear_solver import (
+    BorderedSolver,
     LinearSolveError,
     LinearSolver,
     available_linear_solvers,
@@ -99,3 +101,54 @@ def test_a_solver_is_reusable_across_values_and_patterns(name):
     with pytest.raises(LinearSolveError):
         solver.solve((a - 10.0 * sp.eye(80)).tocsr(), b)
     np.testing.assert_allclose(a @ solver.solve(a, b), b, rtol=0, atol=1e-9 * np.abs(b).max())
+
+
+def bordered_spd(n: int, touching: NDArray, seed: int) -> sp.csr_matrix:
+    """A sparse SPD block with a last row/column coupled only to the ``touching`` rows."""
+    rng = np.random.default_rng(seed)
+    block = random_spd(n, seed).toarray()
+    border = np.zeros(n)
+    border[touching] = rng.standard_normal(len(touching))
+    corner = border @ np.linalg.solve(block, border) + 0.5  # Schur complement 0.5
+    full = np.block([[block, border[:, None]], [border[None, :], np.array([[corner]])]])
+    return sp.csr_matrix(full)
+
+
+@pytest.mark.parametrize("name", [s for s in SOLVERS if s != "scipy-spsolve"])
+def test_bordered_solver_matches_a_dense_solve(name):
+    solver = BorderedSolver(make_linear_solver(name))
+    assert isinstance(solver, LinearSolver) and solver.name == f"{name}-bordered"
+    rng = np.random.default_rng(7)
+    for touching in (np.array([3, 40, 77]), np.array([5, 6]), np.array([], dtype=int)):
+        a = bordered_spd(90, touching, 8)
+        b = rng.standard_normal((91, 2))
+        expected = np.linalg.solve(a.toarray(), b)
+        x = solver.solve(a, b)
+        np.testing.assert_allclose(x, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+        np.testing.assert_allclose(solver.solve(a, b[:, 0]), expected[:, 0], rtol=0,
+                                   atol=1e-9 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("name", [s for s in SOLVERS if s != "scipy-spsolve"])
+def test_bordered_solver_refuses_a_non_pd_border(name):
+    a = bordered_spd(60, np.array([1, 2, 30]), 9).tolil()
+    a[60, 60] -= 0.6  # Schur complement 0.5 - 0.6 < 0 while the block stays PD
+    assert np.linalg.eigvalsh(a.toarray()).min() < 0
+    with pytest.raises(LinearSolveError, match="Schur complement"):
+        BorderedSolver(make_linear_solver(name)).solve(a.tocsr(), np.ones(61))
+
+
+@pytest.mark.skipif("pardiso" not in SOLVERS,
+                    reason="pypardiso is installed only on x86-64 (pyproject)")
+def test_bordered_pardiso_keeps_its_analysis_when_only_the_border_changes():
+    inner = make_linear_solver("pardiso")
+    solver = BorderedSolver(inner)
+    b = np.ones(81)
+    for touching in ([1, 2], [10, 50, 70], [3]):  # contacts come and go
+        a = bordered_spd(80, np.array(touching), 11)
+        np.testing.assert_allclose(a @ solver.solve(a, b), b, rtol=0, atol=1e-9)
+    assert inner.analyses == 1
+    plain = make_linear_solver("pardiso")
+    for touching in ([1, 2], [10, 50, 70]):
+        plain.solve(bordered_spd(80, np.array(touching), 11), b)
+    assert plain.analyses == 2  # the full matrix's pattern changed

@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from softgrasp.contacts import ContactFrame
 from softgrasp.errors import InvalidConfigError, InvalidGraspError
 from softgrasp.fem.inertia import EnergyInertia, gravity_energy, gravity_gradient, lumped_masses
-from softgrasp.fem.linear_solver import make_linear_solver
+from softgrasp.fem.linear_solver import BorderedSolver, make_linear_solver
 from softgrasp.fem.neohookean import ElasticModel
 from softgrasp.sim import _ipc
 from softgrasp.sim.newton import NewtonReport, minimize
@@ -165,13 +165,20 @@ class _StepProblem:
         e_d, g_d, h_d = self._drive(q[-1])
         grad = np.concatenate([g_u, [g_d]]) + sim._jt @ g_c
         n = h_el.shape[0]
-        indptr = np.append(h_el.indptr, h_el.indptr[-1])
-        h = sp.csr_matrix((h_el.data, h_el.indices, indptr), shape=(n + 1, n + 1))
         shift = sim._shift.copy()
         shift[-1] += h_d
         if self.inertia is not None:
             shift[:-1] += np.repeat(self.inertia.masses, 3) / self.inertia.time_step ** 2
-        h = h + (sim._jt @ h_c @ sim._j + sp.diags(shift, format="csr"))  # one large sum
+        # The shift goes into the elastic matrix's diagonal entries (a fixed pattern) and the
+        # closing DOF's diagonal is one appended entry, so one large sparse sum remains; the
+        # small contact part is sorted first, so the sum stays canonical (sorted indices).
+        data = h_el.data
+        data[sim._elastic_diagonal(h_el)] += shift[:-1]
+        h = sp.csr_matrix((np.append(data, shift[-1]), np.append(h_el.indices, n),
+                           np.append(h_el.indptr, h_el.indptr[-1] + 1)), shape=(n + 1, n + 1))
+        contact = (sim._jt @ h_c @ sim._j).tocsr()
+        contact.sort_indices()
+        h = h + contact
         t3 = time.perf_counter()
         self.timings["elastic"] += (t1 - t0) + (t3 - t2)
         self.timings["contact"] += t2 - t1
@@ -235,7 +242,9 @@ class Simulator:
             mesh.rest_positions[self.surface_ids], surface_faces, self._finger_open,
             plane=plane, dhat=self.settings.dhat, barrier_stiffness=self.barrier_stiffness,
             friction=self.settings.friction, eps_v=self.settings.eps_v)
-        self.solver = _linear_solver(self.settings.linear_solver)
+        # The closing DOF is the last row: solving through the object block keeps PARDISO's
+        # symbolic analysis while finger contacts come and go (see BorderedSolver).
+        self.solver = BorderedSolver(_linear_solver(self.settings.linear_solver))
         self._build_map()
         n = mesh.vertex_count
         self._shift = np.concatenate([np.repeat(self.masses, 3), [self.object_mass]])
@@ -243,6 +252,7 @@ class Simulator:
         self.state = SimState(0.0, mesh.rest_positions, np.zeros((n, 3)), 0.0, np.zeros(2))
         self._set_offsets(self.state.finger_offsets)
         self._friction_anchor: NDArray | None = None
+        self._diagonal_positions: NDArray[np.int64] | None = None
         self._last_force = 0.0
         self._last_force_step: tuple[float, NDArray] | None = None
         self.timings = {"elastic": 0.0, "contact": 0.0, "solve": 0.0, "other": 0.0}
@@ -273,6 +283,16 @@ class Simulator:
             sign = 1.0 if k == 0 else -1.0
             rest[block] += sign * offsets[k] * self.closing_axis
         self._collision_rest = rest
+
+    def _elastic_diagonal(self, hessian: sp.csr_matrix) -> NDArray[np.int64]:
+        """Positions of the diagonal entries in the elastic Hessian's (fixed) CSR data."""
+        if self._diagonal_positions is None:
+            rows = np.repeat(np.arange(hessian.shape[0]), np.diff(hessian.indptr))
+            positions = np.flatnonzero(hessian.indices == rows)
+            if len(positions) != hessian.shape[0]:
+                raise RuntimeError("the elastic Hessian pattern lacks diagonal entries")
+            self._diagonal_positions = positions
+        return self._diagonal_positions
 
     def _object_positions(self, q: NDArray) -> NDArray:
         return self.mesh.rest_positions + q[:-1].reshape(-1, 3)
