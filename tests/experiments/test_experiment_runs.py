@@ -5,6 +5,7 @@ import functools
 import json
 import re
 
+import numpy as np
 import pytest
 from _fakes import fake_evaluate, read_log
 
@@ -241,3 +242,31 @@ def test_timing_ground_truth_counts_only_grasps_whose_pickup_held():
     assert entry["grasps"] == 3 and entry["ground_truth_grasps"] == 2
     assert entry["ground_truth_s"] == 50.0 and entry["ground_truth_cpu_s"] == 50.0
     assert entry["metric_total_s"] == 1.5
+
+
+def test_monotonicity_second_average_leaves_out_objects_with_too_few_holds():
+    from softgrasp.experiments import monotonicity
+
+    rng = np.random.default_rng(4)
+    rows = []
+    for name, holds in (("box", 12), ("pear", 12), ("torus", 1)):
+        for g in range(12):
+            quality = float(rng.uniform(0.1, 1.0))
+            truth = 40 * quality + float(rng.normal(0, 2)) if g < holds else 0.0
+            rows.append({"status": "ok", "object": name, "grasp_index": g,
+                         "linear_instability_m_s2": truth, "epsilon_n": quality,
+                         "volume_n6": quality, "q_sec_n": quality, "q_dir_n": quality,
+                         "q_sec_b3_n": quality, "q_dir_b3_n": quality})
+    analysis = monotonicity.analyse(rows, small_config(objects=("box", "pear", "torus")))
+    summary = analysis.summary
+    assert summary["held_per_object"] == {"box": 12, "pear": 12, "torus": 1}
+    assert summary["objects_left_out_of_supported"] == ["torus"]
+    per_object = {(r["object"], r["metric"]): r for r in analysis.tables[2][1]}
+    everyone = {r["metric"]: r for r in summary["table"]}
+    supported = {r["metric"]: r for r in summary["table_supported"]}
+    for metric in everyone:
+        spearman = [per_object[(n, metric)]["spearman"] for n in ("box", "pear", "torus")]
+        assert everyone[metric]["objects"] == 3 and supported[metric]["objects"] == 2
+        assert everyone[metric]["spearman"] == pytest.approx(np.mean(spearman))
+        assert supported[metric]["spearman"] == pytest.approx(np.mean(spearman[:2]))
+        assert supported[metric]["spearman"] > 0.8 and per_object[("torus", metric)]["held"] == 1

@@ -44,6 +44,13 @@ METRICS = {  # metric key -> (column at the target, per-step curve column, label
 
 GROUND_TRUTH = "linear_instability_m_s2"
 
+MIN_HELD = 5
+"""An object enters the second average (``summary["table_supported"]``) only when at least this
+many of its scored grasps have a non-zero ground truth. With fewer, its rank correlations rest
+on a handful of grasps against a block of ties at 0 (in the 600-grasp run one torus grasp of 60
+held the pickup, and every metric got the same Spearman -0.13 there). Both averages are
+reported; the first (every object with a defined score) is the paper's."""
+
 PHYSICS_NOTE = (
     "With the paper-literal budget B1 (unit total normal force, scaled by the squeeze force) "
     "the gravity metric scales like F/n for n contacts, so Q_sec rarely reaches its m g "
@@ -84,6 +91,10 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     failed = len(rows) - len(ok_rows(rows))
     per_object_rows: list[dict[str, Any]] = []
     summary_rows: list[dict[str, Any]] = []
+    supported_rows: list[dict[str, Any]] = []
+    held = {name: int(sum(float(r[GROUND_TRUTH]) > 0 for r in group))
+            for name, group in by_object.items()}
+    supported = {name for name, count in held.items() if count >= MIN_HELD}
     figure_metrics: dict[str, dict[str, list[float]]] = {name: {} for name in by_object}
     mon_for_legend: dict[str, dict[str, float]] = {name: {} for name in by_object}
     for metric, (column, curve_column, label) in METRICS.items():
@@ -111,6 +122,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
             mon_for_legend[name][metric] = result.mon_signed
             per_object_rows.append({
                 "object": name, "metric": label, "grasps": c.sample_count,
+                "held": held[name],
                 "p1_mon_ch": p1.per_object.get(name, math.nan) if p1 else math.nan,
                 "p2_mon_signed": result.mon_signed, "p2_mon_ch": result.mon_ch,
                 "spearman": c.spearman, "spearman_ci_low": c.spearman_ci[0],
@@ -121,6 +133,15 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
             "p1_mon_ch": p1.mean if p1 else math.nan, "p2_mon_signed": p2.mean_mon_signed,
             "p2_mon_ch": p2.mean_mon_ch, "spearman": p2.mean_spearman,
             "kendall": p2.mean_kendall})
+        kept = [name for name in p2.per_object if name in supported]
+        kept_p2 = [p2.per_object[name] for name in kept]
+        supported_rows.append({
+            "metric": label, "objects": len(kept),
+            "p1_mon_ch": _mean([p1.per_object.get(n, math.nan) for n in kept] if p1 else []),
+            "p2_mon_signed": _mean([r.mon_signed for r in kept_p2]),
+            "p2_mon_ch": _mean([r.mon_ch for r in kept_p2]),
+            "spearman": _mean([r.correlations.spearman for r in kept_p2]),
+            "kendall": _mean([r.correlations.kendall for r in kept_p2])})
     figures = []
     for name, group in by_object.items():
         shown = {k: figure_metrics[name][k] for k in ("epsilon", "volume", "q_sec", "q_dir")
@@ -149,13 +170,26 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                         config.squeeze.target_force is None else
                         f"{config.squeeze.target_force:g} N",
     }
+    left_out = sorted(set(by_object) - supported)
     summary = {"grasps": len(rows), "grasps_scored": len(good), "grasps_failed": failed,
-               "objects": list(by_object), "table": summary_rows}
+               "objects": list(by_object), "table": summary_rows,
+               "held_per_object": held, "min_held": MIN_HELD,
+               "objects_left_out_of_supported": left_out, "table_supported": supported_rows}
     paragraphs = [
         f"{len(good)} of {len(rows)} grasps have a squeeze and a ground truth ({failed} failed "
         "and are listed in results.csv with their status).",
+        f"The second average leaves out the objects with fewer than {MIN_HELD} grasps whose "
+        f"ground truth is above 0 ({', '.join(left_out) if left_out else 'none here'}): their "
+        "correlations rest on too few grasps that held.",
         PHYSICS_NOTE]
     return Analysis(experiment="monotonicity", summary=summary, parameters=parameters,
                     tables=(("Average over objects (Table I)", summary_rows),
+                            (f"Average over objects with at least {MIN_HELD} grasps that "
+                             "held", supported_rows),
                             ("Per object", per_object_rows)),
                     figures=tuple(figures), paragraphs=tuple(paragraphs))
+
+
+def _mean(values: Sequence[float]) -> float:
+    finite_values = [v for v in values if math.isfinite(v)]
+    return float(np.mean(finite_values)) if finite_values else math.nan
