@@ -16,6 +16,8 @@ averaged over objects:
 Mon uses the spec defaults: tie tolerance tau = 1e-9 max|y|, ties ``"strict"`` (denominator
 n - 1), moving-mean window ``analysis.window``. Grasps whose squeeze failed (status not ok), whose
 ground truth is missing, or whose metric is NaN are left out of that metric's scores (counted).
+The means over objects are given twice: over every object with a defined score (the paper's
+way) and over the objects with at least :data:`MIN_HELD` grasps whose ground truth is above 0.
 """
 
 from __future__ import annotations
