@@ -19,7 +19,7 @@ def parse(module, argv):
     return parser.parse_args(argv)
 
 
-def test_ci_small_end_to_end(tmp_path):
+def test_ci_small_end_to_end(tmp_path, capsys):
     from softgrasp.cli import _run
 
     argv = ["ci_small", "--grasps", "2", "--out-dir", str(tmp_path / "run"), "--workers", "2",
@@ -27,6 +27,9 @@ def test_ci_small_end_to_end(tmp_path):
     if not HAVE_SHAKE:  # until softgrasp.sim.shake lands
         argv.append("--no-shake")
     assert _run.run(parse(_run, argv)) == 0
+    out = capsys.readouterr().out
+    assert "Average over objects (Table I)" in out and "Per object" not in out
+    assert "Average over objects with at least 5 grasps that held" in out
     run_dir = tmp_path / "run"
     rows = read_results(run_dir)
     assert len(rows) == 4 and {r["object"] for r in rows} == {"box", "tall_cylinder"}

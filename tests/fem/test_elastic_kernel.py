@@ -392,3 +392,11 @@ def test_model_pickles_for_worker_processes(grid_model):
     assert clone.energy(x) == grid_model.energy(x)
     np.testing.assert_array_equal(clone.energy_gradient_hessian(x)[2].toarray(),
                                   grid_model.energy_gradient_hessian(x)[2].toarray())
+
+
+def test_diagonal_positions_index_the_hessian_diagonal():
+    mesh = box_grid((2, 2, 3), (0.02, 0.02, 0.03))
+    model = ElasticModel(mesh)
+    _, _, hessian = model.energy_gradient_hessian(deformed(mesh, 0, 0.2))
+    np.testing.assert_array_equal(hessian.data[model.diagonal_positions], hessian.diagonal())
+    assert len(model.diagonal_positions) == model.dof_count

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     counts = ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
     print(f"{config.name}: {len(result.rows)} grasps ({counts}), {result.tasks_run} run now, "
           f"in {time.perf_counter() - start:.1f} s")
-    for caption, rows in [t for t in result.analysis.tables if t[0].startswith("Average")]:
+    for caption, rows in result.analysis.tables[:result.analysis.headline_tables]:
         print(caption)
         for row in rows:
             print("  " + "  ".join(f"{k}={_short(v)}" for k, v in row.items()))

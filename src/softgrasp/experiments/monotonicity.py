@@ -84,7 +84,7 @@ def _p1_curve(row: Mapping[str, Any], curve_column: str, key: str) -> tuple[np.n
 
 def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Analysis:
     """Per-object and mean monotonicity of each metric (P1 and P2); Table I and Fig. 4 data."""
-    from softgrasp.metrics.monotonicity import protocol_p1, protocol_p2
+    from softgrasp.metrics.monotonicity import finite_mean, protocol_p1, protocol_p2
 
     a = config.analysis
     good = [r for r in ok_rows(rows)
@@ -139,11 +139,12 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         kept_p2 = [p2.per_object[name] for name in kept]
         supported_rows.append({
             "metric": label, "objects": len(kept),
-            "p1_mon_ch": _mean([p1.per_object.get(n, math.nan) for n in kept] if p1 else []),
-            "p2_mon_signed": _mean([r.mon_signed for r in kept_p2]),
-            "p2_mon_ch": _mean([r.mon_ch for r in kept_p2]),
-            "spearman": _mean([r.correlations.spearman for r in kept_p2]),
-            "kendall": _mean([r.correlations.kendall for r in kept_p2])})
+            "p1_mon_ch": finite_mean([p1.per_object.get(n, math.nan) for n in kept]
+                                     if p1 else []),
+            "p2_mon_signed": finite_mean([r.mon_signed for r in kept_p2]),
+            "p2_mon_ch": finite_mean([r.mon_ch for r in kept_p2]),
+            "spearman": finite_mean([r.correlations.spearman for r in kept_p2]),
+            "kendall": finite_mean([r.correlations.kendall for r in kept_p2])})
     figures = []
     for name, group in by_object.items():
         shown = {k: figure_metrics[name][k] for k in ("epsilon", "volume", "q_sec", "q_dir")
@@ -189,9 +190,4 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                             (f"Average over objects with at least {MIN_HELD} grasps that "
                              "held", supported_rows),
                             ("Per object", per_object_rows)),
-                    figures=tuple(figures), paragraphs=tuple(paragraphs))
-
-
-def _mean(values: Sequence[float]) -> float:
-    finite_values = [v for v in values if math.isfinite(v)]
-    return float(np.mean(finite_values)) if finite_values else math.nan
+                    figures=tuple(figures), paragraphs=tuple(paragraphs), headline_tables=2)

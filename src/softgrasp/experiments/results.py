@@ -92,6 +92,8 @@ class Analysis:
         tables: (caption, rows) pairs.
         figures: Figures to draw.
         paragraphs: Report text (HTML-safe plain text).
+        headline_tables: How many of the leading tables are headlines (``softgrasp run``
+            prints them; the report shows every table).
     """
 
     experiment: str
@@ -100,6 +102,7 @@ class Analysis:
     tables: Sequence[tuple[str, Sequence[Mapping[str, Any]]]] = ()
     figures: Sequence[FigureSpec] = ()
     paragraphs: Sequence[str] = ()
+    headline_tables: int = 1
 
     def to_json(self) -> str:
         """JSON text (NaN allowed, as Python's json writes it)."""

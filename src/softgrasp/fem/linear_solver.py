@@ -98,6 +98,22 @@ def _check(matrix, rhs) -> tuple[sp.csr_matrix, NDArray[np.float64]]:
     return a, b
 
 
+def _row_ids(indptr: NDArray) -> NDArray[np.int32]:
+    """The row of every stored entry of a CSR matrix."""
+    return np.repeat(np.arange(len(indptr) - 1, dtype=np.int32), np.diff(indptr))
+
+
+def _leading_entries(a: sp.csr_matrix, size: int, keep: NDArray[np.bool_]) -> sp.csr_matrix:
+    """The (size, size) CSR matrix of the entries of ``a``'s first ``size`` rows that ``keep``
+    (a mask over those entries) selects; int32 indices, as PARDISO takes them."""
+    head = a.indptr[size]
+    rows = _row_ids(a.indptr[: size + 1])
+    indptr = np.zeros(size + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows[keep], minlength=size), out=indptr[1:])
+    indices = a.indices[:head][keep].astype(np.int32, copy=False)
+    return sp.csr_matrix((a.data[:head][keep], indices, indptr), shape=(size, size))
+
+
 class CholespySolver:
     """CHOLMOD Cholesky through ``cholespy`` (CPU, double precision)."""
 
@@ -170,17 +186,12 @@ class PardisoSolver:
         n = a.shape[0]
         a.sum_duplicates()  # canonical: sorted column indices, no duplicates
         # The upper triangle by a mask (scipy's triu costs as much as a small factorisation).
-        rows = np.repeat(np.arange(n, dtype=np.int32), np.diff(a.indptr))
-        keep = a.indices >= rows
-        counts = np.bincount(rows[keep], minlength=n)
-        if counts.min(initial=1) == 0:
+        upper = _leading_entries(a, n, a.indices >= _row_ids(a.indptr))
+        indptr, indices = upper.indptr, upper.indices
+        if np.diff(indptr).min(initial=1) == 0:
             raise LinearSolveError(
                 f"matrix ({n}x{n}) has an empty row: not positive definite"
             )
-        indptr = np.zeros(n + 1, dtype=np.int32)
-        np.cumsum(counts, out=indptr[1:])
-        indices = a.indices[keep].astype(np.int32, copy=False)
-        upper = sp.csr_matrix((a.data[keep], indices, indptr), shape=(n, n))
         same_pattern = (
             self.reuse_analysis
             and self._pattern is not None
@@ -243,12 +254,7 @@ class BorderedSolver:
         a.sum_duplicates()
         # Leading block: rows < m, columns < m (a mask; slicing with scipy costs more).
         head = a.indptr[m]
-        rows = np.repeat(np.arange(m, dtype=np.int32), np.diff(a.indptr[: m + 1]))
-        keep = a.indices[:head] < m
-        indptr = np.zeros(m + 1, dtype=np.int64)
-        np.cumsum(np.bincount(rows[keep], minlength=m), out=indptr[1:])
-        block = sp.csr_matrix((a.data[:head][keep], a.indices[:head][keep], indptr),
-                              shape=(m, m))
+        block = _leading_entries(a, m, a.indices[:head] < m)
         # The border from the last row (A is symmetric).
         last_cols = a.indices[head:]
         last_vals = a.data[head:]

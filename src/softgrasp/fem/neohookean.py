@@ -98,6 +98,15 @@ class ElasticModel:
         scatter = np.ascontiguousarray(inverse.reshape(-1, 144), dtype=np.int64)
         return _readonly(indptr), _readonly(indices), _readonly(scatter)
 
+    @cached_property
+    def diagonal_positions(self) -> NDArray[np.int64]:
+        """Where the diagonal entries sit in the Hessian's CSR ``data`` (the pattern is fixed),
+        shape (3 vertex_count,): callers add a diagonal shift in place through them. Every DOF
+        has one, since TetMesh refuses vertices that belong to no tet."""
+        indptr, indices, _ = self._pattern
+        rows = np.repeat(np.arange(self.dof_count), np.diff(indptr))
+        return _readonly(np.flatnonzero(indices == rows))
+
     @property
     def dof_count(self) -> int:
         """Number of DOFs, 3 * vertex_count."""

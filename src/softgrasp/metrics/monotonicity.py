@@ -9,7 +9,7 @@ the squeeze) and P2 (across grasps, sorted by ground truth).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -221,6 +221,12 @@ class ProtocolP1Result:
     per_grasp: Mapping[str, tuple[float, ...]]
 
 
+def finite_mean(values: Iterable[float]) -> float:
+    """Mean of the finite values (objects whose score is undefined are left out); NaN if none."""
+    kept = [v for v in values if math.isfinite(v)]
+    return float(np.mean(kept)) if kept else math.nan
+
+
 def protocol_p1(
     curves: Mapping[str, Sequence[ArrayLike]],
     keys: Mapping[str, Sequence[ArrayLike]] | None = None,
@@ -242,8 +248,7 @@ def protocol_p1(
                                                                        strict=True))
         per_grasp[name] = scores
         per_object[name] = float(np.nanmean(scores)) if np.isfinite(scores).any() else math.nan
-    finite = [v for v in per_object.values() if math.isfinite(v)]
-    return ProtocolP1Result(per_object, float(np.mean(finite)) if finite else math.nan, per_grasp)
+    return ProtocolP1Result(per_object, finite_mean(per_object.values()), per_grasp)
 
 
 @dataclass(frozen=True)
@@ -333,14 +338,10 @@ def protocol_p2(
             mon_ch=monotonicity(ordered, tau=tau, window=window),
             correlations=rank_correlations(values, truth, bootstrap=bootstrap, seed=seed))
 
-    def mean(values: list[float]) -> float:
-        finite = [v for v in values if math.isfinite(v)]
-        return float(np.mean(finite)) if finite else math.nan
-
     results = list(per_object.values())
     return ProtocolP2Result(
         per_object=per_object,
-        mean_mon_signed=mean([r.mon_signed for r in results]),
-        mean_mon_ch=mean([r.mon_ch for r in results]),
-        mean_spearman=mean([r.correlations.spearman for r in results]),
-        mean_kendall=mean([r.correlations.kendall for r in results]))
+        mean_mon_signed=finite_mean([r.mon_signed for r in results]),
+        mean_mon_ch=finite_mean([r.mon_ch for r in results]),
+        mean_spearman=finite_mean([r.correlations.spearman for r in results]),
+        mean_kendall=finite_mean([r.correlations.kendall for r in results]))

@@ -173,7 +173,7 @@ class _StepProblem:
         # closing DOF's diagonal is one appended entry, so one large sparse sum remains; the
         # small contact part is sorted first, so the sum stays canonical (sorted indices).
         data = h_el.data
-        data[sim._elastic_diagonal(h_el)] += shift[:-1]
+        data[sim.elastic.diagonal_positions] += shift[:-1]
         h = sp.csr_matrix((np.append(data, shift[-1]), np.append(h_el.indices, n),
                            np.append(h_el.indptr, h_el.indptr[-1] + 1)), shape=(n + 1, n + 1))
         contact = (sim._jt @ h_c @ sim._j).tocsr()
@@ -252,7 +252,6 @@ class Simulator:
         self.state = SimState(0.0, mesh.rest_positions, np.zeros((n, 3)), 0.0, np.zeros(2))
         self._set_offsets(self.state.finger_offsets)
         self._friction_anchor: NDArray | None = None
-        self._diagonal_positions: NDArray[np.int64] | None = None
         self._last_force = 0.0
         self._last_force_step: tuple[float, NDArray] | None = None
         self.timings = {"elastic": 0.0, "contact": 0.0, "solve": 0.0, "other": 0.0}
@@ -283,16 +282,6 @@ class Simulator:
             sign = 1.0 if k == 0 else -1.0
             rest[block] += sign * offsets[k] * self.closing_axis
         self._collision_rest = rest
-
-    def _elastic_diagonal(self, hessian: sp.csr_matrix) -> NDArray[np.int64]:
-        """Positions of the diagonal entries in the elastic Hessian's (fixed) CSR data."""
-        if self._diagonal_positions is None:
-            rows = np.repeat(np.arange(hessian.shape[0]), np.diff(hessian.indptr))
-            positions = np.flatnonzero(hessian.indices == rows)
-            if len(positions) != hessian.shape[0]:
-                raise RuntimeError("the elastic Hessian pattern lacks diagonal entries")
-            self._diagonal_positions = positions
-        return self._diagonal_positions
 
     def _object_positions(self, q: NDArray) -> NDArray:
         return self.mesh.rest_positions + q[:-1].reshape(-1, 3)
