@@ -15,18 +15,15 @@ estimate 2 mu F_N / m for the lateral direction as a sanity reference.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import time
 
-os.environ.setdefault("MKL_NUM_THREADS", "1")
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from softgrasp.fem.material import Material  # noqa: E402
-from softgrasp.geometry.primitives import cylinder_tet_mesh  # noqa: E402
-from softgrasp.sim import Grasp, ProtocolSqueeze, Scene, Simulator  # noqa: E402
-from softgrasp.sim.shake import run_shake  # noqa: E402
+from softgrasp.fem.material import Material
+from softgrasp.geometry.primitives import cylinder_tet_mesh
+from softgrasp.sim import Grasp, ProtocolSqueeze, Scene, Simulator, configure_threads
+from softgrasp.sim.shake import run_shake
 
 SIDE_GRASP = (0.0, 0.1, 0.0, np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0)
 
@@ -56,6 +53,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2],
                         help="worker counts to time (the first is the baseline)")
     args = parser.parse_args()
+    configure_threads()  # one ipctk and one MKL thread, as the CLI
     grasp_test_once(cylinder_tet_mesh(0.03, 0.1, edge_length=0.01))  # compilation, imports
     print(f"{'verts':>6} {'workers':>7} {'runs':>4} {'shake wall s':>12} {'shake cpu s':>11} "
           f"{'newton':>6} {'vs 1st':>6} {'squeeze s':>9} {'ratio':>6} {'F* N':>6} "

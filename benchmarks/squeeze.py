@@ -13,17 +13,21 @@ contact (ipctk: collision sets, barrier/friction derivatives, CCD), linear solve
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import time
 
-os.environ.setdefault("MKL_NUM_THREADS", "1")  # PARDISO threads spin against ipctk's TBB pool
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from softgrasp.fem.material import Material  # noqa: E402
-from softgrasp.geometry.primitives import cylinder_tet_mesh  # noqa: E402
-from softgrasp.sim import Grasp, ProtocolSqueeze, Scene, Simulator, SolverSettings  # noqa: E402
+from softgrasp.fem.material import Material
+from softgrasp.geometry.primitives import cylinder_tet_mesh
+from softgrasp.sim import (
+    Grasp,
+    ProtocolSqueeze,
+    Scene,
+    Simulator,
+    SolverSettings,
+    configure_threads,
+)
 
 SIDE_GRASP = (0.0, 0.1, 0.0, np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0)
 """Approach along -y onto the cylinder axis at mid-height; fingers close along x."""
@@ -50,7 +54,8 @@ def main() -> None:
                         help="runs per size (median reported)")
     parser.add_argument("--ipc-threads", type=int, default=1, help="ipctk threads")
     args = parser.parse_args()
-    settings = SolverSettings(ipc_threads=args.ipc_threads)
+    configure_threads(ipc_threads=args.ipc_threads)  # and one MKL thread (unless set)
+    settings = SolverSettings()
     warm = cylinder_tet_mesh(0.03, 0.1, edge_length=0.01)
     squeeze_once(warm, settings)                      # numba compilation, imports
     print(f"{'verts':>6} {'tets':>6} {'coll.v':>6} {'runs':>4} {'wall s':>7} {'cpu s':>7} "

@@ -7,10 +7,24 @@ import pytest
 
 from softgrasp.fem.material import Material
 from softgrasp.geometry.primitives import box_tet_mesh
-from softgrasp.sim import Grasp, Gripper, ProtocolSqueeze, Scene, Simulator, SolverSettings
+from softgrasp.sim import (
+    Grasp,
+    Gripper,
+    ProtocolSqueeze,
+    Scene,
+    Simulator,
+    SolverSettings,
+    configure_threads,
+)
 
 TOP_DOWN = (0.0, 0.0, 0.1, 0.0, 1.0, 0.0, 0.0)
 """Approach along -z onto a body centred at the origin; fingers close along x."""
+
+
+@pytest.fixture(scope="session", autouse=True)
+def cli_threads():
+    """The thread counts the CLI uses (one ipctk and one MKL thread): reproducible numbers."""
+    configure_threads()
 
 
 @pytest.fixture(scope="session")

@@ -32,14 +32,14 @@ def test_plane_vertex_activates_within_dhat_not_dhat_over_two():
     vertices, faces = _tet(0.75 * DHAT)
     model = _model(vertices, faces)
     positions = model.rest_positions
-    assert model.collision_count(positions) == 1
-    assert model.energy(positions) > 0
-    report = model.report(positions)
+    assert model.collision_count(positions, platform=True) == 1
+    assert model.energy_term(positions, platform=True).energy(positions) > 0
+    report = model.report(positions, platform=True)
     assert report.ground_normal[0, 2] > 0          # pushes the vertex up
     # Outside d^: nothing.
     far = _model(*_tet(1.01 * DHAT))
-    assert far.collision_count(far.rest_positions) == 0
-    assert far.energy(far.rest_positions) == 0.0
+    assert far.collision_count(far.rest_positions, platform=True) == 0
+    assert far.energy_term(far.rest_positions, platform=True).energy(far.rest_positions) == 0.0
 
 
 def test_plane_argument_order_gives_finite_signed_distances():
@@ -63,14 +63,16 @@ def test_fingers_do_not_see_the_platform():
     model = _ipc.ContactModel(vertices, faces, [finger, (finger[0] + 1.0, finger[1])],
                               plane=((0.0, 0.0, 1.0), (0.0, 0.0, 0.0)), dhat=DHAT,
                               barrier_stiffness=2e4, friction=0.5, eps_v=1e-5)
-    assert model.collision_count(model.rest_positions) == 0
-    assert np.isfinite(model.energy(model.rest_positions))
+    assert model.collision_count(model.rest_positions, platform=True) == 0
+    assert np.isfinite(model.energy_term(model.rest_positions, platform=True)
+                       .energy(model.rest_positions))
 
 
 def test_ccd_narrow_phase_is_skipped_only_where_no_collision_is_possible():
     vertices, faces = _tet(1e-4)  # lowest vertex 0.1 mm above the plane, inside d^ = 0.2 mm
-    model = _model(vertices, faces)
-    start = model.rest_positions.copy()
+    contact = _model(vertices, faces)
+    start = contact.rest_positions.copy()
+    model = contact.energy_term(start, platform=True)  # one solve's contact energy
     assert model.clearance(start) == pytest.approx(1e-4, rel=1e-9)
     down = np.zeros_like(start)
     down[:len(vertices), 2] = -1.0
@@ -83,6 +85,6 @@ def test_ccd_narrow_phase_is_skipped_only_where_no_collision_is_possible():
     model.end_line_search()
     assert 0.0 < alpha < 1e-4 / 3e-4
     # Far from everything the clearance is d^ (pairs beyond d^ are not tracked).
-    far = model.rest_positions.copy()
+    far = contact.rest_positions.copy()
     far[:len(vertices), 2] += 0.01
     assert model.clearance(far) == DHAT

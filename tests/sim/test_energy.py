@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import ipctk
 import numpy as np
 import pytest
 
 from softgrasp.sim import DisplacementDrive, ForceDrive, ProtocolSqueeze, SolverSettings
-from softgrasp.sim.simulator import _StepProblem
+from softgrasp.sim.step import _StepProblem
+from softgrasp.sim.threads import configure_threads
 
 from .conftest import make_sim
 
@@ -19,7 +22,8 @@ def single_thread_squeeze(small_box):
     """A squeezed box with ipctk on one thread: its collision sets are then deterministic (with
     more threads a near-zero-weight correction pair may come and go between builds)."""
     threads = ipctk.get_num_threads()
-    sim = make_sim(small_box, settings=SolverSettings(ipc_threads=1))
+    configure_threads(ipc_threads=1)
+    sim = make_sim(small_box)
     ProtocolSqueeze(target_force=4.0, steps=3).run(sim)
     yield sim
     ipctk.set_num_threads(threads)
@@ -29,13 +33,13 @@ def single_thread_squeeze(small_box):
                          ids=["displacement", "force"])
 def test_total_energy_gradient_matches_central_differences(single_thread_squeeze, drive, rng):
     sim = single_thread_squeeze
+    model = sim.model
     # Off-equilibrium: friction lagged at the squeezed state, evaluated away from it.
-    sim.contact.lag_friction(sim.collision_positions())
-    problem = _StepProblem(sim, drive, None)
-    q0 = sim._q(sim.state)
+    problem = _StepProblem.at(model, sim.state, dataclasses.replace(sim.control, drive=drive))
+    q0 = model.dofs(sim.state)
     q = q0 + 2e-6 * rng.standard_normal(q0.shape)
     energy, gradient, hessian = problem.energy_gradient_hessian(q)
-    assert sim.contact.collision_count(sim._collision_positions(q)) > 0
+    assert problem.contact.collision_count(problem.collision_positions(q)) > 0
     for _ in range(3):
         direction = rng.standard_normal(q.shape)
         h = 1e-8

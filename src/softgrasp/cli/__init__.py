@@ -51,11 +51,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+SIMULATING = ("demo", "squeeze", "shake", "plan", "run")
+"""Sub-commands that run the simulator: they get its reproducible thread counts."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     args = build_parser().parse_args(argv)
     level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if args.command in SIMULATING:
+        from softgrasp.sim.threads import configure_threads
+
+        configure_threads()  # one ipctk and one MKL thread (docs/engine.md#threads)
     try:
         return int(args.func(args))
     except SoftGraspError as error:

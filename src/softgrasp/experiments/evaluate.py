@@ -112,6 +112,9 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
         InvalidConfigError: ``shake`` with explicit force levels, or when
             :mod:`softgrasp.sim.shake` is not available.
     """
+    from softgrasp.sim.threads import configure_threads
+
+    configure_threads()  # in every worker process: reproducible numbers (docs/engine.md#threads)
     if not shake:
         from softgrasp.sim.protocols import simulate_squeeze
 

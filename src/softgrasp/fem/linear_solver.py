@@ -34,7 +34,7 @@ structured box; median of 9; shared 2-vCPU machine with load 3-4, so +-30 %;
 PARDISO is 5-11x faster than ``spsolve`` at 4.7k-8.6k DOF (the sizes where the solve dominates a
 Newton iteration), single-threaded, and uses both cores when allowed. cholespy is no faster than
 SuperLU at 8.6k DOF: its wheel bundles the reference (netlib) BLAS (``cholespy.libs/libblas``),
-the slow configuration of ``solver-notes.md`` section 1, and it re-analyses on every call.
+a slow BLAS for supernodal factorisation, and it re-analyses on every call.
 ``pypardiso`` pulls the ``mkl`` wheels (about 1 GB installed, x86-64 Linux/Windows only), so it is
 optional. Without it ``auto`` picks SuperLU: over six runs at 8.6k DOF it was as fast as or
 20-40 % faster than cholespy (434-636 against 551-1183 ms wall), tied at 4.7k, and 1.2-1.5x
@@ -51,7 +51,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 
-from softgrasp.errors import SoftGraspError
+from softgrasp.errors import InvalidConfigError, SoftGraspError
 
 __all__ = [
     "BorderedSolver",
@@ -62,6 +62,7 @@ __all__ = [
     "ScipySolver",
     "available_linear_solvers",
     "make_linear_solver",
+    "set_mkl_threads",
 ]
 
 
@@ -157,10 +158,12 @@ class PardisoSolver:
     so that contact pairs coming and going never force a new analysis, was measured and is no
     faster: the extra fill-in costs what the analyses save. The simulator instead wraps it in
     :class:`BorderedSolver`, which keeps the closing DOF, whose row is what contacts change, out
-    of the factorised block: 0 analyses instead of 200 in 417 shake solves at 1422 vertices.) Not thread-safe: use one instance per
-    thread. MKL threading follows ``MKL_NUM_THREADS`` (set to 1 when unset). The analysis reuse
-    calls pypardiso's private ``_call_pardiso`` with phase 23 (tested with pypardiso 0.4.7: pin
-    it).
+    of the factorised block: 0 analyses instead of 200 in 417 shake solves at 1422 vertices.)
+    Not thread-safe: use one instance per thread (each simulator model owns one). MKL's thread
+    count is process-wide and set by :func:`set_mkl_threads` (the CLI and the experiments call
+    it with 1: at these sizes PARDISO's threads spin against ipctk's pool, 78 ms vs ~10 ms per
+    solve at 1.3k DOF); constructing a solver does not change it. The analysis reuse calls
+    pypardiso's private ``_call_pardiso`` with phase 23 (tested with pypardiso 0.4.7: pin it).
 
     Args:
         reuse_analysis: Reuse the symbolic analysis while the pattern is unchanged (default);
@@ -168,13 +171,8 @@ class PardisoSolver:
     """
 
     def __init__(self, *, reuse_analysis: bool = True) -> None:
-        # One MKL thread unless the user chose otherwise: at these sizes PARDISO's threads spin
-        # against ipctk's pool (78 ms vs ~10 ms per solve at 1.3k DOF). MKL reads it when loaded.
-        os.environ.setdefault("MKL_NUM_THREADS", "1")
-        import pypardiso
-
         self.name = "pardiso" if reuse_analysis else "pardiso-reanalyse"
-        self._solver = pypardiso.PyPardisoSolver(mtype=2)
+        self._solver = _pardiso_handle()
         self._pattern: tuple[NDArray, NDArray] | None = None
         self.reuse_analysis = reuse_analysis
         self.analyses = 0
@@ -221,6 +219,64 @@ class PardisoSolver:
                 solver.free_memory(everything=True)
             except Exception:  # noqa: BLE001 - interpreter shutdown: nothing left to free
                 pass
+
+
+MKL_RUNTIME_VARIABLE = "PYPARDISO_MKL_RT"
+"""pypardiso's documented variable for the path of MKL's runtime library."""
+
+
+def _pardiso_handle():
+    """A new PARDISO handle (real SPD, mtype 2).
+
+    pypardiso looks for MKL's runtime library in every constructor (``find_library`` runs
+    compiler and linker subprocesses: 0.35 s per handle, measured), so the handle is made with
+    the library pypardiso already loaded at import, named through its own variable for that.
+    """
+    import pypardiso
+
+    loaded = getattr(getattr(pypardiso.ps, "libmkl", None), "_name", None)
+    if not loaded or MKL_RUNTIME_VARIABLE in os.environ:
+        return pypardiso.PyPardisoSolver(mtype=2)
+    os.environ[MKL_RUNTIME_VARIABLE] = loaded
+    try:
+        return pypardiso.PyPardisoSolver(mtype=2)
+    finally:
+        del os.environ[MKL_RUNTIME_VARIABLE]
+
+
+def set_mkl_threads(count: int | None = None) -> int:
+    """Set the number of threads MKL (PARDISO) uses, process-wide, and return it.
+
+    Args:
+        count: Threads (>= 1); None keeps ``MKL_NUM_THREADS`` from the environment when it is
+            set, else 1.
+
+    Before MKL is loaded this sets ``MKL_NUM_THREADS`` (MKL reads it when it loads); once
+    pypardiso has loaded MKL it calls ``MKL_Set_Num_Threads`` as well.
+
+    Raises:
+        InvalidConfigError: for a count below 1 or a non-integer ``MKL_NUM_THREADS``.
+    """
+    import sys
+
+    if count is None:
+        text = os.environ.get("MKL_NUM_THREADS", "1")
+        try:
+            count = int(text)
+        except ValueError:
+            raise InvalidConfigError(f"MKL_NUM_THREADS must be an integer >= 1, got {text!r}; "
+                                    "unset it or set a count") from None
+    if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 1:
+        raise InvalidConfigError(f"MKL thread count must be an int >= 1, got {count!r}")
+    count = int(count)
+    os.environ["MKL_NUM_THREADS"] = str(count)
+    pypardiso = sys.modules.get("pypardiso")
+    library = getattr(getattr(pypardiso, "ps", None), "libmkl", None)
+    if library is not None:  # already loaded: the environment is read only at load
+        import ctypes
+
+        library.MKL_Set_Num_Threads(ctypes.c_int(count))
+    return count
 
 
 class BorderedSolver:

@@ -1,44 +1,61 @@
-"""The quasi-static FEM + IPC grasp simulator (``solver-notes.md``).
+"""The quasi-static FEM + IPC grasp simulator (design: ``docs/engine.md``).
 
 Importing this package imports ipctk (through ``softgrasp.sim._ipc``, its only importer) and
-checks the pinned version.
+checks the pinned version; it changes no process-wide setting (thread counts are set by
+:func:`configure_threads`).
 
-Typical use::
+The engine works on values: a :class:`SimModel` built once from a :class:`Scene` and
+:class:`ModelSettings`, a :class:`SimState` that evolves, a :class:`Control` that drives a step,
+and :class:`SolveOptions` per solve::
 
-    from softgrasp.sim import Grasp, simulate_squeeze
-    trajectory = simulate_squeeze(mesh, material, Grasp.from_pose(pose), target_force=20.0)
+    from softgrasp.sim import Grasp, ProtocolSqueeze, Scene, SimModel, configure_threads
+    configure_threads()                                   # one ipctk and one MKL thread
+    model = SimModel(Scene(mesh, material, Grasp.from_pose(pose)))
+    state = model.approach(model.initial_state())
+    result = step(model, state, model.control(ForceDrive(2.0)), SolveOptions())
 
-or, to continue from the squeezed state::
-
-    sim = Simulator(Scene(mesh, material, grasp))
-    trajectory = ProtocolSqueeze(target_force=20.0).run(sim)
-    sim.anchor_friction(); sim.step(...)
+or, in one call, ``simulate_squeeze(mesh, material, Grasp.from_pose(pose), target_force=20.0)``.
+:class:`Simulator` is a stateful wrapper over the same values (``sim.step(drive)``,
+``ProtocolSqueeze().run(sim)``).
 """
 
+from softgrasp.sim.model import (
+    Control,
+    DisplacementDrive,
+    ForceDrive,
+    ForceHistory,
+    FrictionLag,
+    SimModel,
+    SimState,
+)
 from softgrasp.sim.newton import NewtonReport
 from softgrasp.sim.protocols import ProtocolSqueeze, defgraspsim_target_force, simulate_squeeze
 from softgrasp.sim.scene import Grasp, Gripper, Scene
-from softgrasp.sim.settings import SolverSettings
-from softgrasp.sim.simulator import (
-    DisplacementDrive,
-    ForceDrive,
-    SimState,
-    Simulator,
-    StepResult,
-)
+from softgrasp.sim.settings import ModelSettings, SolveOptions, SolverSettings
+from softgrasp.sim.simulator import Simulator
+from softgrasp.sim.step import StepResult, step
+from softgrasp.sim.threads import configure_threads
 
 __all__ = [
+    "Control",
     "DisplacementDrive",
     "ForceDrive",
+    "ForceHistory",
+    "FrictionLag",
     "Grasp",
     "Gripper",
+    "ModelSettings",
     "NewtonReport",
     "ProtocolSqueeze",
     "Scene",
+    "SimModel",
     "SimState",
     "Simulator",
+    "SolveOptions",
     "SolverSettings",
     "StepResult",
+    "configure_threads",
     "defgraspsim_target_force",
     "simulate_squeeze",
+    "step",
 ]

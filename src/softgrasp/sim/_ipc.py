@@ -4,7 +4,11 @@ Everything here works on *collision vertices*: the object's surface vertices fir
 of ``TetMesh.surface_vertex_ids``), then finger 0's box vertices, then finger 1's. The caller maps
 them to its DOFs (``V = V_rest + reshape(J q)``, gradient ``J^T g``, Hessian ``J^T H J``).
 
-ipctk 1.6.1 traps handled here (``solver-notes.md`` §4.1 and §6.2):
+The platform is a flag of each call (its layer is built once and selected), and the friction
+linearisation of a solve is a :class:`ContactEnergy` value made per solve, so nothing here
+changes as a simulation goes on (``docs/engine.md#contact``).
+
+ipctk 1.6.1 traps handled here (``docs/engine.md#ipctk-traps``):
 
 * ``NormalCollisions.build(mesh, V, dhat)`` inflates boxes by d^/2 and misses plane-vertex pairs
   with d^/2 < d < d^, so the barrier jumps. Every build here goes through ``Candidates`` built
@@ -15,7 +19,8 @@ ipctk 1.6.1 traps handled here (``solver-notes.md`` §4.1 and §6.2):
   C++ factories are used (``make_static_obstacle_filter``, ``make_vertex_patches_filter``).
 * Collision elements are borrowed references into their container (segfault when they outlive
   it). This module never keeps an element; per-finger data come from whole-container calls on
-  per-finger filtered meshes, and only numpy arrays leave it.
+  per-finger filtered meshes. What leaves it are numpy arrays and :class:`ContactEnergy`
+  objects, which hold whole containers only.
 * ``use_physical_barrier=True`` with ``use_area_weighting=True`` and ``IMPROVED_MAX_APPROX``:
   kappa is a pressure [Pa], forces are in N, independent of the mesh density.
 * Plane-vertex pairs ignore the collision filter and count vertices *below* the plane as
@@ -40,8 +45,8 @@ if ipctk.__version__ != PINNED_IPCTK:  # the API and several defaults move betwe
     raise ImportError(f"softgrasp.sim is written for ipctk {PINNED_IPCTK}, found "
                       f"{ipctk.__version__}; install ipctk=={PINNED_IPCTK}")
 
-__all__ = ["PINNED_IPCTK", "ContactModel", "ContactReport", "ipctk_version", "make_plane",
-           "plane_distances", "set_threads"]
+__all__ = ["PINNED_IPCTK", "ContactEnergy", "ContactModel", "ContactReport", "get_threads",
+           "ipctk_version", "make_plane", "plane_distances", "set_threads"]
 
 _PSD = ipctk.PSDProjectionMethod.CLAMP
 CCD_SKIP_FRACTION = 0.5
@@ -55,8 +60,14 @@ def ipctk_version() -> str:
 
 
 def set_threads(count: int) -> None:
-    """Let ipctk use ``count`` threads (process-wide)."""
+    """Let ipctk use ``count`` threads (process-wide; called only by
+    :func:`softgrasp.sim.threads.configure_threads`)."""
     ipctk.set_num_threads(int(count))
+
+
+def get_threads() -> int:
+    """The number of threads ipctk uses."""
+    return int(ipctk.get_num_threads())
 
 
 def make_plane(normal: ArrayLike, origin: ArrayLike) -> ipctk.Hyperplane:
@@ -117,13 +128,12 @@ class ContactReport:
 
 
 class _Layer:
-    """One collision mesh with its normal/tangential collision sets (one owner, no sharing)."""
+    """One collision mesh (build-time; its collision sets are built per call, never stored)."""
 
-    def __init__(self, mesh: ipctk.CollisionMesh, dhat: float):
+    def __init__(self, mesh: ipctk.CollisionMesh, dhat: float, rows: slice):
         self.mesh = mesh
         self.dhat = dhat
-        self.collisions = _new_collisions()
-        self.tangential = ipctk.TangentialCollisions()
+        self.rows = rows  # the collision vertices this mesh holds
 
     def build(self, positions: NDArray, candidates: ipctk.Candidates | None = None
               ) -> ipctk.NormalCollisions:
@@ -135,8 +145,44 @@ class _Layer:
         return collisions
 
 
+class _Friction:
+    """Lagged friction of one linearisation: normal forces and tangent bases at
+    ``lag_positions``, slip measured from ``reference``. The tangential collision set of each
+    layer is built on first use (a deterministic function of the lag positions)."""
+
+    def __init__(self, model: ContactModel, lag_positions: NDArray, reference: NDArray):
+        self.model = model
+        self.lag_positions = lag_positions
+        self.reference = reference
+        self._tangential: dict[int, ipctk.TangentialCollisions] = {}
+
+    def matches(self, lag_positions: NDArray, reference: NDArray) -> bool:
+        return ((lag_positions is self.lag_positions
+                 or np.array_equal(lag_positions, self.lag_positions))
+                and (reference is self.reference or np.array_equal(reference, self.reference)))
+
+    def tangential(self, layer: _Layer) -> ipctk.TangentialCollisions:
+        key = id(layer)
+        if key not in self._tangential:
+            tangential = ipctk.TangentialCollisions()
+            model = self.model
+            if model.friction > 0:
+                v = np.asfortranarray(self.lag_positions[layer.rows])
+                tangential.build(layer.mesh, v, layer.build(v), model.barrier, model.friction)
+            self._tangential[key] = tangential
+        return self._tangential[key]
+
+    def slip(self, positions: NDArray, layer: _Layer) -> NDArray:
+        """Friction "velocity" of the layer's vertices: displacement since the reference."""
+        return np.asfortranarray(positions - self.reference[layer.rows])
+
+
 class ContactModel:
     """IPC barrier + lagged friction between a soft object and two rigid fingers (+ platform).
+
+    Built once; it holds the collision meshes and potentials and no state that evolves: the
+    friction linearisation and the per-solve collision-set cache live in :class:`ContactEnergy`
+    values (one per solve), and the platform is a flag of every call.
 
     Args:
         object_surface: Rest positions of the object's surface vertices [m], (surface_count, 3).
@@ -166,6 +212,7 @@ class ContactModel:
             self.finger_slices.append(slice(offset, offset + len(v)))
             offset += len(v)
         self.rest_positions = np.vstack(blocks)
+        self.rest_positions.flags.writeable = False
         self.vertex_count = offset
         self.faces = np.ascontiguousarray(np.vstack(faces), dtype=np.int32)
         self.edges = ipctk.edges(self.faces)
@@ -175,11 +222,12 @@ class ContactModel:
         self.barrier = ipctk.BarrierPotential(self.dhat, self.barrier_stiffness,
                                               use_physical_barrier=True)
         self.friction_potential = ipctk.FrictionPotential(float(eps_v))
+        everything = slice(0, self.vertex_count)
 
         main = ipctk.CollisionMesh(self.rest_positions, self.edges, self.faces)
         # Finger-finger pairs are out (both fingers are "static" obstacles of the object).
         main.can_collide = ipctk.make_static_obstacle_filter(self.surface_count)
-        self._main = _Layer(main, self.dhat)
+        self._main = _Layer(main, self.dhat, everything)
         self._ground: _Layer | None = None
         self.plane = None
         if plane is not None:
@@ -191,7 +239,7 @@ class ContactModel:
             ground.can_collide = ipctk.make_vertex_patches_filter(
                 np.zeros(self.surface_count, dtype=np.int32))
             ground.planes = [self.plane]
-            self._ground = _Layer(ground, self.dhat)
+            self._ground = _Layer(ground, self.dhat, slice(0, self.surface_count))
         # Per-finger meshes (object <-> finger k only) for the contact report.
         self._finger_layers = []
         for k in range(len(self.finger_slices)):
@@ -202,82 +250,179 @@ class ContactModel:
             mesh = ipctk.CollisionMesh(self.rest_positions, self.edges, self.faces)
             mesh.can_collide = (ipctk.make_vertex_patches_filter(patches_a)
                                 & ipctk.make_vertex_patches_filter(patches_b))
-            self._finger_layers.append(_Layer(mesh, self.dhat))
-        self._line_candidates: tuple[ipctk.Candidates, ipctk.Candidates | None] | None = None
+            self._finger_layers.append(_Layer(mesh, self.dhat, everything))
+        # A cache, not state: the last friction linearisation, so that the report of a solved
+        # step reuses its tangential sets (the same lag always builds the same sets).
+        self._last_friction: _Friction | None = None
+
+    @property
+    def has_platform(self) -> bool:
+        """Whether the model has a platform layer (selected per call by ``platform``)."""
+        return self._ground is not None
+
+    def _layers(self, platform: bool) -> list[_Layer]:
+        if platform and self._ground is None:
+            raise InvalidConfigError("platform contact was asked for, but the scene has no "
+                                     "platform; pass platform=False (or build the scene with "
+                                     "platform=True)")
+        return [self._main, self._ground] if platform else [self._main]
+
+    def _friction(self, lag_positions: ArrayLike, reference: ArrayLike | None) -> _Friction:
+        lag = np.asarray(lag_positions, dtype=float)
+        ref = lag if reference is None else np.asarray(reference, dtype=float)
+        if lag.shape != (self.vertex_count, 3) or ref.shape != lag.shape:
+            raise InvalidConfigError(
+                f"friction lag and reference must be ({self.vertex_count}, 3) collision-vertex "
+                f"positions, got {lag.shape} and {ref.shape}")
+        cached = self._last_friction
+        if cached is not None and cached.matches(lag, ref):
+            return cached
+        self._last_friction = _Friction(self, lag.copy(), ref.copy())
+        return self._last_friction
+
+    # ------------------------------------------------------------------ energy of one solve
+    def energy_term(self, lag_positions: ArrayLike, reference: ArrayLike | None = None, *,
+                    platform: bool) -> ContactEnergy:
+        """The contact energy of one solve, friction lagged at ``lag_positions``.
+
+        Args:
+            lag_positions: Collision-vertex positions (vertex_count, 3) [m] whose normal forces
+                and contact frames define the friction.
+            reference: Positions the friction "velocity" is measured from (displacement per
+                step, h = 1); defaults to ``lag_positions`` (the previous step). Pass an
+                anchored state to hold without creep.
+            platform: Include the platform layer (the scene must have one).
+        """
+        return ContactEnergy(self, self._friction(lag_positions, reference),
+                             self._layers(platform))
+
+    def collision_count(self, positions: ArrayLike, *, platform: bool) -> int:
+        """Number of active normal collisions (selected layers) at positions (vertex_count, 3)."""
+        v = np.asarray(positions, dtype=float)
+        return sum(len(layer.build(np.asfortranarray(v[layer.rows])))
+                   for layer in self._layers(platform))
+
+    def has_intersections(self, positions: ArrayLike) -> bool:
+        """Whether any finger/object triangles intersect at positions (vertex_count, 3)."""
+        return bool(ipctk.has_intersections(self._main.mesh,
+                                            np.asfortranarray(positions, dtype=float)))
+
+    def finger_distance(self, positions: ArrayLike, finger: int, *, search: float) -> float:
+        """Smallest distance [m] between the object and finger k, inf if above ``search``."""
+        layer = self._finger_layers[finger]
+        v = np.asfortranarray(positions, dtype=float)
+        candidates = ipctk.Candidates()
+        candidates.build(layer.mesh, v, search)
+        collisions = _new_collisions()
+        collisions.build(candidates, layer.mesh, v, search)
+        if len(collisions) == 0:
+            return float("inf")
+        return float(np.sqrt(collisions.compute_minimum_distance(layer.mesh, v)))
+
+    # ------------------------------------------------------------------ contact report
+    def report(self, positions: ArrayLike, *, lag_positions: ArrayLike | None = None,
+               reference: ArrayLike | None = None, platform: bool) -> ContactReport:
+        """Per-vertex contact forces at positions (vertex_count, 3) (see :class:`ContactReport`).
+
+        Friction forces are those of the friction lagged at ``lag_positions`` with slip from
+        ``reference`` (as in :meth:`energy_term`); without a lag (None) there is no slip and
+        the friction forces are zero.
+
+        Per-finger forces come from whole collision sets on per-finger filtered meshes, so the
+        sum over a finger's object vertices is exactly minus the force on that finger (each
+        collision potential is translation invariant). Forces are aggregated per vertex, never
+        per collision: IMPROVED_MAX_APPROX has negative-weight correction pairs.
+        """
+        v = np.asarray(positions, dtype=float)
+        # Without a lag there is no slip, and so no friction force: skip building its sets.
+        friction = None if lag_positions is None else self._friction(lag_positions, reference)
+        ground = self._layers(platform)[1] if platform else None
+        ns = self.surface_count
+        vf = np.asfortranarray(v)
+        fingers = len(self._finger_layers)
+        normal = np.zeros((fingers, ns, 3))
+        frictions = np.zeros((fingers, ns, 3))
+        total = np.zeros((fingers, 3))
+        min_distance = float("inf")
+        for k, layer in enumerate(self._finger_layers):
+            collisions = layer.build(vf)
+            g_n = np.asarray(self.barrier.gradient(collisions, layer.mesh, vf)).reshape(-1, 3)
+            g_f = np.zeros_like(g_n)
+            tangential = None if friction is None else friction.tangential(layer)
+            if self.friction > 0 and tangential is not None and len(tangential):
+                g_f = np.asarray(self.friction_potential.gradient(
+                    tangential, layer.mesh, friction.slip(v, layer))).reshape(-1, 3)
+            normal[k] = -g_n[:ns]
+            frictions[k] = -g_f[:ns]
+            total[k] = -(g_n + g_f)[self.finger_slices[k]].sum(axis=0)
+            if len(collisions):
+                min_distance = min(min_distance, float(np.sqrt(
+                    collisions.compute_minimum_distance(layer.mesh, vf))))
+        ground_normal = np.zeros((ns, 3))
+        ground_friction = np.zeros((ns, 3))
+        if ground is not None:
+            vs = np.asfortranarray(v[:ns])
+            collisions = ground.build(vs)
+            ground_normal = -np.asarray(self.barrier.gradient(collisions, ground.mesh, vs)
+                                        ).reshape(-1, 3)
+            tangential = None if friction is None else friction.tangential(ground)
+            if self.friction > 0 and tangential is not None and len(tangential):
+                ground_friction = -np.asarray(self.friction_potential.gradient(
+                    tangential, ground.mesh, friction.slip(vs, ground))).reshape(-1, 3)
+        return ContactReport(normal, frictions, total, ground_normal, ground_friction,
+                             min_distance)
+
+
+class ContactEnergy:
+    """Barrier + lagged friction energy of one solve (made by :meth:`ContactModel.energy_term`).
+
+    It caches the collision sets of the last positions it was evaluated at, and between
+    :meth:`begin_line_search` and :meth:`end_line_search` builds them from the sweep's
+    candidates (as ipctk's example solver does); both caches die with the solve, so a solve
+    never sees what an earlier one evaluated.
+    """
+
+    def __init__(self, model: ContactModel, friction: _Friction, layers: list[_Layer]):
+        self.model = model
+        self.friction = friction
+        self.layers = layers
+        self._line_candidates: list[ipctk.Candidates] | None = None
         self._cache_positions: NDArray | None = None
-        self._cache_sets: tuple | None = None
-        self._lag_positions = self.rest_positions.copy()
-        self._reference = self.rest_positions.copy()
-        self.lag_friction(self.rest_positions)
+        self._cache_sets: list[ipctk.NormalCollisions] | None = None
 
-    def remove_plane(self) -> None:
-        """Drop the platform plane; the friction must be re-lagged before the next solve."""
-        self.plane = None
-        self._ground = None
-        self._line_candidates = None
-        self._cache_positions = None
-        self._cache_sets = None
-
-    # ------------------------------------------------------------------ collision sets
-    def _layers(self) -> list[tuple[_Layer, slice]]:
-        layers = [(self._main, slice(0, self.vertex_count))]
-        if self._ground is not None:
-            layers.append((self._ground, slice(0, self.surface_count)))
-        return layers
+    @property
+    def platform(self) -> bool:
+        """Whether the platform layer is included."""
+        return len(self.layers) > 1
 
     def _sets(self, positions: NDArray) -> list[ipctk.NormalCollisions]:
         if self._cache_positions is not None and np.array_equal(positions, self._cache_positions):
             return self._cache_sets
         candidates = self._line_candidates
         sets = []
-        for i, (layer, rows) in enumerate(self._layers()):
+        for i, layer in enumerate(self.layers):
             cand = None if candidates is None else candidates[i]
-            sets.append(layer.build(np.asfortranarray(positions[rows]), cand))
+            sets.append(layer.build(np.asfortranarray(positions[layer.rows]), cand))
         self._cache_positions = positions.copy()
         self._cache_sets = sets
         return sets
 
     def collision_count(self, positions: ArrayLike) -> int:
-        """Number of active normal collisions (all layers) at positions (vertex_count, 3)."""
+        """Number of active normal collisions at positions (vertex_count, 3)."""
         return sum(len(c) for c in self._sets(np.asarray(positions, dtype=float)))
 
-    # ------------------------------------------------------------------ friction lagging
-    def lag_friction(self, lag_positions: ArrayLike, reference: ArrayLike | None = None) -> None:
-        """Re-lag friction: normal forces and tangent bases from ``lag_positions`` (n, 3) [m].
-
-        Args:
-            lag_positions: State whose normal forces and contact frames define the friction.
-            reference: State the friction "velocity" is measured from (displacement per step,
-                h = 1); defaults to ``lag_positions`` (the previous step). Pass an anchored state
-                to hold without creep.
-        """
-        v = np.asarray(lag_positions, dtype=float)
-        self._lag_positions = v.copy()
-        self._reference = v.copy() if reference is None else np.asarray(reference, float).copy()
-        saved = self._line_candidates
-        self._line_candidates = None
-        layers = [(layer, rows) for layer, rows in self._layers()]
-        layers += [(layer, slice(0, self.vertex_count)) for layer in self._finger_layers]
-        for layer, rows in layers:
-            layer.tangential = ipctk.TangentialCollisions()
-            if self.friction > 0:
-                vr = np.asfortranarray(v[rows])
-                normal = layer.build(vr)
-                layer.tangential.build(layer.mesh, vr, normal, self.barrier, self.friction)
-        self._line_candidates = saved
-
-    # ------------------------------------------------------------------ energy
     def energy(self, positions: ArrayLike) -> float:
         """Barrier + friction energy [J] at collision-vertex positions (vertex_count, 3)."""
         v = np.asarray(positions, dtype=float)
-        sets = self._sets(v)
+        model, friction = self.model, self.friction
         value = 0.0
-        for (layer, rows), collisions in zip(self._layers(), sets, strict=True):
-            vr = np.asfortranarray(v[rows])
-            value += self.barrier(collisions, layer.mesh, vr)
-            if self.friction > 0 and len(layer.tangential):
-                u = np.asfortranarray(vr - self._reference[rows])
-                value += self.friction_potential(layer.tangential, layer.mesh, u)
+        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
+            vr = np.asfortranarray(v[layer.rows])
+            value += model.barrier(collisions, layer.mesh, vr)
+            tangential = friction.tangential(layer)
+            if model.friction > 0 and len(tangential):
+                value += model.friction_potential(tangential, layer.mesh,
+                                                  friction.slip(vr, layer))
         return float(value)
 
     def energy_gradient_hessian(self, positions: ArrayLike, *, hessian: bool = True
@@ -287,18 +432,19 @@ class ContactModel:
         The Hessian (3 vertex_count, 3 vertex_count) CSC is None when ``hessian`` is False.
         """
         v = np.asarray(positions, dtype=float)
-        sets = self._sets(v)
-        n = 3 * self.vertex_count
+        model, friction = self.model, self.friction
+        n = 3 * model.vertex_count
         value = 0.0
         grad = np.zeros(n)
         hess = sp.csc_matrix((n, n)) if hessian else None
-        for (layer, rows), collisions in zip(self._layers(), sets, strict=True):
+        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
+            rows = layer.rows
             vr = np.asfortranarray(v[rows])
             dof = slice(3 * rows.start, 3 * rows.stop)
-            parts = [(self.barrier, collisions, vr)]
-            if self.friction > 0 and len(layer.tangential):
-                parts.append((self.friction_potential, layer.tangential,
-                              np.asfortranarray(vr - self._reference[rows])))
+            parts = [(model.barrier, collisions, vr)]
+            tangential = friction.tangential(layer)
+            if model.friction > 0 and len(tangential):
+                parts.append((model.friction_potential, tangential, friction.slip(vr, layer)))
             for potential, cset, x in parts:
                 value += potential(cset, layer.mesh, x)
                 grad[dof] += potential.gradient(cset, layer.mesh, x)
@@ -326,15 +472,15 @@ class ContactModel:
         exact = 2.0 * motion >= CCD_SKIP_FRACTION * self.clearance(v0)
         step = 1.0
         candidates = []
-        for layer, rows in self._layers():
-            a, b = np.asfortranarray(v0[rows]), np.asfortranarray(v1[rows])
+        for layer in self.layers:
+            a = np.asfortranarray(v0[layer.rows])
+            b = np.asfortranarray(v1[layer.rows])
             cand = ipctk.Candidates()
-            cand.build(layer.mesh, a, b, inflation_radius=self.dhat)
+            cand.build(layer.mesh, a, b, inflation_radius=self.model.dhat)
             if exact:
                 step = min(step, cand.compute_collision_free_stepsize(layer.mesh, a, b))
             candidates.append(cand)
-        self._line_candidates = tuple(candidates) if len(candidates) > 1 else (candidates[0],
-                                                                               None)
+        self._line_candidates = candidates
         self._cache_positions = None
         return float(step)
 
@@ -344,86 +490,14 @@ class ContactModel:
         Pairs farther apart than d^ are not in the collision sets, so d^ bounds them.
         """
         v = np.asarray(positions, dtype=float)
-        gap = self.dhat
-        for (layer, rows), collisions in zip(self._layers(), self._sets(v), strict=True):
+        gap = self.model.dhat
+        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
             if len(collisions):
-                squared = collisions.compute_minimum_distance(layer.mesh,
-                                                              np.asfortranarray(v[rows]))
+                squared = collisions.compute_minimum_distance(
+                    layer.mesh, np.asfortranarray(v[layer.rows]))
                 gap = min(gap, float(np.sqrt(squared)))
         return gap
 
     def end_line_search(self) -> None:
         """Forget the sweep candidates of :meth:`begin_line_search`."""
         self._line_candidates = None
-
-    def collision_free_fraction(self, start: ArrayLike, end: ArrayLike) -> float:
-        """Collision-free fraction of start -> end [0, 1] on the finger/object mesh only."""
-        v0 = np.asfortranarray(start, dtype=float)
-        v1 = np.asfortranarray(end, dtype=float)
-        return float(ipctk.compute_collision_free_stepsize(self._main.mesh, v0, v1))
-
-    def has_intersections(self, positions: ArrayLike) -> bool:
-        """Whether any finger/object triangles intersect at positions (vertex_count, 3)."""
-        return bool(ipctk.has_intersections(self._main.mesh,
-                                            np.asfortranarray(positions, dtype=float)))
-
-    def finger_distance(self, positions: ArrayLike, finger: int, *, search: float) -> float:
-        """Smallest distance [m] between the object and finger k, inf if above ``search``."""
-        layer = self._finger_layers[finger]
-        v = np.asfortranarray(positions, dtype=float)
-        candidates = ipctk.Candidates()
-        candidates.build(layer.mesh, v, search)
-        collisions = _new_collisions()
-        collisions.build(candidates, layer.mesh, v, search)
-        if len(collisions) == 0:
-            return float("inf")
-        return float(np.sqrt(collisions.compute_minimum_distance(layer.mesh, v)))
-
-    # ------------------------------------------------------------------ contact report
-    def report(self, positions: ArrayLike) -> ContactReport:
-        """Per-vertex contact forces at positions (vertex_count, 3) (see :class:`ContactReport`).
-
-        Per-finger forces come from whole collision sets on per-finger filtered meshes, so the
-        sum over a finger's object vertices is exactly minus the force on that finger (each
-        collision potential is translation invariant). Forces are aggregated per vertex, never
-        per collision: IMPROVED_MAX_APPROX has negative-weight correction pairs.
-        """
-        v = np.asarray(positions, dtype=float)
-        ns = self.surface_count
-        vf = np.asfortranarray(v)
-        fingers = len(self._finger_layers)
-        normal = np.zeros((fingers, ns, 3))
-        friction = np.zeros((fingers, ns, 3))
-        total = np.zeros((fingers, 3))
-        min_distance = float("inf")
-        saved = self._line_candidates
-        self._line_candidates = None
-        for k, layer in enumerate(self._finger_layers):
-            collisions = layer.build(vf)
-            g_n = np.asarray(self.barrier.gradient(collisions, layer.mesh, vf)).reshape(-1, 3)
-            g_f = np.zeros_like(g_n)
-            if self.friction > 0 and len(layer.tangential):
-                u = np.asfortranarray(v - self._reference)
-                g_f = np.asarray(self.friction_potential.gradient(layer.tangential, layer.mesh,
-                                                                  u)).reshape(-1, 3)
-            normal[k] = -g_n[:ns]
-            friction[k] = -g_f[:ns]
-            total[k] = -(g_n + g_f)[self.finger_slices[k]].sum(axis=0)
-            if len(collisions):
-                min_distance = min(min_distance, float(np.sqrt(
-                    collisions.compute_minimum_distance(layer.mesh, vf))))
-        ground_normal = np.zeros((ns, 3))
-        ground_friction = np.zeros((ns, 3))
-        if self._ground is not None:
-            layer = self._ground
-            vs = np.asfortranarray(v[:ns])
-            collisions = layer.build(vs)
-            ground_normal = -np.asarray(self.barrier.gradient(collisions, layer.mesh, vs)
-                                        ).reshape(-1, 3)
-            if self.friction > 0 and len(layer.tangential):
-                u = np.asfortranarray(vs - self._reference[:ns])
-                ground_friction = -np.asarray(self.friction_potential.gradient(
-                    layer.tangential, layer.mesh, u)).reshape(-1, 3)
-        self._line_candidates = saved
-        return ContactReport(normal, friction, total, ground_normal, ground_friction,
-                             min_distance)

@@ -1,11 +1,11 @@
-"""Projected Newton with a CCD-bounded Armijo line search (``solver-notes.md`` §2).
+"""Projected Newton with a CCD-bounded Armijo line search (``docs/engine.md#newton``).
 
 The problem supplies the energy, its gradient and a PSD (projected + shifted) Hessian, and the
 largest collision-free fraction of a step. Each iteration:
 
 1. solve H dq = -g with a sparse Cholesky factorisation;
 2. converged if |dq|_inf < tol (the tiny step is still taken when collision free);
-3. clamp |dq|_inf to ``max_step`` (unbounded steps crash CCD, ``solver-notes.md`` §4.1 item 4);
+3. clamp |dq|_inf to ``max_step`` (unbounded steps crash CCD, ``docs/engine.md#ipctk-traps``);
 4. alpha = CCD fraction, then Armijo backtracking from alpha (the line-search energies reuse the
    CCD candidates).
 
@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from softgrasp.errors import SolverDivergedError
 from softgrasp.fem.linear_solver import LinearSolveError, LinearSolver
-from softgrasp.sim.settings import SolverSettings
+from softgrasp.sim.settings import SolveOptions
 
 __all__ = ["NewtonProblem", "NewtonReport", "minimize"]
 
@@ -88,14 +88,14 @@ class NewtonReport:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, settings: SolverSettings,
+def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveOptions,
              solver: LinearSolver, step: int = 0) -> tuple[NDArray[np.float64], NewtonReport]:
     """Minimise ``problem`` from ``q0`` by projected Newton.
 
     Args:
         problem: Energy, derivatives and CCD bound.
         q0: Start DOFs (dof,), collision free.
-        settings: Tolerance, iteration limit, step clamp.
+        options: Tolerance, iteration limit, step clamp, minimum step fraction, motion cut-off.
         solver: Sparse SPD solver.
         step: Load-step index, for error messages.
 
@@ -113,7 +113,7 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, settings: Solve
     step_norm = np.inf
     g_norm = np.inf
     energy = np.nan
-    for iteration in range(settings.max_newton_iterations):
+    for iteration in range(options.max_newton_iterations):
         t0 = time.perf_counter()
         energy, g, h = problem.energy_gradient_hessian(q)
         t1 = time.perf_counter()
@@ -133,7 +133,7 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, settings: Solve
         if not np.isfinite(step_norm):
             raise SolverDivergedError("Newton direction is not finite", step=step,
                                       residual=g_norm, iterations=iteration)
-        if step_norm < settings.newton_tolerance:
+        if step_norm < options.newton_tolerance:
             # Take the (tiny) final step when it is collision free: Newton's quadratic
             # convergence then removes most of the residual force left by the |dq| criterion.
             alpha = problem.begin_line_search(q, dq)
@@ -143,15 +143,15 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, settings: Solve
             timings["line_search"] += time.perf_counter() - t2
             return q, NewtonReport(True, iteration + 1, step_norm, g_norm, energy, backtracks,
                                    min_ccd, timings)
-        if step_norm > settings.max_step:
-            dq *= settings.max_step / step_norm
+        if step_norm > options.max_step:
+            dq *= options.max_step / step_norm
         alpha = problem.begin_line_search(q, dq)
         min_ccd = min(min_ccd, alpha)
         slope = float(g @ dq)
         accepted = False
         try:
             for _ in range(MAX_BACKTRACKS):
-                if alpha < settings.min_step_fraction:
+                if alpha < options.min_step_fraction:
                     break
                 trial = q + alpha * dq
                 e_trial = problem.energy(trial)
@@ -165,7 +165,7 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, settings: Solve
             problem.end_line_search()
         timings["line_search"] += time.perf_counter() - t2
         if not accepted:
-            if step_norm < 10 * settings.newton_tolerance:
+            if step_norm < 10 * options.newton_tolerance:
                 # Energy round-off stalls the line search this close to the tolerance: accept.
                 logger.warning("step %d: line search stalled at |dq| = %.2e m (< 10 tol); "
                                "accepted as converged", step, step_norm)
@@ -176,16 +176,16 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, settings: Solve
                 f"decrement {-slope:.3e} J at energy {energy:.6e} J)",
                 step=step, residual=step_norm, iterations=iteration + 1)
         q = trial
-        if settings.max_motion is not None:
+        if options.max_motion is not None:
             moved = problem.motion(q0, q)
-            if moved > settings.max_motion:
+            if moved > options.max_motion:
                 raise SolverDivergedError(
                     f"motion grows without bound ({moved * 1e3:.1f} mm > "
-                    f"{settings.max_motion * 1e3:.1f} mm in one solve)", step=step,
+                    f"{options.max_motion * 1e3:.1f} mm in one solve)", step=step,
                     residual=step_norm, iterations=iteration + 1)
         logger.debug("newton %d: E=%.9e |g|=%.3e |dq|=%.3e alpha=%.3g", iteration, energy,
                      g_norm, step_norm, alpha)
     raise SolverDivergedError(
-        f"Newton did not converge in {settings.max_newton_iterations} iterations "
-        f"(|dq| = {step_norm:.3e} m > {settings.newton_tolerance:g} m)",
-        step=step, residual=step_norm, iterations=settings.max_newton_iterations)
+        f"Newton did not converge in {options.max_newton_iterations} iterations "
+        f"(|dq| = {step_norm:.3e} m > {options.newton_tolerance:g} m)",
+        step=step, residual=step_norm, iterations=options.max_newton_iterations)

@@ -1,0 +1,253 @@
+"""One load (or time) step: ``step(model, state, control, options) -> StepResult``
+(``docs/engine.md#step``).
+
+Energy of one step over q = [u, s] (``docs/engine.md#energy``):
+
+    Psi_SNH(x) - f_body . x + B(V) + D(V - V_ref) + finger term [+ inertia],
+
+with the finger term 1/2 k (s - s*)^2 (displacement control) or -F s (force control, F the total
+squeeze force summed over both fingers). The friction D is lagged: normal forces and tangent
+bases are taken at the step's start (and, with more lag passes, at the previous pass's result),
+slip is measured from the control's friction anchor or from the step's start.
+
+:func:`step` is a function of its arguments only: the model keeps caches (the solver's symbolic
+analysis, the last friction linearisation) but no logical state, and everything a step changes
+is in the returned :class:`StepResult`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from softgrasp.errors import InvalidConfigError
+from softgrasp.fem.inertia import EnergyInertia, gravity_energy, gravity_gradient
+from softgrasp.sim import _ipc
+from softgrasp.sim.model import (
+    Control,
+    DisplacementDrive,
+    ForceDrive,
+    ForceHistory,
+    FrictionLag,
+    SimModel,
+    SimState,
+)
+from softgrasp.sim.newton import NewtonReport, minimize
+from softgrasp.sim.settings import SolveOptions
+
+__all__ = ["StepResult", "step"]
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Result of one load step.
+
+    Attributes:
+        state: The new state.
+        newton: Report of the last Newton solve (after the final friction lag pass).
+        iterations: Newton iterations summed over the lag passes.
+        wall_time: Wall-clock time of the step [s].
+        timings: Wall-clock seconds per phase summed over the passes ("elastic", "contact",
+            "solve", "other").
+        friction: The final pass's friction linearisation: pass it to
+            :meth:`~softgrasp.sim.model.SimModel.contact_report` for the friction forces of
+            ``state``.
+    """
+
+    state: SimState
+    newton: NewtonReport
+    iterations: int
+    wall_time: float
+    timings: dict[str, float] = field(default_factory=dict)
+    friction: FrictionLag | None = None
+
+
+class _StepProblem:
+    """The energy of one load step over q = [u, s] (see the module docstring)."""
+
+    def __init__(self, model: SimModel, state: SimState, control: Control,
+                 inertia: EnergyInertia | None, contact: _ipc.ContactEnergy):
+        self.model = model
+        self.drive = DisplacementDrive(state.closing) if control.drive is None else control.drive
+        self.acceleration = control.body_acceleration
+        self.gravity_gradient = gravity_gradient(model.masses, self.acceleration).ravel()
+        self.inertia = inertia
+        self.contact = contact
+        self.collision_rest = model.collision_rest(state.finger_offsets)
+        self.timings = {"elastic": 0.0, "contact": 0.0}
+
+    @classmethod
+    def at(cls, model: SimModel, state: SimState, control: Control) -> _StepProblem:
+        """The quasi-static step energy with friction lagged at ``state`` (as a step's first
+        pass lags it)."""
+        start = model.collision_positions(state)
+        reference = (None if control.friction_anchor is None
+                     else model.collision_positions(control.friction_anchor))
+        contact = model.contact.energy_term(start, reference, platform=control.platform)
+        return cls(model, state, control, None, contact)
+
+    def collision_positions(self, q: NDArray) -> NDArray:
+        return self.collision_rest + (self.model.kinematic_map @ q).reshape(-1, 3)
+
+    def _drive(self, s: float) -> tuple[float, float, float]:
+        if isinstance(self.drive, ForceDrive):
+            return -self.drive.force * s, -self.drive.force, 0.0
+        k = self.model.settings.finger_stiffness
+        d = s - self.drive.closing
+        return 0.5 * k * d * d, k * d, k
+
+    def energy(self, q: NDArray) -> float:
+        model = self.model
+        x = model.object_positions(q)
+        t0 = time.perf_counter()
+        value = model.elastic.energy(x) + gravity_energy(x, model.masses, self.acceleration)
+        if self.inertia is not None:
+            value += self.inertia.value(x)
+        t1 = time.perf_counter()
+        value += self.contact.energy(self.collision_positions(q))
+        self.timings["elastic"] += t1 - t0
+        self.timings["contact"] += time.perf_counter() - t1
+        return float(value + self._drive(q[-1])[0])
+
+    def energy_gradient_hessian(self, q: NDArray) -> tuple[float, NDArray, sp.csr_matrix]:
+        model = self.model
+        x = model.object_positions(q)
+        t0 = time.perf_counter()
+        e_el, g_el, h_el = model.elastic.energy_gradient_hessian(x, project=True)
+        value = e_el + gravity_energy(x, model.masses, self.acceleration)
+        g_u = g_el.ravel() + self.gravity_gradient
+        if self.inertia is not None:
+            value += self.inertia.value(x)
+            g_u = g_u + self.inertia.gradient(x).ravel()
+        t1 = time.perf_counter()
+        e_c, g_c, h_c = self.contact.energy_gradient_hessian(self.collision_positions(q))
+        t2 = time.perf_counter()
+        e_d, g_d, h_d = self._drive(q[-1])
+        jt, j = model.kinematic_map_transpose, model.kinematic_map
+        grad = np.concatenate([g_u, [g_d]]) + jt @ g_c
+        n = h_el.shape[0]
+        shift = model.hessian_shift.copy()
+        shift[-1] += h_d
+        if self.inertia is not None:
+            shift[:-1] += np.repeat(self.inertia.masses, 3) / self.inertia.time_step ** 2
+        # The shift goes into the elastic matrix's diagonal entries (a fixed pattern) and the
+        # closing DOF's diagonal is one appended entry, so one large sparse sum remains; the
+        # small contact part is sorted first, so the sum stays canonical (sorted indices).
+        data = h_el.data
+        data[model.elastic.diagonal_positions] += shift[:-1]
+        h = sp.csr_matrix((np.append(data, shift[-1]), np.append(h_el.indices, n),
+                           np.append(h_el.indptr, h_el.indptr[-1] + 1)), shape=(n + 1, n + 1))
+        contact = (jt @ h_c @ j).tocsr()
+        contact.sort_indices()
+        h = h + contact
+        t3 = time.perf_counter()
+        self.timings["elastic"] += (t1 - t0) + (t3 - t2)
+        self.timings["contact"] += t2 - t1
+        return float(value + e_c + e_d), grad, h
+
+    def begin_line_search(self, q: NDArray, dq: NDArray) -> float:
+        t0 = time.perf_counter()
+        alpha = self.contact.begin_line_search(self.collision_positions(q),
+                                               self.collision_positions(q + dq))
+        self.timings["contact"] += time.perf_counter() - t0
+        return alpha
+
+    def end_line_search(self) -> None:
+        self.contact.end_line_search()
+
+    def motion(self, q0: NDArray, q: NDArray) -> float:
+        return float(np.abs(q[:-1] - q0[:-1]).max(initial=0.0))
+
+
+def _predict(problem: _StepProblem, q: NDArray, force: float, history: ForceHistory | None,
+             max_step: float) -> NDArray:
+    """Start from the previous force step's increment scaled by the force increments, if that
+    start is collision free and lowers the energy."""
+    if history is None or history.force_change == 0:
+        return q
+    increment = (force - history.force) / history.force_change * history.increment
+    size = float(np.abs(increment).max(initial=0.0))
+    if not 0 < size <= max_step:
+        return q
+    energy = problem.energy(q)
+    alpha = problem.begin_line_search(q, increment)
+    try:
+        trial = q + alpha * increment
+        accepted = alpha > 0 and problem.energy(trial) < energy
+    finally:
+        problem.end_line_search()
+    return trial if accepted else q
+
+
+def step(model: SimModel, state: SimState, control: Control,
+         options: SolveOptions | None = None, *, index: int = 0) -> StepResult:
+    """Solve one load (or time) step from ``state`` under ``control``.
+
+    Args:
+        model: The model.
+        state: The state the step starts from (its positions are collision free).
+        control: Finger drive, body load, platform, friction anchor.
+        options: Newton, friction lag and time-step options (default :class:`SolveOptions`).
+        index: Step index used in error messages.
+
+    Returns:
+        The new state and the solve's report. Nothing else changes: the same arguments give the
+        same result whatever ran before.
+
+    Raises:
+        SolverDivergedError: if Newton fails.
+        InvalidConfigError: if the control does not fit the model, or ``options.extrapolate``
+            is set without a force drive.
+    """
+    t_start = time.perf_counter()
+    options = SolveOptions() if options is None else options
+    model.check_control(control)
+    if options.extrapolate and not isinstance(control.drive, ForceDrive):
+        raise InvalidConfigError("SolveOptions.extrapolate needs a ForceDrive (the predictor "
+                                 f"scales the last force step), got {control.drive!r}")
+    inertia = None
+    if options.time_step is not None:
+        inertia = EnergyInertia.from_state(model.masses, options.time_step, state.positions,
+                                           state.velocities)
+    q = model.dofs(state)
+    rest = model.collision_rest(state.finger_offsets)
+    start = rest + (model.kinematic_map @ q).reshape(-1, 3)
+    anchor = control.friction_anchor
+    reference = start if anchor is None else model.collision_positions(anchor)
+    lag = FrictionLag(start, reference)
+    contact = model.contact.energy_term(lag.positions, lag.reference, platform=control.platform)
+    problem = _StepProblem(model, state, control, inertia, contact)
+    q_start = q.copy()
+    if options.extrapolate:
+        q = _predict(problem, q, control.drive.force, state.force_history, options.max_step)
+    iterations = 0
+    solve_time = 0.0
+    report = None
+    for lag_pass in range(options.friction_lag_passes):
+        if lag_pass > 0:
+            lag = FrictionLag(problem.collision_positions(q), reference)
+            problem.contact = model.contact.energy_term(lag.positions, lag.reference,
+                                                        platform=control.platform)
+        q, report = minimize(problem, q, options=options, solver=model.solver, step=index)
+        iterations += report.iterations
+        solve_time += report.timings["solve"]
+    history = state.force_history
+    if isinstance(problem.drive, ForceDrive):
+        last = 0.0 if history is None else history.force
+        force = problem.drive.force
+        history = ForceHistory(force, force - last, q - q_start)
+    positions = model.object_positions(q)
+    velocities = np.zeros_like(positions)
+    if inertia is not None:
+        velocities = inertia.velocities(positions, state.positions)
+    new_state = SimState(state.time + options.resolved_time_increment, positions, velocities,
+                         float(q[-1]), state.finger_offsets, history)
+    wall = time.perf_counter() - t_start
+    timings = {"elastic": problem.timings["elastic"], "contact": problem.timings["contact"],
+               "solve": solve_time}
+    timings["other"] = max(0.0, wall - sum(timings.values()))
+    return StepResult(new_state, report, iterations, wall, timings, lag)
