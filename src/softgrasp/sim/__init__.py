@@ -11,8 +11,9 @@ and :class:`SolveOptions` per solve::
     from softgrasp.sim import Grasp, ProtocolSqueeze, Scene, SimModel, configure_threads
     configure_threads()                                   # one ipctk and one MKL thread
     model = SimModel(Scene(mesh, material, Grasp.from_pose(pose)))
-    state = model.approach(model.initial_state())
-    result = step(model, state, model.control(ForceDrive(2.0)), SolveOptions())
+    squeezed = ProtocolSqueeze(target_force=20.0).squeeze(model)
+    # squeezed.trajectory: one ContactFrame per load step; squeezed.state: the squeezed state
+    result = step(model, squeezed.state, squeezed.control, SolveOptions())
 
 or, in one call, ``simulate_squeeze(mesh, material, Grasp.from_pose(pose), target_force=20.0)``.
 :class:`Simulator` is a stateful wrapper over the same values (``sim.step(drive)``,
@@ -29,7 +30,12 @@ from softgrasp.sim.model import (
     SimState,
 )
 from softgrasp.sim.newton import NewtonReport
-from softgrasp.sim.protocols import ProtocolSqueeze, defgraspsim_target_force, simulate_squeeze
+from softgrasp.sim.protocols import (
+    ProtocolSqueeze,
+    Squeezed,
+    defgraspsim_target_force,
+    simulate_squeeze,
+)
 from softgrasp.sim.scene import Grasp, Gripper, Scene
 from softgrasp.sim.settings import ModelSettings, SolveOptions, SolverSettings
 from softgrasp.sim.simulator import Simulator
@@ -53,6 +59,7 @@ __all__ = [
     "Simulator",
     "SolveOptions",
     "SolverSettings",
+    "Squeezed",
     "StepResult",
     "configure_threads",
     "defgraspsim_target_force",

@@ -1,5 +1,6 @@
 """Grasp protocols: what the gripper does and when a phase is done (the physics is in
-:mod:`softgrasp.sim.simulator`).
+:mod:`softgrasp.sim.step`). Protocols work on values (``docs/engine.md#protocols``): they take a
+model, a state and options, call :func:`~softgrasp.sim.step.step` and return new values.
 
 The squeeze follows DefGraspSim's ``open -> close -> squeeze`` states (``defgraspsim-protocol.md``
 §1.7) quasi-statically:
@@ -7,10 +8,9 @@ The squeeze follows DefGraspSim's ``open -> close -> squeeze`` states (``defgras
 1. *open*: the gripper at the grasp pose, fully open (``max_opening``, 80 mm); abort with
    :class:`~softgrasp.errors.InvalidGraspError` if any hand box already overlaps the object;
    settle the object on the platform under gravity (one load step, fingers away);
-2. *close*: each finger jumps independently to first contact (CCD along its closing motion,
-   refined by distance queries, stopping 0.9 d^ from the object; a finger that closes fully
-   without touching raises InvalidGraspError), so finger displacements are reported relative to
-   first contact;
+2. *close*: each finger jumps independently to first contact (distance queries along its
+   closing motion, stopping 0.9 d^ from the object; a finger that closes fully without touching
+   raises InvalidGraspError), so finger displacements are reported relative to first contact;
 3. *squeeze*: force control, ramping the total squeeze force (both fingers together) to the target
    in ``steps`` load steps. The default target is DefGraspSim's F* = FOS m g / mu with
    FOS = 1 + log10(E) / 10.
@@ -20,11 +20,13 @@ One :class:`~softgrasp.contacts.ContactFrame` is recorded per load step.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -32,11 +34,20 @@ from softgrasp.contacts import Trajectory
 from softgrasp.errors import InvalidConfigError
 from softgrasp.fem.material import Material
 from softgrasp.geometry.mesh import TetMesh
+from softgrasp.sim.model import (
+    Control,
+    DisplacementDrive,
+    ForceDrive,
+    FrictionLag,
+    SimModel,
+    SimState,
+)
 from softgrasp.sim.scene import Grasp, Gripper, Scene
-from softgrasp.sim.settings import SolverSettings
-from softgrasp.sim.simulator import DisplacementDrive, ForceDrive, Simulator, StepResult
+from softgrasp.sim.settings import SolveOptions, SolverSettings
+from softgrasp.sim.simulator import Simulator
+from softgrasp.sim.step import StepResult, step
 
-__all__ = ["DEFGRASPSIM_GRAVITY", "ProtocolSqueeze", "defgraspsim_target_force",
+__all__ = ["DEFGRASPSIM_GRAVITY", "ProtocolSqueeze", "Squeezed", "defgraspsim_target_force",
            "simulate_squeeze"]
 
 logger = logging.getLogger(__name__)
@@ -97,55 +108,83 @@ class ProtocolSqueeze:
                     f"ProtocolSqueeze.levels must be finite forces > 0 N, got {list(levels)}")
             object.__setattr__(self, "levels", levels)
 
-    def force_levels(self, sim: Simulator) -> list[float]:
-        """Total squeeze force of each load step [N]."""
+    def force_levels(self, model: SimModel | Simulator) -> list[float]:
+        """Total squeeze force of each load step [N] (for a model or a simulator)."""
         if self.levels is not None:
             return list(self.levels)
         target = self.target_force
         if target is None:
-            target = defgraspsim_target_force(sim.mesh, sim.scene.material,
-                                              sim.settings.friction)
+            target = defgraspsim_target_force(model.scene.mesh, model.scene.material,
+                                              model.settings.friction)
         return [target * (i + 1) / self.steps for i in range(self.steps)]
 
-    def run(self, sim: Simulator, *,
-            callback: Callable[[int, StepResult, dict], None] | None = None) -> Trajectory:
-        """Run the squeeze on ``sim`` and return its trajectory; ``sim.state`` is then squeezed.
+    def squeeze(self, model: SimModel, state: SimState | None = None, *,
+                control: Control | None = None, options: SolveOptions | None = None,
+                callback: Callable[[int, StepResult, dict], None] | None = None) -> Squeezed:
+        """Run the squeeze on values and return its trajectory and the squeezed state.
 
         Args:
-            sim: A fresh simulator (gripper open, object at rest).
+            model: The model.
+            state: Start state, gripper open (default: the object at rest). A state that was
+                settled already can be passed with ``settle=False``.
+            control: Body load, platform and friction anchor of every step (default:
+                gravity, the scene's platform, no anchor); the protocol sets the drive.
+            options: Per-solve options (quasi-static); the protocol sets each step's time
+                increment and the force predictor.
             callback: Called after each load step with (index, step result, frame summary);
                 the CLI uses it for progress output.
 
         Raises:
             InvalidGraspError: the gripper starts inside the object, or a finger never touches.
             SolverDivergedError: a load step did not converge.
+            InvalidConfigError: dynamic options (``time_step`` set).
         """
-        levels = self.force_levels(sim)
-        sim.check_initial_configuration()
-        if self.settle and (sim.scene.platform or np.any(sim.scene.gravity)):
-            result = sim.step(DisplacementDrive(0.0), step_index=-1, time_increment=0.0)
+        options = SolveOptions() if options is None else options
+        if options.time_step is not None:
+            raise InvalidConfigError(f"the squeeze is quasi-static: SolveOptions.time_step must "
+                                     f"be None, got {options.time_step}")
+        state = model.initial_state() if state is None else state
+        control = model.control() if control is None else control
+        levels = self.force_levels(model)
+        model.check_initial_configuration(state)
+        timings = {"elastic": 0.0, "contact": 0.0, "solve": 0.0, "other": 0.0}
+
+        def add(result: StepResult) -> None:
+            for name, value in result.timings.items():
+                timings[name] += value
+
+        if self.settle and (control.platform or np.any(control.body_acceleration)):
+            result = step(model, state, dataclasses.replace(control, drive=DisplacementDrive(0.0)),
+                          dataclasses.replace(options, time_increment=0.0, extrapolate=False),
+                          index=-1)
+            add(result)
+            state = result.state
             logger.info("settled in %d Newton iterations", result.iterations)
-        sim.approach()
+        state = model.approach(state)
         frames = []
         scalars: dict[str, list[float]] = {name: [] for name in (
             "applied_force_n", "grip_force_n", "closing_force_n", "finger_force_left_n",
             "finger_force_right_n", "closing_displacement_m", "ground_force_n",
             "newton_iterations", "residual_m", "wall_time_s")}
         positions, von_mises, energies = [], [], []
+        friction = None
         for index, force in enumerate(levels):
-            result = sim.step(ForceDrive(force), step_index=index, extrapolate=index > 0)
-            report = sim.contact_report()
-            frame = sim.contact_frame(report=report)
+            control = dataclasses.replace(control, drive=ForceDrive(force))
+            result = step(model, state, control,
+                          dataclasses.replace(options, time_increment=1.0,
+                                              extrapolate=index > 0), index=index)
+            add(result)
+            state, friction = result.state, result.friction
+            report = model.contact_report(state, friction=friction, platform=control.platform)
+            frame = model.contact_frame(state, report)
             frames.append(frame)
-            axis = sim.closing_axis
-            closing = float(-(report.finger_total[0] - report.finger_total[1]) @ axis)
             summary = {
                 "applied_force_n": force,
                 "grip_force_n": frame.grip_force,
-                "closing_force_n": closing,
+                "closing_force_n": model.closing_force(report),
                 "finger_force_left_n": frame.finger_force(0),
                 "finger_force_right_n": frame.finger_force(1),
-                "closing_displacement_m": result.state.closing,
+                "closing_displacement_m": state.closing,
                 "ground_force_n": float(report.ground_normal.sum(axis=0)[2]),
                 "newton_iterations": result.iterations,
                 "residual_m": result.newton.step_norm,
@@ -153,9 +192,9 @@ class ProtocolSqueeze:
             }
             for name, value in summary.items():
                 scalars[name].append(value)
-            positions.append(result.state.positions)
-            von_mises.append(sim.elastic.von_mises(result.state.positions))
-            energies.append(sim.elastic.tet_energies(result.state.positions))
+            positions.append(state.positions)
+            von_mises.append(model.elastic.von_mises(state.positions))
+            energies.append(model.elastic.tet_energies(state.positions))
             summary["contact_counts"] = frame.contact_counts()
             logger.info("step %d: F = %.3f N, contacts %s, %d Newton iterations", index, force,
                         frame.contact_counts(), result.iterations)
@@ -163,34 +202,77 @@ class ProtocolSqueeze:
                 callback(index, result, summary)
         fields = {"positions": np.array(positions), "von_mises": np.array(von_mises),
                   "strain_energy": np.array(energies)}
-        return Trajectory(frames=tuple(frames), torque_scale=sim.mesh.max_radius,
-                          scalars={k: np.asarray(v) for k, v in scalars.items()},
-                          fields=fields, metadata=_metadata(sim, self, levels))
+        trajectory = Trajectory(frames=tuple(frames), torque_scale=model.mesh.max_radius,
+                                scalars={k: np.asarray(v) for k, v in scalars.items()},
+                                fields=fields,
+                                metadata=_metadata(model, self, levels, options, state))
+        return Squeezed(trajectory, state, control, friction, levels[-1], timings)
+
+    def run(self, sim: Simulator, *,
+            callback: Callable[[int, StepResult, dict], None] | None = None) -> Trajectory:
+        """:meth:`squeeze` on a :class:`~softgrasp.sim.simulator.Simulator`: returns the
+        trajectory and leaves ``sim.state`` squeezed (its control is kept; its timings grow).
+
+        Args:
+            sim: A fresh simulator (gripper open, object at rest).
+            callback: As in :meth:`squeeze`.
+        """
+        squeezed = self.squeeze(sim.model, sim.state, control=sim.control, options=sim.options,
+                                callback=callback)
+        sim.set_state(squeezed.state, sim.control, friction=squeezed.friction)
+        for name, value in squeezed.timings.items():
+            sim.timings[name] += value
+        return squeezed.trajectory
 
 
-def _metadata(sim: Simulator, protocol: ProtocolSqueeze, levels: list[float]) -> dict:
+@dataclass(frozen=True, eq=False)
+class Squeezed:
+    """What :meth:`ProtocolSqueeze.squeeze` returns.
+
+    Attributes:
+        trajectory: One frame per load step.
+        state: The squeezed state (a hold or shake continues from it).
+        control: The last step's control (force drive at ``force``).
+        friction: The last step's friction linearisation (for its contact report).
+        force: The last (target) total squeeze force [N].
+        timings: Wall-clock seconds per phase over every step ("elastic", "contact", "solve",
+            "other").
+    """
+
+    trajectory: Trajectory
+    state: SimState
+    control: Control
+    friction: FrictionLag | None
+    force: float
+    timings: dict[str, float]
+
+
+def _metadata(model: SimModel, protocol: ProtocolSqueeze, levels: list[float],
+              options: SolveOptions, state: SimState) -> dict[str, Any]:
     import scipy
 
     from softgrasp._version import __version__
     from softgrasp.sim import _ipc
 
-    material = sim.scene.material
+    scene = model.scene
+    material = scene.material
     return {
         "protocol": protocol.name,
         "force_levels_n": [float(v) for v in levels],
         "material": {"youngs_modulus_pa": material.youngs_modulus,
                      "poisson_ratio": material.poisson_ratio,
                      "density_kg_m3": material.density},
-        "settings": sim.settings.to_dict(),
-        "barrier_stiffness_pa": sim.barrier_stiffness,
-        "grasp_pose": [float(v) for v in sim.scene.grasp.pose],
-        "grasp_id": sim.scene.grasp.grasp_id,
-        "finger_offsets_m": [float(v) for v in sim.state.finger_offsets],
-        "platform_height_m": sim.scene.platform_height if sim.scene.platform else None,
-        "pad_edge_length_m": sim.scene.pad_edge_length,
-        "vertex_count": sim.mesh.vertex_count,
-        "tet_count": sim.mesh.tet_count,
-        "object_mass_kg": sim.object_mass,
+        "settings": SolverSettings.combine(model.settings, options).to_dict(),
+        "ipc_threads": _ipc.get_threads(),
+        "barrier_stiffness_pa": model.barrier_stiffness,
+        "grasp_pose": [float(v) for v in scene.grasp.pose],
+        "grasp_id": scene.grasp.grasp_id,
+        "finger_offsets_m": [float(v) for v in state.finger_offsets],
+        "platform_height_m": scene.platform_height if scene.platform else None,
+        "pad_edge_length_m": scene.pad_edge_length,
+        "vertex_count": model.mesh.vertex_count,
+        "tet_count": model.mesh.tet_count,
+        "object_mass_kg": model.object_mass,
         "versions": {"softgrasp": __version__, "numpy": np.__version__,
                      "scipy": scipy.__version__, "ipctk": _ipc.ipctk_version()},
     }
@@ -204,9 +286,9 @@ def simulate_squeeze(mesh: TetMesh, material: Material, grasp: Grasp, *,
                      ) -> Trajectory:
     """Squeeze ``mesh`` at ``grasp`` and return the per-load-step contact trajectory.
 
-    For a later hold or shake phase build the pieces yourself and keep the simulator:
-    ``sim = Simulator(Scene(mesh, material, grasp)); trajectory = ProtocolSqueeze().run(sim)``;
-    ``sim.state`` is then the squeezed state (``sim.anchor_friction()`` before holding).
+    For a later hold or shake phase keep the values:
+    ``model = SimModel(Scene(mesh, material, grasp)); squeezed = ProtocolSqueeze().squeeze(model)``;
+    ``squeezed.state`` is then the squeezed state (see :func:`softgrasp.sim.shake.shake_test`).
 
     Args:
         mesh: Object at rest, object frame (z up, origin at the COM by DefGraspSim convention).
@@ -215,14 +297,16 @@ def simulate_squeeze(mesh: TetMesh, material: Material, grasp: Grasp, *,
         target_force: Total squeeze force [N] (both fingers); None: DefGraspSim's F*.
         steps: Load steps of the ramp.
         levels: Explicit force levels [N], overriding target_force/steps.
-        settings: Solver settings.
+        settings: Solver settings (build-time and per-solve parts).
         gripper: Gripper (default: DefGraspSim-like fingers).
-        callback: Per-step callback, see :meth:`ProtocolSqueeze.run`.
+        callback: Per-step callback, see :meth:`ProtocolSqueeze.squeeze`.
     """
+    settings = SolverSettings() if settings is None else settings
     scene = Scene(mesh, material, grasp, Gripper() if gripper is None else gripper)
-    sim = Simulator(scene, settings)
+    model = SimModel(scene, settings.model_settings)
     protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels)
     start = time.perf_counter()
-    trajectory = protocol.run(sim, callback=callback)
-    logger.info("squeeze: %d steps in %.2f s", len(trajectory), time.perf_counter() - start)
-    return trajectory
+    squeezed = protocol.squeeze(model, options=settings.solve_options, callback=callback)
+    logger.info("squeeze: %d steps in %.2f s", len(squeezed.trajectory),
+                time.perf_counter() - start)
+    return squeezed.trajectory
