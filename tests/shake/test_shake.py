@@ -5,14 +5,14 @@ import multiprocessing
 import numpy as np
 import pytest
 
-from softgrasp.errors import TrajectoryFormatError
 from softgrasp.fem import Material
 from softgrasp.geometry.directions import gravity_directions
 from softgrasp.geometry.primitives import cylinder_tet_mesh
+from softgrasp.io.ground_truth import read_shake_result
 from softgrasp.sim.protocols import ProtocolSqueeze
 from softgrasp.sim.scene import Grasp, Gripper, Scene
 from softgrasp.sim.settings import SolverSettings
-from softgrasp.sim.shake import PickupResult, ShakeResult, run_pickup, run_shake, run_twist
+from softgrasp.sim.shake import run_pickup, run_shake, run_twist
 from softgrasp.sim.simulator import Simulator
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
@@ -93,22 +93,6 @@ def test_a_grasp_that_fails_at_once_records_zero_and_is_deterministic(cylinder):
     np.testing.assert_array_equal(first.iterations, second.iterations)
 
 
-def test_shake_result_round_trip(tmp_path):
-    result = ShakeResult(gravity_directions(16), np.linspace(0, 50, 16), ("failed",) * 15
-                         + ("held",), np.arange(16), 50.0, 0.5,
-                         PickupResult(True, "ok", 3e-4, (5, 6), 7), 12.5)
-    path = result.save(tmp_path / "g.shake.json")
-    back = ShakeResult.load(path)
-    np.testing.assert_array_equal(back.failure_accelerations, result.failure_accelerations)
-    assert back.statuses == result.statuses and back.pickup == result.pickup
-    assert back.mean == pytest.approx(25.0) and back.minimum == 0.0
-    row = back.as_dict()
-    assert row["failure_accel_15_m_s2"] == 50.0 and row["shake_status_15"] == "held"
-    (tmp_path / "bad.json").write_text("{}")
-    with pytest.raises(TrajectoryFormatError, match="bad.json"):
-        ShakeResult.load(tmp_path / "bad.json")
-
-
 def test_cli_shake_prints_sixteen_directions_and_saves_both_files(tmp_path, capsys):
     from softgrasp.cli import main
 
@@ -122,7 +106,7 @@ def test_cli_shake_prints_sixteen_directions_and_saves_both_files(tmp_path, caps
     assert "linear instability (mean)" in text
     assert sum(line.strip().split()[0].isdigit() for line in text.splitlines()
                if line.startswith("  ")) == 16
-    result = ShakeResult.load(tmp_path / "grasp.shake.json")
+    result = read_shake_result(tmp_path / "grasp.shake.json")
     assert result.failure_accelerations.shape == (16,) and out.exists()
     assert (result.failure_accelerations <= 10).all() and result.pickup.success
 

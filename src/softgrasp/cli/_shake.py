@@ -3,7 +3,7 @@
 Prints the failure acceleration along each of the 16 Deserno directions (object frame, capped
 at --max-acceleration) and their mean, the "linear instability" (higher is better). The squeeze
 trajectory is saved to --out and the shake result beside it as ``<out>.shake.json``
-(``ShakeResult.load`` reads it back).
+(:func:`softgrasp.io.ground_truth.read_shake_result` reads it back).
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from softgrasp.fem.material import Material
+    from softgrasp.io.ground_truth import write_shake_result
     from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings
     from softgrasp.sim.shake import run_shake
 
@@ -73,6 +74,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"linear instability (mean): {result.mean:.2f} m/s^2, minimum {result.minimum:.2f} "
           f"m/s^2")
     trajectory_path = trajectory.save(args.out)
-    result_path = result.save(shake_result_path(trajectory_path))
+    result_path = write_shake_result(shake_result_path(trajectory_path), result)
     print(f"saved {trajectory_path} and {result_path} ({time.perf_counter() - start:.1f} s)")
     return 0

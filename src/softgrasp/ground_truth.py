@@ -1,0 +1,169 @@
+"""The ground-truth results of one grasp: the pickup and the shake (or twist) test.
+
+Plain frozen values with no simulator behind them (numpy only), so that the simulator
+(:mod:`softgrasp.sim.shake`) produces them, :mod:`softgrasp.io.ground_truth` reads and writes
+them, and the experiments consume them, each from its own layer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from softgrasp.errors import InvalidInputError
+
+__all__ = ["PickupReason", "PickupResult", "ShakeKind", "ShakeResult", "ShakeStatus"]
+
+
+class ShakeStatus(StrEnum):
+    """Outcome of one test direction (compares equal to its string value)."""
+
+    HELD = "held"           # equilibrium at the cap
+    FAILED = "failed"       # bracketed failure below the cap
+    NO_GRASP = "no_grasp"   # pickup failed: nothing to shake, every direction records 0
+
+
+class ShakeKind(StrEnum):
+    """Which directional test: linear acceleration (shake) or angular acceleration (twist)."""
+
+    LINEAR = "linear"
+    ANGULAR = "angular"
+
+
+class PickupReason(StrEnum):
+    """Why a pickup held or not."""
+
+    OK = "ok"
+    DIVERGED = "diverged"          # no equilibrium
+    LOST_CONTACT = "lost_contact"  # an equilibrium, but a finger has no contact left
+    SKIPPED = "skipped"            # not run (the test started from the squeezed state)
+
+
+@dataclass(frozen=True)
+class PickupResult:
+    """Outcome of removing the platform with the squeeze force held.
+
+    Attributes:
+        success: An equilibrium exists with both fingers in contact.
+        reason: Why (:class:`PickupReason`).
+        sag: Centre-of-mass displacement from the squeezed state [m] (NaN when diverged).
+        contact_counts: Contacts on (left, right) after pickup.
+        iterations: Newton iterations spent.
+        message: The solver message when it failed.
+    """
+
+    success: bool
+    reason: PickupReason
+    sag: float
+    contact_counts: tuple[int, int]
+    iterations: int
+    message: str = ""
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "reason", PickupReason(self.reason))
+        except ValueError:
+            raise InvalidInputError(
+                f"PickupResult.reason must be one of {[r.value for r in PickupReason]}, got "
+                f"{self.reason!r}") from None
+        object.__setattr__(self, "contact_counts", tuple(int(c) for c in self.contact_counts))
+
+
+@dataclass(frozen=True)
+class ShakeResult:
+    """The shake (or twist) ground truth of one grasp.
+
+    Attributes:
+        directions: The test directions in the object frame, shape (k, 3) (the 16 Deserno ones
+            by default).
+        failure_accelerations: Largest level that held per direction, shape (k,), in
+            [0, max_acceleration]: linear acceleration [m/s^2] for the shake, angular
+            acceleration [rad/s^2] for the twist; the cap means it never failed, 0 that it
+            failed at once.
+        statuses: Per direction (:class:`ShakeStatus`).
+        iterations: Newton iterations spent per direction, shape (k,).
+        max_acceleration: The cap [m/s^2 or rad/s^2].
+        resolution: Bisection resolution [m/s^2 or rad/s^2].
+        pickup: The pickup that preceded the test.
+        cpu_time_s: CPU time of pickup + test [s], including forked chain processes.
+        kind: :class:`ShakeKind` (linear: shake, angular: twist).
+
+    Raises:
+        InvalidInputError: on mismatched shapes or an unknown status or kind.
+    """
+
+    directions: NDArray[np.float64]
+    failure_accelerations: NDArray[np.float64]
+    statuses: tuple[ShakeStatus, ...]
+    iterations: NDArray[np.int64]
+    max_acceleration: float
+    resolution: float
+    pickup: PickupResult
+    cpu_time_s: float
+    kind: ShakeKind = ShakeKind.LINEAR
+
+    def __post_init__(self) -> None:
+        directions = np.array(self.directions, dtype=float)
+        levels = np.array(self.failure_accelerations, dtype=float)
+        iterations = np.array(self.iterations, dtype=np.int64)
+        count = len(levels)
+        if (directions.shape != (count, 3) or levels.shape != (count,)
+                or iterations.shape != (count,) or len(self.statuses) != count):
+            raise InvalidInputError(
+                f"ShakeResult needs one direction (3,), level, status and iteration count per "
+                f"direction, got directions {directions.shape}, levels {levels.shape}, "
+                f"{len(self.statuses)} statuses and iterations {iterations.shape}")
+        try:
+            statuses = tuple(ShakeStatus(s) for s in self.statuses)
+            kind = ShakeKind(self.kind)
+        except ValueError as error:
+            raise InvalidInputError(f"ShakeResult: {error}") from None
+        for name, values in (("directions", directions), ("failure_accelerations", levels),
+                             ("iterations", iterations)):
+            values.flags.writeable = False
+            object.__setattr__(self, name, values)
+        object.__setattr__(self, "statuses", statuses)
+        object.__setattr__(self, "kind", kind)
+
+    @property
+    def mean(self) -> float:
+        """Linear (angular) instability: the mean failure level over the directions."""
+        return float(np.mean(self.failure_accelerations))
+
+    @property
+    def minimum(self) -> float:
+        """Worst direction's failure level."""
+        return float(np.min(self.failure_accelerations))
+
+    @property
+    def pickup_success(self) -> bool:
+        """Whether the pickup held."""
+        return self.pickup.success
+
+    def as_dict(self) -> dict[str, float | int | bool | str]:
+        """Flat JSON-able values with unit-suffixed names."""
+        if self.kind == ShakeKind.LINEAR:
+            test, mean_name, min_name, value, unit = (
+                "shake", "linear_instability", "min_failure_accel", "failure_accel", "m_s2")
+        else:
+            test, mean_name, min_name, value, unit = (
+                "twist", "angular_instability", "min_failure_ang_accel", "failure_ang_accel",
+                "rad_s2")
+        out: dict[str, float | int | bool | str] = {
+            f"{mean_name}_{unit}": self.mean,
+            f"{min_name}_{unit}": self.minimum,
+            "pickup_success": self.pickup.success,
+            "pickup_reason": str(self.pickup.reason),
+            "pickup_sag_m": self.pickup.sag,
+            f"{test}_newton_iterations": int(self.iterations.sum()),
+            f"{test}_cpu_time_s": self.cpu_time_s,
+        }
+        for j, (level, status) in enumerate(zip(self.failure_accelerations, self.statuses,
+                                                strict=True)):
+            out[f"{value}_{j:02d}_{unit}"] = float(level)
+            out[f"{test}_status_{j:02d}"] = str(status)
+        return out
+
