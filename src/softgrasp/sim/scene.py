@@ -106,7 +106,7 @@ class Gripper:
         pad_edge_length: Target edge length of the finger-pad tessellation [m]; None chooses
             half the object's median surface edge length, clipped to [1, 3] mm. Area-weighted
             barriers need obstacle meshes at or below the object's resolution
-            (``solver-notes.md`` §4.3).
+            (``docs/engine.md#contact``).
     """
 
     geometry: GripperGeometry = field(default_factory=GripperGeometry)
