@@ -222,6 +222,8 @@ class SimModel:
         surface_ids: Object surface vertex ids (the first collision vertices), shape (k,).
         closing_axis: Closing direction of finger 0, object frame, unit (3,).
         barrier_stiffness: kappa [Pa] actually used.
+        hessian_shift: Levenberg shift added to the Hessian's diagonal, ``hessian_shift`` times
+            the lumped masses (the object's mass for s), shape (3 vertex_count + 1,).
         contact: The ipctk adapter (private type); it holds no evolving state.
         solver: The bordered linear solver this model owns (its symbolic analysis is a cache).
 
@@ -269,7 +271,6 @@ class SimModel:
         self._j, self._jt = self._kinematic_map()
         shift = np.concatenate([np.repeat(self.masses, 3), [self.object_mass]])
         self.hessian_shift = shift * self.settings.hessian_shift
-        """Levenberg shift of the Hessian's diagonal, shape (3 vertex_count + 1,)."""
         self.hessian_shift.flags.writeable = False
 
     # ------------------------------------------------------------------ kinematics
