@@ -1,5 +1,6 @@
-# softgrasp: `make demo` runs the main job on a built-in example, `make test` runs the test suite.
-# Both create the virtual environment they need (.venv) from pyproject.toml with pip alone.
+# softgrasp: `make demo` runs the main job on a built-in example, `make test` runs the test suite,
+# `make lint` and `make typecheck` the static checks CI runs first.
+# Each creates the virtual environment they need (.venv) from pyproject.toml with pip alone.
 
 PYTHON ?= python3
 VENV := .venv
@@ -7,7 +8,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: demo test lint bench clean env
+.PHONY: demo test lint typecheck bench clean env
 
 env: $(STAMP)
 
@@ -25,10 +26,14 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks scripts
+	$(BIN)/ruff check src tests benchmarks scripts examples
+
+# mypy on src/ with the settings in pyproject.toml ([tool.mypy]).
+typecheck: $(STAMP)
+	$(BIN)/mypy
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/metrics.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache build src/*.egg-info
+	rm -rf $(VENV) .pytest_cache .mypy_cache build src/*.egg-info

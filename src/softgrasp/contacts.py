@@ -292,7 +292,8 @@ class Trajectory:
         with atomic_path(path) as temporary:
             if suffix == ".npz":
                 with open(temporary, "wb") as stream:
-                    np.savez_compressed(stream, **flat)
+                    # numpy's stub fears a key named allow_pickle; ours are fixed names
+                    np.savez_compressed(stream, **flat)  # type: ignore[arg-type]
             else:
                 import h5py
 
@@ -380,8 +381,8 @@ class Trajectory:
                 raise TrajectoryFormatError(f"{path} is not a softgrasp trajectory: no {name!r}")
             return np.asarray(flat[name])
 
-        fmt = need("format")
-        fmt = fmt.item().decode() if isinstance(fmt.item(), bytes) else str(fmt.item())
+        raw = need("format")
+        fmt = raw.item().decode() if isinstance(raw.item(), bytes) else str(raw.item())
         if fmt != FILE_FORMAT:
             raise TrajectoryFormatError(f"{path} has format {fmt!r}, expected {FILE_FORMAT!r}")
         version = int(need("version"))

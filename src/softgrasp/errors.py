@@ -56,11 +56,13 @@ class SolverDivergedError(SoftGraspError, RuntimeError):
         self.residual = residual
         self.iterations = iterations
 
-    def __reduce__(self):  # keep the keyword-only fields when pickled across processes
+    # Keep the keyword-only fields when pickled across processes.
+    def __reduce__(self) -> tuple[object, tuple[str, int, float, int]]:
         return (_rebuild_diverged, (self.args[0], self.step, self.residual, self.iterations))
 
 
-def _rebuild_diverged(message: str, step: int, residual: float, iterations: int):
+def _rebuild_diverged(message: str, step: int, residual: float, iterations: int
+                      ) -> SolverDivergedError:
     error = SolverDivergedError.__new__(SolverDivergedError)
     RuntimeError.__init__(error, message)
     error.step, error.residual, error.iterations = step, residual, iterations

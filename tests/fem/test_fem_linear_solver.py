@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from numpy.typing import NDArray
 from _fem_meshes import box_grid, deformed
+from numpy.typing import NDArray
 
 from softgrasp.fem.inertia import lumped_masses, mass_matrix
 from softgrasp.fem.linear_solver import (

@@ -97,7 +97,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     groups = group_by(good, "object")
     averages = {label: _average_normalised(groups, column, len(levels))
                 for label, column in CURVES.items()}
-    onsets = {label: plateau_onset(levels, curve, fraction) for label, curve in averages.items()}
+    onsets = {label: plateau_onset(levels, curve.tolist(), fraction)
+              for label, curve in averages.items()}
     table = [{"metric": label, "plateau_onset_n": onsets[label],
               **{f"{f:g}_n": float(v) for f, v in zip(levels, curve, strict=True)}}
              for label, curve in averages.items()]

@@ -159,7 +159,7 @@ class EnergyInertia:
         x_hat = np.asarray(positions, dtype=float) + h * np.asarray(velocities, dtype=float)
         if acceleration is not None:
             x_hat = x_hat + h * h * _vector3(acceleration, "acceleration")
-        return cls(masses, h, x_hat)
+        return cls(np.asarray(masses, dtype=float), h, x_hat)
 
     def value(self, positions: ArrayLike) -> float:
         """Inertia energy [J] at positions [m], shape (n, 3)."""

@@ -44,6 +44,7 @@ slower only at 1.3k DOF (11-21 against 10-15 ms), where the solve is cheap anywa
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -84,7 +85,8 @@ class LinearSolver(Protocol):
         ...
 
 
-def _check(matrix, rhs) -> tuple[sp.csr_matrix, NDArray[np.float64]]:
+def _check(matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike
+           ) -> tuple[sp.csr_matrix, NDArray[np.float64]]:
     a = sp.csr_matrix(matrix, dtype=np.float64)
     if a.shape[0] != a.shape[1]:
         raise LinearSolveError(f"matrix must be square, got shape {a.shape}")
@@ -122,7 +124,7 @@ class CholespySolver:
     def __init__(self) -> None:
         import cholespy  # noqa: F401  (fail at construction, not at first solve)
 
-    def solve(self, matrix, rhs) -> NDArray[np.float64]:
+    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
         import cholespy
 
         a, b = _check(matrix, rhs)
@@ -157,8 +159,9 @@ class PardisoSolver:
     so that contact pairs coming and going never force a new analysis, was measured and is no
     faster: the extra fill-in costs what the analyses save. The simulator instead wraps it in
     :class:`BorderedSolver`, which keeps the closing DOF, whose row is what contacts change, out
-    of the factorised block: 0 analyses instead of 200 in 417 shake solves at 1422 vertices.) Not thread-safe: use one instance per
-    thread. MKL threading follows ``MKL_NUM_THREADS`` (set to 1 when unset). The analysis reuse
+    of the factorised block: 0 analyses instead of 200 in 417 shake solves at 1422 vertices.)
+    Not thread-safe: use one instance per thread. MKL threading follows ``MKL_NUM_THREADS`` (set
+    to 1 when unset). The analysis reuse
     calls pypardiso's private ``_call_pardiso`` with phase 23 (tested with pypardiso 0.4.7: pin
     it).
 
@@ -179,7 +182,7 @@ class PardisoSolver:
         self.reuse_analysis = reuse_analysis
         self.analyses = 0
 
-    def solve(self, matrix, rhs) -> NDArray[np.float64]:
+    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
         from pypardiso.pardiso_wrapper import PyPardisoError
 
         a, b = _check(matrix, rhs)
@@ -245,7 +248,7 @@ class BorderedSolver:
         self.inner = inner
         self.name = f"{inner.name}-bordered"
 
-    def solve(self, matrix, rhs) -> NDArray[np.float64]:
+    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
         a, b = _check(matrix, rhs)
         n = a.shape[0]
         if n < 2:
@@ -295,7 +298,7 @@ class ScipySolver:
         self.method = method
         self.name = "scipy" if method == "splu" else "scipy-spsolve"
 
-    def solve(self, matrix, rhs) -> NDArray[np.float64]:
+    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
         a, b = _check(matrix, rhs)
         if self.method == "spsolve":
             x = spla.spsolve(a.tocsc(), b)
@@ -328,7 +331,7 @@ class ScipySolver:
         return lu.solve(b)
 
 
-_FACTORIES = {
+_FACTORIES: dict[str, Callable[[], LinearSolver]] = {
     "cholespy": CholespySolver,
     "pardiso": PardisoSolver,
     "scipy": ScipySolver,

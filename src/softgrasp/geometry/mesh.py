@@ -117,7 +117,7 @@ class TetMesh:
                     remap = np.full(len(positions), -1, dtype=np.int64)
                     remap[used] = np.arange(len(used))
                     positions, tets = positions[used], remap[tets]
-        return cls(positions, tets)
+        return cls(positions, np.asarray(tets))
 
     @property
     def vertex_count(self) -> int:

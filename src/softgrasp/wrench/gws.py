@@ -25,7 +25,7 @@ REFERENCES = ("contacts", "com", "pressure")
 
 def _finite_array(name: str, values: ArrayLike, shape: tuple[int | None, ...]) -> NDArray:
     array = np.asarray(values, dtype=float)
-    if array.size == 0 and len(shape) == 2 and array.ndim < 2:
+    if array.size == 0 and len(shape) == 2 and array.ndim < 2 and shape[1] is not None:
         array = array.reshape(0, shape[1])
     if array.ndim != len(shape) or any(
             s is not None and s != a for s, a in zip(shape, array.shape, strict=True)):
