@@ -1,8 +1,8 @@
 """Run an experiment (monotonicity, force_sweep, timing, plan) into one run directory.
 
 EXPERIMENT is a configuration file (``.toml``) or an experiment name, looked up as
-``configs/<name>.toml`` (working directory, then the source checkout) or else that experiment's
-defaults. The run directory gets ``config.toml``, ``config.json``, ``environment.json``,
+``configs/<name>.toml`` (working directory, then the package's ``softgrasp/configs/``) or else
+the defaults. The run directory gets ``config.toml``, ``config.json``, ``environment.json``,
 ``results.csv`` (one row per grasp), ``trajectories/*.h5``, ``figures/`` and ``report.html``.
 Running again with the same configuration resumes: finished grasps are skipped. Flags override a
 few configuration fields.

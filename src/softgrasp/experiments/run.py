@@ -30,6 +30,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
+from importlib import resources
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -64,8 +65,9 @@ EXPERIMENT_MODULES: dict[str, ModuleType] = {
 """Experiment kind -> module with ``build_tasks(config, run_dir)`` and ``analyse(rows, config)``
 (and optionally ``finish(run_dir, rows, config)``)."""
 
-CONFIG_DIR = Path(__file__).resolve().parents[3] / "configs"
-"""The repository's ``configs/`` (present in a source checkout)."""
+CONFIG_FOLDER = "configs"
+"""The shipped configurations: ``softgrasp/configs/*.toml``, package data, so that an installed
+wheel has them too (read with :mod:`importlib.resources`)."""
 
 RAY_HINT = "the --ray path needs Ray: pip install softgrasp[ray]"
 
@@ -89,23 +91,47 @@ class RunResult:
     tasks_run: int
 
 
+def shipped_configs() -> list[str]:
+    """Names of the configurations shipped in the package (``softgrasp/configs/<name>.toml``)."""
+    folder = resources.files("softgrasp").joinpath(CONFIG_FOLDER)
+    return sorted(entry.name.removesuffix(".toml") for entry in folder.iterdir()
+                  if entry.name.endswith(".toml"))
+
+
+def _load_shipped(name: str) -> tuple[ExperimentConfig, str]:
+    entry = resources.files("softgrasp").joinpath(CONFIG_FOLDER).joinpath(f"{name}.toml")
+    with resources.as_file(entry) as path:
+        return load_config(path), path.read_text()
+
+
 def resolve_config(experiment: str | os.PathLike) -> tuple[ExperimentConfig, str]:
     """A configuration and its TOML text from a ``.toml`` path or an experiment name.
 
-    A name is looked up as ``configs/<name>.toml`` in the working directory, then in the source
-    checkout; without a file, the defaults of that experiment kind are used.
+    A path that exists is read. A name is looked up as ``configs/<name>.toml`` in the working
+    directory (a local override), then among the shipped configurations
+    (:func:`shipped_configs`); without either, the defaults of that experiment kind are used. A
+    relative ``configs/<name>.toml`` that does not exist names the shipped configuration (the
+    repository's ``configs/`` moved into the package).
     """
     text = str(experiment)
     path = Path(text)
-    if path.suffix == ".toml" or path.is_file():
+    if path.is_file():
         return load_config(path), path.read_text()
-    for folder in (Path.cwd() / "configs", CONFIG_DIR):
-        candidate = folder / f"{text}.toml"
-        if candidate.is_file():
-            return load_config(candidate), candidate.read_text()
+    shipped = shipped_configs()
+    if path.suffix == ".toml":
+        if path.parent == Path("configs") and path.stem in shipped:
+            logger.info("%s: using the shipped configuration %s", text, path.name)
+            return _load_shipped(path.stem)
+        return load_config(path), ""  # raises: no such file
+    local = Path.cwd() / "configs" / f"{text}.toml"
+    if local.is_file():
+        return load_config(local), local.read_text()
+    if text in shipped:
+        return _load_shipped(text)
     if text not in EXPERIMENT_MODULES:
-        raise InvalidConfigError(f"{text!r} is neither a .toml file nor an experiment "
-                                 f"({', '.join(EXPERIMENT_MODULES)})")
+        raise InvalidConfigError(
+            f"{text!r} is neither a .toml file nor an experiment ({', '.join(EXPERIMENT_MODULES)})"
+            f" nor a shipped configuration ({', '.join(shipped)})")
     config = ExperimentConfig(name=text)
     return config, config_toml(config)
 
