@@ -1,0 +1,60 @@
+"""Every design-document section the code cites (``docs/<page>.md#<anchor>``) exists in the repo."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CITATION = re.compile(r"docs/([\w.-]+\.md)(?:#([\w-]+))?")
+EXPLICIT_ANCHOR = re.compile(r'<a id="([\w-]+)"></a>')
+
+
+def anchors(page: Path) -> set[str]:
+    """Explicit ``<a id>`` anchors and GitHub-style heading slugs of a Markdown page."""
+    text = page.read_text(encoding="utf-8")
+    found = set(EXPLICIT_ANCHOR.findall(text))
+    for line in text.splitlines():
+        if line.startswith("#"):
+            title = line.lstrip("#").strip().lower()
+            found.add(re.sub(r"\s", "-", re.sub(r"[^\w\s-]", "", title)))
+    return found
+
+
+def broken_citations(root: Path) -> list[str]:
+    """Citations in the code, tests, benchmarks and examples under ``root`` that do not resolve."""
+    missing = []
+    for folder in ("src", "tests", "benchmarks", "examples"):
+        for path in sorted((root / folder).rglob("*.py")):
+            if path.resolve() == Path(__file__).resolve():
+                continue  # this file cites wrong pages on purpose
+            for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+                for page, anchor in CITATION.findall(line):
+                    where, target = f"{path.relative_to(root)}:{number}", root / "docs" / page
+                    if not target.is_file():
+                        missing.append(f"{where}: docs/{page} does not exist")
+                    elif anchor and anchor not in anchors(target):
+                        missing.append(f"{where}: docs/{page} has no section #{anchor}")
+    return missing
+
+
+def test_cited_pages_and_sections_exist():
+    missing = broken_citations(ROOT)
+    assert not missing, "\n".join(missing)
+
+
+def test_a_wrong_page_or_section_is_reported(tmp_path):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "ground-truth.md").write_text('<a id="pickup"></a>\n## Pickup\n')
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src" / "m.py").write_text(
+        '"""See docs/ground-truth.md#pickup, docs/ground-truth.md#nosuch and docs/gone.md."""\n')
+    assert broken_citations(tmp_path) == [
+        "src/m.py:1: docs/ground-truth.md has no section #nosuch",
+        "src/m.py:1: docs/gone.md does not exist"]
+
+
+def test_anchor_reader_finds_explicit_anchors_and_heading_slugs(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text('<a id="shake-levels"></a>\n## Shake levels (quasi-static)\n')
+    assert anchors(page) == {"shake-levels", "shake-levels-quasi-static"}
