@@ -9,7 +9,7 @@ import numpy as np
 from softgrasp.geometry.mesh import TetMesh
 
 # (cells, size [m]) giving roughly 400, 1,500 and 3,000 vertices (1.3k, 4.7k, 8.6k DOF), the
-# sizes of the solver-notes tables (1.1k, 4.3k, 8.8k DOF).
+# sizes of the squeeze benchmark's cylinders (docs/engine.md#convergence).
 SIZES = {
     "441 verts": ((6, 6, 8), (0.06, 0.06, 0.08)),
     "1573 verts": ((10, 10, 12), (0.06, 0.06, 0.072)),

@@ -1,5 +1,5 @@
 """Benchmark: a 20-step squeeze to 20 N on gmsh cylinders (R = 3 cm, H = 10 cm) of about 400,
-1,400 and 3,000 vertices, side grasp at mid-height, friction 0.8 (``solver-notes.md`` §3.1).
+1,400 and 3,000 vertices, side grasp at mid-height, friction 0.8 (``docs/engine.md#convergence``).
 
 Run: ``PYTHONPATH=src python benchmarks/squeeze.py [--sizes 10 6.2 4.6] [--runs 3 2 1]``
 

@@ -1,4 +1,5 @@
-"""Regression tests for the ipctk 1.6.1 traps the adapter works around (solver-notes §4.1)."""
+"""Regression tests for the ipctk 1.6.1 traps the adapter works around
+(docs/engine.md#ipctk-traps)."""
 
 from __future__ import annotations
 

@@ -26,7 +26,8 @@ def test_cube_between_frictionless_plates_matches_linear_elasticity():
                                finger_base_z=0.087)
     scene = Scene(mesh, material, Grasp.from_pose(TOP_DOWN), Gripper(geometry, 2e-3),
                   gravity=np.zeros(3), platform=False)
-    # Flat-on-flat tessellated contact converges linearly (solver-notes §4.3): tight tolerance.
+    # Flat-on-flat tessellated contact converges linearly (docs/engine.md#contact-meshes): tight
+    # tolerance.
     sim = Simulator(scene, SolverSettings(friction=0.0, newton_tolerance=1e-8,
                                           max_newton_iterations=300))
     sim.check_initial_configuration()

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
@@ -222,7 +222,7 @@ MKL_RUNTIME_VARIABLE = "PYPARDISO_MKL_RT"
 """pypardiso's documented variable for the path of MKL's runtime library."""
 
 
-def _pardiso_handle():
+def _pardiso_handle() -> Any:
     """A new PARDISO handle (real SPD, mtype 2).
 
     pypardiso looks for MKL's runtime library in every constructor (``find_library`` runs

@@ -30,6 +30,7 @@ ipctk 1.6.1 traps handled here (``docs/engine.md#ipctk-traps``):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import ipctk
@@ -196,7 +197,7 @@ class ContactModel:
     """
 
     def __init__(self, object_surface: ArrayLike, object_faces: ArrayLike,
-                 fingers: list[tuple[ArrayLike, ArrayLike]], *,
+                 fingers: Sequence[tuple[ArrayLike, ArrayLike]], *,
                  plane: tuple[ArrayLike, ArrayLike] | None, dhat: float,
                  barrier_stiffness: float, friction: float, eps_v: float):
         surface = np.asarray(object_surface, dtype=float)
@@ -261,11 +262,13 @@ class ContactModel:
         return self._ground is not None
 
     def _layers(self, platform: bool) -> list[_Layer]:
-        if platform and self._ground is None:
+        if not platform:
+            return [self._main]
+        if self._ground is None:
             raise InvalidConfigError("platform contact was asked for, but the scene has no "
                                      "platform; pass platform=False (or build the scene with "
                                      "platform=True)")
-        return [self._main, self._ground] if platform else [self._main]
+        return [self._main, self._ground]
 
     def _friction(self, lag_positions: ArrayLike, reference: ArrayLike | None) -> _Friction:
         lag = np.asarray(lag_positions, dtype=float)
@@ -348,10 +351,10 @@ class ContactModel:
             collisions = layer.build(vf)
             g_n = np.asarray(self.barrier.gradient(collisions, layer.mesh, vf)).reshape(-1, 3)
             g_f = np.zeros_like(g_n)
-            tangential = None if friction is None else friction.tangential(layer)
-            if self.friction > 0 and tangential is not None and len(tangential):
+            if friction is not None and self.friction > 0 and len(friction.tangential(layer)):
                 g_f = np.asarray(self.friction_potential.gradient(
-                    tangential, layer.mesh, friction.slip(v, layer))).reshape(-1, 3)
+                    friction.tangential(layer), layer.mesh, friction.slip(v, layer))
+                ).reshape(-1, 3)
             normal[k] = -g_n[:ns]
             frictions[k] = -g_f[:ns]
             total[k] = -(g_n + g_f)[self.finger_slices[k]].sum(axis=0)
@@ -365,10 +368,10 @@ class ContactModel:
             collisions = ground.build(vs)
             ground_normal = -np.asarray(self.barrier.gradient(collisions, ground.mesh, vs)
                                         ).reshape(-1, 3)
-            tangential = None if friction is None else friction.tangential(ground)
-            if self.friction > 0 and tangential is not None and len(tangential):
+            if friction is not None and self.friction > 0 and len(friction.tangential(ground)):
                 ground_friction = -np.asarray(self.friction_potential.gradient(
-                    tangential, ground.mesh, friction.slip(vs, ground))).reshape(-1, 3)
+                    friction.tangential(ground), ground.mesh, friction.slip(vs, ground))
+                ).reshape(-1, 3)
         return ContactReport(normal, frictions, total, ground_normal, ground_friction,
                              min_distance)
 
@@ -387,8 +390,7 @@ class ContactEnergy:
         self.friction = friction
         self.layers = layers
         self._line_candidates: list[ipctk.Candidates] | None = None
-        self._cache_positions: NDArray | None = None
-        self._cache_sets: list[ipctk.NormalCollisions] | None = None
+        self._cache: tuple[NDArray, list[ipctk.NormalCollisions]] | None = None
 
     @property
     def platform(self) -> bool:
@@ -396,15 +398,14 @@ class ContactEnergy:
         return len(self.layers) > 1
 
     def _sets(self, positions: NDArray) -> list[ipctk.NormalCollisions]:
-        if self._cache_positions is not None and np.array_equal(positions, self._cache_positions):
-            return self._cache_sets
+        if self._cache is not None and np.array_equal(positions, self._cache[0]):
+            return self._cache[1]
         candidates = self._line_candidates
         sets = []
         for i, layer in enumerate(self.layers):
             cand = None if candidates is None else candidates[i]
             sets.append(layer.build(np.asfortranarray(positions[layer.rows]), cand))
-        self._cache_positions = positions.copy()
-        self._cache_sets = sets
+        self._cache = (positions.copy(), sets)
         return sets
 
     def collision_count(self, positions: ArrayLike) -> int:
@@ -481,7 +482,7 @@ class ContactEnergy:
                 step = min(step, cand.compute_collision_free_stepsize(layer.mesh, a, b))
             candidates.append(cand)
         self._line_candidates = candidates
-        self._cache_positions = None
+        self._cache = None
         return float(step)
 
     def clearance(self, positions: ArrayLike) -> float:

@@ -352,8 +352,8 @@ class SimModel:
                 the platform asked for in a scene without one.
         """
         a = self.scene.gravity if body_acceleration is None else body_acceleration
-        control = Control(drive, a, self.has_platform if platform is None else platform,
-                          friction_anchor)
+        control = Control(drive, np.asarray(a, dtype=float),
+                          self.has_platform if platform is None else platform, friction_anchor)
         self.check_control(control)
         return control
 
@@ -528,8 +528,9 @@ class SimModel:
     def finger_contact_counts(self, state: SimState) -> tuple[int, int]:
         """Loaded object vertices per finger at a state (normal forces only)."""
         report = self.contact_report(state, platform=False)
-        return tuple(int((np.linalg.norm(report.finger_normal[k], axis=1)
-                          > CONTACT_FORCE_MIN).sum()) for k in range(2))
+        left, right = (int((np.linalg.norm(report.finger_normal[k], axis=1)
+                            > CONTACT_FORCE_MIN).sum()) for k in range(2))
+        return left, right
 
 
 def _winding_numbers(points: NDArray, positions: NDArray, faces: NDArray) -> NDArray:

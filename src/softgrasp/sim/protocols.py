@@ -2,8 +2,8 @@
 :mod:`softgrasp.sim.step`). Protocols work on values (``docs/engine.md#protocols``): they take a
 model, a state and options, call :func:`~softgrasp.sim.step.step` and return new values.
 
-The squeeze follows DefGraspSim's ``open -> close -> squeeze`` states (``defgraspsim-protocol.md``
-§1.7) quasi-statically:
+The squeeze follows DefGraspSim's ``open -> close -> squeeze`` states quasi-statically
+(``docs/ground-truth.md#squeeze``):
 
 1. *open*: the gripper at the grasp pose, fully open (``max_opening``, 80 mm); abort with
    :class:`~softgrasp.errors.InvalidGraspError` if any hand box already overlaps the object;
@@ -178,7 +178,7 @@ class ProtocolSqueeze:
             report = model.contact_report(state, friction=friction, platform=control.platform)
             frame = model.contact_frame(state, report)
             frames.append(frame)
-            summary = {
+            summary: dict[str, Any] = {
                 "applied_force_n": force,
                 "grip_force_n": frame.grip_force,
                 "closing_force_n": model.closing_force(report),

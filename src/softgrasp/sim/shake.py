@@ -1,7 +1,7 @@
 """Ground truth: pickup and DefGraspSim's shake test ("linear instability"), quasi-statically.
 
-Protocol (``defgraspsim-protocol.md`` §1.7-§1.8; how it runs on the engine's values:
-``docs/engine.md#protocols``):
+Protocol (``docs/ground-truth.md#pickup``, ``docs/ground-truth.md#shake-levels``; how it runs on
+the engine's values: ``docs/engine.md#protocols``):
 
 1. **Pickup.** After the squeeze reaches its target force the platform is switched off and the
    object is held against gravity by the same squeeze force (force control), friction anchored
@@ -93,7 +93,8 @@ DEFAULT_ANGULAR_RESOLUTION = 10.0
 """Bisection resolution of the twist failure level [rad/s^2]."""
 SHAKE_NEWTON_ITERATIONS = 40
 """Newton iterations allowed per shake level: near capacity a level needs 5-35
-(``docs/engine.md#friction``); a level that needs more is treated as having no equilibrium."""
+(``docs/ground-truth.md#shake-levels``); a level that needs more is treated as having no
+equilibrium."""
 SHAKE_MAX_MOTION = 2e-2
 """A shake level whose solve moves a vertex by more than this [m] along any axis has no nearby
 equilibrium: the object is sliding out ("motion grows without bound"). Each level starts from
@@ -101,8 +102,8 @@ the last level that held, and a holding level moves vertices by elastic deformat
 (a fraction of a millimetre, ``docs/engine.md#friction``) and pivoting. Pivoting can come close
 to the cut-off on tall objects: on two tall-cylinder grasps, levels that held moved by up to
 19.4 and 18.7 mm (4.1 and 6.4 mm on the short cylinder), so there a hold that needs more than
-20 mm counts as a failure. The Coulomb tests check that the cut-off moves no answer in the pad
-plane."""
+20 mm counts as a failure (``docs/ground-truth.md#limitations``). The Coulomb tests check that
+the cut-off moves no answer in the pad plane."""
 SHAKE_LAG_PASSES = 2
 """Friction lag passes per pickup and shake level (holding needs more than the squeeze's one:
 ``docs/engine.md#friction``)."""
@@ -362,7 +363,8 @@ def _directional_test(model: SimModel, squeezed: SimState, dirs: NDArray[np.floa
     finally:
         if forked is not None:
             forked.cancel()
-    return ShakeOutcome(result(held, tuple(statuses)), base, base_control, base_result.friction)
+    friction = None if base_result is None else base_result.friction
+    return ShakeOutcome(result(held, tuple(statuses)), base, base_control, friction)
 
 
 def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,

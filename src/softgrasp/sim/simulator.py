@@ -149,7 +149,8 @@ class Simulator:
     def set_body_acceleration(self, acceleration: ArrayLike) -> None:
         """Set the body load per unit mass [m/s^2], object frame: shape (3,) or per vertex
         (vertex_count, 3). It starts as the scene's gravity."""
-        control = dataclasses.replace(self.control, body_acceleration=acceleration)
+        control = dataclasses.replace(self.control,
+                                      body_acceleration=np.asarray(acceleration, dtype=float))
         self.model.check_control(control)
         self.control = control
 

@@ -222,7 +222,7 @@ def step(model: SimModel, state: SimState, control: Control,
     contact = model.contact.energy_term(lag.positions, lag.reference, platform=control.platform)
     problem = _StepProblem(model, state, control, inertia, contact)
     q_start = q.copy()
-    if options.extrapolate:
+    if options.extrapolate and isinstance(control.drive, ForceDrive):  # checked above
         q = _predict(problem, q, control.drive.force, state.force_history, options.max_step)
     iterations = 0
     solve_time = 0.0
@@ -235,6 +235,7 @@ def step(model: SimModel, state: SimState, control: Control,
         q, report = minimize(problem, q, options=options, solver=model.solver, step=index)
         iterations += report.iterations
         solve_time += report.timings["solve"]
+    assert report is not None  # friction_lag_passes >= 1
     history = state.force_history
     if isinstance(problem.drive, ForceDrive):
         last = 0.0 if history is None else history.force
