@@ -42,6 +42,7 @@ def test_cli_squeeze_builtin_cylinder(tmp_path, capsys):
     assert code == 0
     lines = capsys.readouterr().out.splitlines()
     assert sum(line.startswith("step ") for line in lines) == 2
+    assert lines[-1].startswith("at the target force: peak von Mises stress")
     trajectory = Trajectory.load(out)
     assert len(trajectory) == 2
     assert 2 * trajectory.grip_force[-1] == pytest.approx(4.0, rel=0.02)

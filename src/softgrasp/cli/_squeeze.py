@@ -3,7 +3,8 @@
 MESH is a tet mesh file (.msh, .vtk, .vtu, .mesh, ...) in metres, object frame z up, or
 ``builtin:cylinder`` (R = 3 cm, H = 10 cm, 10 mm elements). The gripper closes to first contact,
 then ramps the total squeeze force (both fingers) to --force in --steps load steps; one line is
-printed per load step.
+printed per load step, and at the end the damage measures at the target force (peak and
+volume-mean von Mises stress, deformation with the rigid motion removed, strain energy).
 """
 
 from __future__ import annotations
@@ -103,4 +104,13 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
     path = trajectory.save(args.out)
     print(f"saved {len(trajectory)} frames to {path} ({time.perf_counter() - start:.1f} s)")
+    from softgrasp.metrics.damage import trajectory_damage
+
+    damage = trajectory_damage(trajectory, mesh.rest_positions, mesh.tets, len(trajectory) - 1,
+                               mesh.rest_volumes)
+    print(f"at the target force: peak von Mises stress {damage.peak_von_mises / 1e3:.3g} kPa "
+          f"(volume mean {damage.mean_von_mises / 1e3:.3g} kPa), deformation with the rigid "
+          f"motion removed {damage.max_deformation * 1e3:.3g} mm max "
+          f"({damage.mean_deformation * 1e3:.3g} mm mean), strain energy "
+          f"{damage.strain_energy * 1e3:.3g} mJ")
     return 0

@@ -208,7 +208,10 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     Returns:
         One flat row: identifiers and seeds, ``vertex_count``, the target and reached force,
         metrics at the target frame (``epsilon_n``, ``volume_n6``, ``q_sec_n``, ``q_dir_n``,
-        their B3 and uncapped variants, ``radial_load_00_n``..``15``), the per-step curves
+        their B3 and uncapped variants, ``radial_load_00_n``..``15``), the damage measures at
+        the target frame (``peak_von_mises_pa``, ``mean_von_mises_pa``, ``max_deformation_m``,
+        ``mean_deformation_m``, ``strain_energy_j``; :mod:`softgrasp.metrics.damage`), the
+        per-step curves
         (``curve_*``), the ground truth (``linear_instability_m_s2``,
         ``failure_accel_00_m_s2``..``15``, ``pickup_success``; NaN without a shake) and wall
         times (``squeeze_wall_time_s`` up to the last squeeze step, ``metrics_wall_time_s``,
@@ -289,6 +292,10 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
         row["reached_force_n"] = float(applied[frame_index])
         row["grip_force_n"] = float(at.grip_force)
         row.update({f"radial_load_{j:02d}_n": float(v) for j, v in enumerate(at.radial_loads)})
+    from softgrasp.metrics.damage import DamageMeasures, trajectory_damage
+
+    row.update((DamageMeasures.missing() if frame_index is None else trajectory_damage(
+        trajectory, mesh.rest_positions, mesh.tets, frame_index, mesh.rest_volumes)).as_columns())
     weight = row["weight_n"]
     row["q_sec_over_weight"] = row["q_sec_n"] / weight
     row["q_sec_b3_over_weight"] = row["q_sec_b3_n"] / weight
