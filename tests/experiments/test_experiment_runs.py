@@ -146,7 +146,8 @@ def test_force_sweep_and_timing_and_plan(tmp_path):
     from softgrasp.experiments.plan import plan_config
     from softgrasp.io.grasps import read_grasps
 
-    config = plan_config("box", candidates=5, top=2, quality=0.05, workers=1, steps=4)
+    config = plan_config("box", candidates=5, top=2, quality=0.05, workers=1, steps=4,
+                         pickup=False)
     result = run_experiment(config, tmp_path / "plan", evaluate=fake_evaluate, progress=False)
     top = read_grasps(tmp_path / "plan" / "top_grasps.h5")
     assert top.shape == (2, 7)

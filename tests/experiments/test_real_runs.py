@@ -56,6 +56,10 @@ def test_plan_command_on_a_builtin_object(tmp_path, capsys):
             "--no-progress"]
     assert _plan.run(parse(_plan, argv)) == 0
     out = capsys.readouterr().out
-    assert "#1" in out and "force to Q=0.01" in out
+    assert out.startswith("Best grasp: #1 ") and "when lifted in simulation" in out
+    assert "F(Q) = squeeze force to reach the quality [N]" in out  # the legend line
     assert read_grasps(tmp_path / "plan" / "top_grasps.h5").shape == (1, 7)
     assert (tmp_path / "plan" / "report.html").exists()
+    ranked = json.loads((tmp_path / "plan" / "ranking.json").read_text())["grasps"]
+    assert ranked[0]["peak_von_mises_pa"] > 0 and ranked[0]["max_deformation_m"] > 0
+    assert isinstance(ranked[0]["pickup_success"], bool)

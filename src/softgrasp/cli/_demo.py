@@ -40,4 +40,5 @@ def run(args: argparse.Namespace) -> int:
     return _plan.run(argparse.Namespace(
         mesh=DEMO_OBJECT, candidates=args.candidates, top=10, metric="gravity", quality=0.05,
         out=args.out, steps=10, resolution="coarse", workers=args.workers, seed=0,
-        target_vertices=1500, no_progress=args.no_progress))
+        target_vertices=1500, max_stress=None, max_deformation=None, no_pickup=False,
+        no_progress=args.no_progress))

@@ -1,12 +1,17 @@
-"""Plan grasps on a mesh or scan: sample, squeeze and score candidates, rank, export the best.
+"""Plan grasps on a mesh or scan: sample, squeeze and score candidates, rank, lift the best.
 
 MESH_OR_SCAN is a built-in object (``box`` or ``builtin:box``), a tet mesh, a closed surface or a
 point cloud (surfaces and scans go through the ``softgrasp mesh`` pipeline first, ~1500
-vertices). Each candidate is squeezed to DefGraspSim's target force (no shake) and scored at
-every load step. Writes to OUT: ``top_grasps.h5`` (DefGraspSim dataset ``poses``),
-``top_grasps.json``, ``ranking.json``, ``results.csv``, ``trajectories/``, ``figures/`` and
-``report.html``. With ``--quality Q`` each grasp also gets the smallest squeeze force at which
-its ranking metric reaches Q.
+vertices). Each candidate is squeezed to DefGraspSim's target force (no shake), scored at every
+load step, and its damage measured at the target force (peak and mean von Mises stress,
+deformation with the rigid motion removed, strain energy). ``--max-stress`` and
+``--max-deformation`` leave the grasps over those limits out of the ranking. The top grasps are
+then lifted in simulation (squeezed again, the platform removed under gravity) to say whether
+each holds (``--no-pickup`` skips that). The terminal shows the best grasp first, then the
+ranked table with a legend. Writes to OUT: ``top_grasps.h5`` (DefGraspSim dataset ``poses``),
+``top_grasps.json``, ``ranking.json`` (strict JSON), ``results.csv``, ``trajectories/``,
+``figures/`` and ``report.html``. With ``--quality Q`` each grasp also gets the smallest squeeze
+force at which its ranking metric reaches Q.
 """
 
 from __future__ import annotations
@@ -35,6 +40,14 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="grasp sampler seed")
     parser.add_argument("--target-vertices", type=int, default=1500,
                         help="vertex count when a surface or scan is tetrahedralized")
+    parser.add_argument("--max-stress", type=float, default=None, metavar="PA",
+                        help="rank only grasps whose peak von Mises stress at the target force "
+                             "is at most PA pascals")
+    parser.add_argument("--max-deformation", type=float, default=None, metavar="M",
+                        help="rank only grasps whose largest deformation (rigid motion removed) "
+                             "at the target force is at most M metres")
+    parser.add_argument("--no-pickup", action="store_true",
+                        help="do not lift the top grasps in simulation (faster, no verdict)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -75,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
     from softgrasp.cli._report import write_run_report
     from softgrasp.experiments.config import config_toml
     from softgrasp.experiments.plan import plan_config
+    from softgrasp.experiments.results import load_analysis
     from softgrasp.experiments.run import run_experiment
 
     start = time.perf_counter()
@@ -83,24 +97,27 @@ def run(args: argparse.Namespace) -> int:
     source = _tet_mesh_source(args.mesh, out, args.target_vertices)
     config = plan_config(source, candidates=args.candidates, top=args.top, metric=args.metric,
                          quality=args.quality, seed=args.seed, workers=args.workers,
-                         steps=args.steps, resolution=args.resolution)
+                         steps=args.steps, resolution=args.resolution,
+                         max_stress=args.max_stress, max_deformation=args.max_deformation,
+                         pickup=not args.no_pickup)
     result = run_experiment(config, out, config_text=config_toml(config),
                             progress=not args.no_progress)
     report = write_run_report(result.run_dir)
-    summary = result.analysis.summary
-    print(f"{summary['scored']} of {summary['candidates']} candidates scored "
-          f"({summary['failed']} failed) in {time.perf_counter() - start:.1f} s")
-    caption, rows = result.analysis.tables[0]
-    print(caption + ":")
-    column = summary["column"]
-    for row in rows:
-        extra = ""
-        if "min_squeeze_force_n" in row:
-            extra = (f"  force to Q={args.quality:g}: {row['min_squeeze_force_n']:.3f} N total "
-                     f"({row['min_grip_force_n']:.3f} N per finger)")
-        print(f"  #{row['rank']:<3d} {row['task_id']:<28s} {column}={row[column]:.4g}  "
-              f"Q_sec={row['q_sec_n']:.4g} N  Q_sec(B3)={row['q_sec_b3_n']:.4g} N  "
-              f"eps={row['epsilon_n']:.4g} N{extra}")
-    print(f"top grasps: {result.run_dir / 'top_grasps.h5'} and top_grasps.json")
+    print_summary(load_analysis(result.run_dir), time.perf_counter() - start)
+    print(f"top grasps: {result.run_dir / 'top_grasps.h5'} (DefGraspSim poses) and "
+          "top_grasps.json; every score: ranking.json")
     print(f"report: {report}")
     return 0
+
+
+def print_summary(analysis, seconds: float) -> None:
+    """The answer first (best grasp), the counts, the ranked table and its legend."""
+    from softgrasp.experiments.columns import text_table
+
+    for paragraph in analysis.paragraphs:
+        print(paragraph)
+    print(f"({seconds:.1f} s)")
+    for caption, rows in analysis.tables:
+        print(caption + ":")
+        for line in text_table(rows):
+            print(line)

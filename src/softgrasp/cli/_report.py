@@ -2,9 +2,10 @@
 
 Reads ``results.csv``, ``analysis.json``, ``config.json``, ``environment.json`` and the chosen
 grasp's trajectory; writes ``figures/*.png|svg`` and ``report.html`` (no external resources).
-Never re-simulates; ``--partial`` first tables the grasps a stopped run has finished. The
-chosen grasp (3D view and force-space picture) is the successful grasp with the largest Q_sec
-unless ``--grasp TASK_ID`` is given.
+Never re-simulates and needs no trajectories (without them the 3D view shows the object at
+rest with the grasp poses); ``--partial`` first tables the grasps a stopped run has finished.
+The grasp shown first (3D view and force-space picture) is a plan's best grasp, else the
+successful grasp with the largest Q_sec, unless ``--grasp TASK_ID`` is given.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 
 FIGURE_FUNCTIONS = {"metric_vs_ground_truth": "plot_metric_vs_ground_truth",
-                    "quality_vs_force": "plot_quality_vs_force", "timing": "plot_timing"}
+                    "quality_vs_force": "plot_quality_vs_force", "timing": "plot_timing",
+                    "success_rates": "plot_success_rates"}
 
 
 def draw_figures(run_dir: str | os.PathLike, figures) -> dict[str, Path]:
@@ -52,7 +54,7 @@ def write_run_report(run_dir: str | os.PathLike, *, grasp: str | None = None,
     from softgrasp.experiments.report import report_sections
     from softgrasp.experiments.results import load_analysis, read_results
     from softgrasp.experiments.run import analyse_run
-    from softgrasp.plotting.report import Scene3D, Section, write_report
+    from softgrasp.plotting.report import Section, write_report
 
     run_dir = Path(run_dir)
     analysis = analyse_run(run_dir) if reanalyse else load_analysis(run_dir)
@@ -61,16 +63,10 @@ def write_run_report(run_dir: str | os.PathLike, *, grasp: str | None = None,
     sections = []
     for content in contents:
         drawn = draw_figures(run_dir, content.figures)
-        scene = None
-        if content.scene is not None:
-            s = content.scene
-            scene = Scene3D(positions=s.positions, faces=s.faces, displacement=s.values,
-                            contacts=s.points, contact_fingers=s.point_groups, caption=s.caption,
-                            **dict(s.legend))
         sections.append(Section(
-            heading=content.heading, paragraphs=content.paragraphs, tables=content.tables,
-            figures=[(spec.caption, drawn[spec.stem]) for spec in content.figures],
-            scene=scene))
+            heading=content.heading, paragraphs=content.paragraphs, items=content.items,
+            tables=content.tables, scene=content.scene, folded=content.folded,
+            figures=[(spec.caption, drawn[spec.stem]) for spec in content.figures]))
     return write_report(run_dir / "report.html", title, sections, footer=footer)
 
 

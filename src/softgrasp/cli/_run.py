@@ -1,4 +1,4 @@
-"""Run an experiment (monotonicity, force_sweep, timing, plan) into one run directory.
+"""Run an experiment (monotonicity, force_sweep, timing, plan, planning) into a run directory.
 
 EXPERIMENT is a configuration file (``.toml``) or an experiment name, looked up as
 ``configs/<name>.toml`` (working directory, then the source checkout) or else that experiment's
@@ -17,7 +17,8 @@ from pathlib import Path
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("experiment", metavar="EXPERIMENT|CONFIG.toml",
-                        help="monotonicity, force_sweep, timing, plan, ci_small or a .toml file")
+                        help="monotonicity, force_sweep, timing, plan, planning, ci_small, "
+                             "planning_ci or a .toml file")
     parser.add_argument("--out-dir", type=Path, default=None,
                         help="run directory (default: runs/<config name>-<seed>)")
     parser.add_argument("--objects", default=None, metavar="A,B",
@@ -68,14 +69,14 @@ def run(args: argparse.Namespace) -> int:
     counts = ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
     print(f"{config.name}: {len(result.rows)} grasps ({counts}), {result.tasks_run} run now, "
           f"in {time.perf_counter() - start:.1f} s")
+    from softgrasp.experiments.columns import text_table
+
+    for paragraph in result.analysis.paragraphs[:1]:
+        print(paragraph)
     for caption, rows in result.analysis.tables[:result.analysis.headline_tables]:
         print(caption)
-        for row in rows:
-            print("  " + "  ".join(f"{k}={_short(v)}" for k, v in row.items()))
+        for line in text_table(rows):
+            print(line)
     print(f"results: {result.run_dir / 'results.csv'}")
     print(f"report: {report}")
     return 0
-
-
-def _short(value) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else str(value)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import tomllib
 import types
@@ -121,11 +122,39 @@ class PlanConfig:
             ``"epsilon"`` or ``"volume"``.
         top: Grasps exported.
         quality: Quality [N] whose smallest reaching grip force is reported (None: skip).
+        max_stress: Rank only grasps whose peak von Mises stress at the target force is at most
+            this [Pa] (None: no limit).
+        max_deformation: Rank only grasps whose largest deformation (rigid motion removed) at
+            the target force is at most this [m] (None: no limit).
+        pickup: Lift each of the ``top`` grasps in simulation (squeeze, then the pickup under
+            gravity) and report whether it holds.
     """
 
     metric: str = "gravity"
     top: int = 10
     quality: float | None = None
+    max_stress: float | None = None
+    max_deformation: float | None = None
+    pickup: bool = True
+
+
+@dataclass(frozen=True)
+class PlanningConfig:
+    """The paper's real-world experiment, in simulation (``softgrasp run planning``).
+
+    Attributes:
+        top: Grasps chosen per object by each metric (k); every candidate is executed
+            (pickup + shake), so the choice is made in the analysis.
+        metrics: The metrics that choose (keys of :data:`PLAN_METRICS`); a random choice of
+            ``top`` grasps per object is always the baseline.
+        shake_levels: Accelerations [m/s^2] of the shake success tests: a grasp passes at level
+            a when its pickup held and its linear instability (mean failure acceleration over
+            the 16 directions) is at least a.
+    """
+
+    top: int = 10
+    metrics: tuple[str, ...] = ("epsilon", "volume", "gravity", "gravity_b3")
+    shake_levels: tuple[float, ...] = (2.5, 5.0, 10.0)
 
 
 @dataclass(frozen=True)
@@ -133,7 +162,8 @@ class ExperimentConfig:
     """One experiment, resolved.
 
     Attributes:
-        name: Experiment kind: ``monotonicity``, ``force_sweep``, ``timing`` or ``plan``.
+        name: Experiment kind: ``monotonicity``, ``force_sweep``, ``timing``, ``plan`` or
+            ``planning``.
         objects: Built-in object names (empty = all ten).
         resolution: Mesh resolution of the built-in objects.
         grasps_per_object: Grasp candidates sampled per object.
@@ -159,6 +189,7 @@ class ExperimentConfig:
     sweep: SweepConfig = field(default_factory=SweepConfig)
     timing: TimingConfig = field(default_factory=TimingConfig)
     plan: PlanConfig = field(default_factory=PlanConfig)
+    planning: PlanningConfig = field(default_factory=PlanningConfig)
 
     def __post_init__(self) -> None:
         if self.grasps_per_object < 1:
@@ -193,6 +224,20 @@ class ExperimentConfig:
                                      f"{self.plan.metric!r}")
         if self.plan.top < 1 or self.timing.grasps_per_resolution < 1:
             raise InvalidConfigError("plan.top and timing.grasps_per_resolution must be >= 1")
+        unknown = sorted(set(self.planning.metrics) - set(PLAN_METRICS))
+        if unknown or not self.planning.metrics:
+            raise InvalidConfigError(f"planning.metrics must name metrics from "
+                                     f"{tuple(PLAN_METRICS)}, got {list(self.planning.metrics)}")
+        if self.planning.top < 1:
+            raise InvalidConfigError(f"planning.top must be >= 1, got {self.planning.top}")
+        if any(not (math.isfinite(a) and a > 0) for a in self.planning.shake_levels):
+            raise InvalidConfigError("planning.shake_levels must be accelerations > 0 m/s^2, "
+                                     f"got {list(self.planning.shake_levels)}")
+        for name in ("max_stress", "max_deformation"):
+            limit = getattr(self.plan, name)
+            if limit is not None and not (math.isfinite(limit) and limit > 0):
+                raise InvalidConfigError(f"plan.{name} must be a number > 0 (SI units: Pa, m) "
+                                         f"or absent, got {limit}")
 
     @property
     def worker_count(self) -> int:
@@ -208,7 +253,7 @@ class ExperimentConfig:
         return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
 
 
-EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan")
+EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan", "planning")
 """Experiment kinds (``name``)."""
 
 PLAN_METRICS = {"gravity": "q_sec_n", "gravity_b3": "q_sec_b3_n", "epsilon": "epsilon_n",

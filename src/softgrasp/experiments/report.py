@@ -1,18 +1,28 @@
-"""The content of a run's report: sections with tables, figures and two 3D scenes.
+"""The content of a run's report, answer first: what to show, in which order.
 
 This module decides *what* the report of a run directory shows; drawing it (matplotlib figures,
 the HTML page with its offline viewer) is the presentation layer's job
 (:func:`softgrasp.cli._report.write_run_report`), because ``experiments`` may not import
-``plotting``. Everything here reads the run directory only and never re-simulates.
+``plotting``. Everything here reads the run directory only and never re-simulates; a run
+directory without trajectories (e.g. one committed to ``docs/results``) still gets its object
+at rest with the grasp poses.
 
-* Fig. 1: the chosen grasp's object, deformed at the target load step, coloured by displacement
-  magnitude, with its contact points (white: left finger, pink: right).
-* Fig. 2: the gravity metric in force space, drawn from the *radial loads*: the 16 points
-  s*(d_j) d_j (the largest load along each gravity direction d_j that the grasp resists) clipped
-  to the weight, min(s*(d_j), m g) d_j, approximate P_int = F_sec ∩ m g K16 as their convex
-  hull; the vertices m g d_j of m g K16 are the marked points. It is not drawn from the exact
-  facets of F_sec (those are internal to :mod:`softgrasp.metrics.gravity`). The radial loads are
-  those of the configured budget (B1 by default).
+Order: the answer (the analysis' first paragraphs), the object in 3D with the best grasps as
+gripper poses, the headline tables (for ``plan``, the ranking with one sentence per grasp) and
+figures, the force-space view of the chosen grasp, the other tables, every grasp, the glossary
+of the columns shown, then the analysis parameters, configuration and versions (folded).
+
+* The 3D view: the object at rest with each shown grasp drawn as its two pads (placed where the
+  object's surface is between them), the bridge between them and the approach direction,
+  coloured by the ranking metric; picking a grasp shows the object deformed at its target load
+  step (when its trajectory is saved), coloured by deformation (displacement with the best-fit
+  rigid motion removed, :func:`softgrasp.metrics.damage.deformation_field`) or von Mises stress,
+  with its contacts (white: left finger, pink: right).
+* The force-space view: the gravity metric drawn from the *radial loads*: the 16 points
+  s*(d_j) d_j (the largest load along each gravity direction d_j the grasp resists) clipped to
+  the weight, min(s*(d_j), m g) d_j, approximate P_int = F_sec ∩ m g K16 as their convex hull;
+  the vertices m g d_j of m g K16 are the marked points, always inside the view. It is not drawn
+  from the exact facets of F_sec. The radial loads are those of the configured budget.
 """
 
 from __future__ import annotations
@@ -27,40 +37,103 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.errors import InvalidInputError, SoftGraspError
+from softgrasp.experiments.columns import Column, column, format_value, glossary, is_missing
 from softgrasp.experiments.evaluate import DIRECTION_COUNT, load_mesh
 from softgrasp.experiments.results import Analysis, FigureSpec, load_analysis, ok_rows
 
-SHOWN_COLUMNS = ("task_id", "status", "object", "grasp_index", "vertex_count", "target_force_n",
-                 "contact_count", "epsilon_n", "volume_n6", "q_sec_n", "q_dir_n", "q_sec_b3_n",
-                 "q_dir_b3_n", "linear_instability_m_s2", "squeeze_wall_time_s",
-                 "shake_wall_time_s", "message")
-"""Columns of the results table in the report."""
+SHOWN_COLUMNS = ("task_id", "status", "message", "q_sec_n", "q_sec_b3_n", "epsilon_n",
+                 "volume_n6", "peak_von_mises_pa", "max_deformation_m", "strain_energy_j",
+                 "linear_instability_m_s2", "pickup_success", "contact_count", "target_force_n",
+                 "squeeze_wall_time_s", "shake_wall_time_s")
+"""Columns of the every-grasp table in the report (those present in the run)."""
 
 MAX_RESULT_ROWS = 200
+MAX_GLYPHS = 10
+"""Grasps drawn in the 3D view (and deformed states embedded, when saved)."""
+APPROACH_STEM = 0.04
+"""Length of the drawn approach stem behind the pads [m]."""
+
+FIELDS = {
+    "deformation": Column("deformation (rigid motion removed)", "mm", "", scale=1e3),
+    "stress": Column("von Mises stress", "kPa", "", scale=1e-3),
+}
+"""Colour fields of the deformed object."""
+LENGTH = Column("length", "mm", "", scale=1e3)
+FORCE = Column("force", "N", "")
+POINTS_CONTACTS = "contacts: white = left finger, pink = right finger"
+
+
+@dataclass(frozen=True)
+class SurfaceState:
+    """One shape of the drawn surface.
+
+    Attributes:
+        positions: Vertex positions, shape (v, 3) [m, or N in force space].
+        fields: Colour field name -> value per vertex (SI), shape (v,); empty: plain grey.
+        points: Marked points (contacts), shape (k, 3).
+        point_groups: 0 or 1 per point (two colours), shape (k,).
+    """
+
+    positions: np.ndarray
+    fields: Mapping[str, np.ndarray] = field(default_factory=dict)
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    point_groups: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+
+@dataclass(frozen=True)
+class GraspGlyph:
+    """A grasp pose drawn as a gripper.
+
+    Attributes:
+        label: Short label ("#1 box-g038").
+        value: Colour value (the ranking metric, SI) or NaN.
+        pads: Corners of the two pads in the object frame [m], shape (2, 8, 3); corner i has
+            x, y, z at the upper bound where bit 0, 1, 2 of i is set (grasp frame axes).
+        segments: Bridge between the pads and the approach stem [m], shape (s, 2, 3).
+        center: Grasp centre between the pads [m], shape (3,) (for picking).
+        state: Index of its surface state (0: the object at rest).
+        text: A sentence about the grasp.
+    """
+
+    label: str
+    value: float
+    pads: np.ndarray
+    segments: np.ndarray
+    center: np.ndarray
+    state: int = 0
+    text: str = ""
 
 
 @dataclass(frozen=True)
 class SceneContent:
-    """A triangle surface with values and marked points (see plotting's ``Scene3D``).
+    """A 3D view: a triangle surface in one or more states, marked points and grasps.
 
     Attributes:
-        positions: Vertex positions, shape (v, 3) [m or N].
-        faces: Triangles, shape (f, 3).
-        values: Colour value per vertex, shape (v,).
-        points: Marked points, shape (k, 3).
-        point_groups: 0 or 1 per marked point (two colours), shape (k,).
-        caption: Caption.
-        legend: Keyword arguments for the viewer legend (``color_label``, ``color_unit``,
-            ``color_scale``, ``points_label``); empty for the displacement default.
+        faces: Surface triangles, shape (f, 3), indices into each state's positions.
+        states: Surface states; 0 is shown when no grasp is selected.
+        fields: Colour field name -> how it is shown (label, unit, scale).
+        glyphs: Grasps drawn as grippers.
+        glyph_legend: How the glyphs' value is shown (label, unit, scale).
+        lines: Reference segments drawn thin and grey, shape (s, 2, 3).
+        selected: Index of the glyph selected first (-1: none).
+        length: Unit of the scale bar (label, unit, scale).
+        axis_labels: Labels of the x, y, z axes.
+        caption: Text under the view.
+        points_label: Legend of the marked points.
     """
 
-    positions: np.ndarray
     faces: np.ndarray
-    values: np.ndarray
-    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    point_groups: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    states: Sequence[SurfaceState]
+    fields: Mapping[str, Column] = field(default_factory=dict)
+    glyphs: Sequence[GraspGlyph] = ()
+    glyph_legend: Column | None = None
+    lines: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))
+    selected: int = -1
+    length: Column = LENGTH
+    axis_labels: tuple[str, str, str] = ("x", "y", "z")
     caption: str = ""
-    legend: Mapping[str, Any] = field(default_factory=dict)
+    points_label: str = POINTS_CONTACTS
 
 
 @dataclass(frozen=True)
@@ -70,65 +143,198 @@ class SectionContent:
     Attributes:
         heading: Heading.
         paragraphs: Plain-text paragraphs.
+        items: A numbered list (e.g. one sentence per ranked grasp).
         tables: (caption, rows) pairs.
         figures: Figures to draw and show.
         scene: An optional 3D scene.
+        folded: Shown closed (a click opens it).
     """
 
     heading: str
     paragraphs: Sequence[str] = ()
+    items: Sequence[str] = ()
     tables: Sequence[tuple[str, Sequence[Mapping[str, Any]]]] = ()
     figures: Sequence[FigureSpec] = ()
     scene: SceneContent | None = None
+    folded: bool = False
+
+
+def _finite(row: Mapping[str, Any], name: str) -> float:
+    value = row.get(name)
+    if is_missing(value) or isinstance(value, bool | str):
+        return math.nan
+    return float(value)
 
 
 def choose_grasp(rows: Sequence[Mapping[str, Any]], task_id: str | None = None,
                  column: str = "q_sec_n") -> Mapping[str, Any] | None:
-    """The grasp shown in 3D: ``task_id``, else the successful one with the largest ``column``
-    (among those with a saved trajectory, if any)."""
+    """The grasp shown first: ``task_id``, else the successful one with the largest ``column``
+    (among those with a saved trajectory, if any).
+
+    Raises:
+        InvalidInputError: ``task_id`` is not in the run, or its simulation failed (nothing to
+            show); the message lists grasps that can be shown.
+    """
+    good = [r for r in ok_rows(rows) if math.isfinite(_finite(r, column))]
+    best = sorted(good, key=lambda r: -float(r[column]))[:3]
+    hint = ("; e.g. " + ", ".join(str(r["task_id"]) for r in best)) if best else ""
     if task_id is not None:
         for row in rows:
             if row.get("task_id") == task_id:
+                if row.get("status", "ok") != "ok":
+                    raise InvalidInputError(
+                        f"grasp {task_id} has no result to show: its simulation ended with "
+                        f"status {row.get('status')!r} ({row.get('message') or 'no message'}); "
+                        f"pick a grasp whose status is ok{hint}")
                 return row
-        raise KeyError(f"no task {task_id!r} in this run")
-    good = [r for r in ok_rows(rows)
-            if r.get(column) is not None and math.isfinite(float(r[column]))]
+        raise InvalidInputError(f"no grasp {task_id!r} in this run{hint}")
     saved = [r for r in good if r.get("trajectory")] or good
     return max(saved, key=lambda r: float(r[column])) if saved else None
 
 
-def deformation_scene(run_dir: str | os.PathLike, row: Mapping[str, Any]) -> SceneContent:
-    """Fig. 1: the deformed surface at the target load step with its contacts."""
-    from softgrasp.contacts import Trajectory
-
-    trajectory = Trajectory.load(Path(run_dir) / str(row["trajectory"]))
-    frame_index = int(row.get("target_frame", -1))
-    if not 0 <= frame_index < len(trajectory):
-        frame_index = len(trajectory) - 1
-    mesh = load_mesh(str(row["source"]), str(row["resolution"]))
-    positions = np.asarray(trajectory.fields["positions"][frame_index], dtype=float)
+def _surface(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(surface vertex ids, faces indexing them)."""
     ids = mesh.surface_vertex_ids
     remap = np.full(mesh.vertex_count, -1, dtype=np.int64)
     remap[ids] = np.arange(len(ids))
-    displacement = np.linalg.norm(positions[ids] - mesh.rest_positions[ids], axis=1)
+    return ids, remap[mesh.surface_faces]
+
+
+def _trajectory(run_dir: Path, row: Mapping[str, Any]):
+    """The grasp's saved trajectory, or None if it was not saved (or is gone)."""
+    from softgrasp.contacts import Trajectory
+
+    name = row.get("trajectory")
+    if not name or not (run_dir / str(name)).is_file():
+        return None
+    return Trajectory.load(run_dir / str(name))
+
+
+def deformed_state(run_dir: str | os.PathLike, row: Mapping[str, Any], mesh
+                   ) -> tuple[SurfaceState, np.ndarray, int] | None:
+    """The grasp's surface at its target load step: (state, all deformed vertex positions,
+    frame index), or None without a trajectory."""
+    from softgrasp.metrics.damage import deformation_field, vertex_average
+
+    trajectory = _trajectory(Path(run_dir), row)
+    if trajectory is None or "positions" not in trajectory.fields:
+        return None
+    frame_index = int(_finite(row, "target_frame")) if math.isfinite(
+        _finite(row, "target_frame")) else -1
+    if not 0 <= frame_index < len(trajectory):
+        frame_index = len(trajectory) - 1
+    positions = np.asarray(trajectory.fields["positions"][frame_index], dtype=float)
+    ids, _ = _surface(mesh)
+    fields = {"deformation": np.linalg.norm(deformation_field(
+        mesh.rest_positions, positions, mesh.lumped_vertex_volumes), axis=1)[ids]}
+    if "von_mises" in trajectory.fields:
+        fields["stress"] = vertex_average(mesh.tets, trajectory.fields["von_mises"][frame_index],
+                                          mesh.rest_volumes, mesh.vertex_count)[ids]
     frame = trajectory.frames[frame_index]
-    return SceneContent(
-        positions=positions[ids], faces=remap[mesh.surface_faces], values=displacement,
-        points=np.asarray(frame.points), point_groups=np.asarray(frame.finger_ids),
-        caption=f"{row['task_id']}: deformed at load step {frame_index} (total squeeze force "
-                f"{float(row.get('reached_force_n', math.nan)):.3f} N), colour = displacement, "
-                f"{len(frame.points)} contacts (Fig. 1)")
+    state = SurfaceState(positions=positions[ids], fields=fields,
+                         points=np.asarray(frame.points), point_groups=np.asarray(frame.finger_ids))
+    return state, positions, frame_index
+
+
+def gripper_glyph(pose: Sequence[float], positions: np.ndarray, *, label: str, value: float,
+                  state: int = 0, text: str = "", geometry=None) -> GraspGlyph:
+    """A grasp pose as its pads, placed against the object's vertices ``positions`` [m]
+    (n, 3) that lie between them (at the full opening if none do)."""
+    from softgrasp.geometry.gripper import GripperGeometry
+    from softgrasp.geometry.transforms import pose_to_matrix
+
+    g = geometry or GripperGeometry()
+    X = pose_to_matrix(pose)
+    rotation, origin = X[:3, :3], X[:3, 3]
+    local = (np.asarray(positions, dtype=float) - origin) @ rotation  # grasp frame
+    between = ((np.abs(local[:, 1]) <= g.pad_width / 2) & (local[:, 2] >= g.finger_base_z)
+               & (local[:, 2] <= g.tip_z) & (np.abs(local[:, 0]) <= g.max_opening / 2))
+    half = g.max_opening / 2
+    left, right = (local[between, 0].min(), local[between, 0].max()) if between.any() \
+        else (-half, half)
+    pads = []
+    for lo_x, hi_x in ((left - g.pad_thickness, left), (right, right + g.pad_thickness)):
+        lower = np.array([lo_x, -g.pad_width / 2, g.finger_base_z])
+        upper = np.array([hi_x, g.pad_width / 2, g.tip_z])
+        pads.append([[upper[k] if i >> k & 1 else lower[k] for k in range(3)]
+                     for i in range(8)])
+    middle = (left + right) / 2
+    base = g.finger_base_z
+    segments = np.array([
+        [[left - g.pad_thickness / 2, 0, base], [right + g.pad_thickness / 2, 0, base]],
+        [[middle, 0, base - APPROACH_STEM], [middle, 0, base]]])
+
+    def to_object(points: Any) -> np.ndarray:
+        return np.asarray(points, dtype=float) @ rotation.T + origin
+
+    return GraspGlyph(label=label, value=float(value), pads=to_object(np.array(pads)),
+                      segments=to_object(segments),
+                      center=to_object([middle, 0.0, g.standoff]), state=state, text=text)
+
+
+def grasp_scene(run_dir: str | os.PathLike, shown: Sequence[Mapping[str, Any]], *,
+                value_column: str, selected: str | None = None,
+                texts: Mapping[str, str] | None = None, caption: str = ""
+                ) -> SceneContent | None:
+    """The object of ``shown[0]`` at rest with each row of ``shown`` (same object, best first)
+    as a gripper coloured by ``value_column``, and the deformed states that are saved; None
+    when the object's mesh cannot be loaded."""
+    if not shown:
+        return None
+    first = shown[0]
+    try:
+        mesh = load_mesh(str(first["source"]), str(first.get("resolution") or "coarse"))
+    except (SoftGraspError, OSError, ValueError):  # a moved mesh file: no 3D view, a report
+        return None
+    ids, faces = _surface(mesh)
+    states = [SurfaceState(positions=np.asarray(mesh.rest_positions)[ids])]
+    glyphs = []
+    texts = texts or {}
+    chosen = -1
+    for index, row in enumerate(shown[:MAX_GLYPHS]):
+        found = deformed_state(run_dir, row, mesh)
+        positions = mesh.rest_positions if found is None else found[1]
+        state = 0
+        if found is not None:
+            states.append(found[0])
+            state = len(states) - 1
+        rank = row.get("rank", index + 1)
+        label = f"#{rank} {row['task_id']}"
+        glyphs.append(gripper_glyph(row["pose"], positions, label=label,
+                                    value=_finite(row, value_column), state=state,
+                                    text=texts.get(str(row["task_id"]), "")))
+        if row["task_id"] == selected:
+            chosen = index
+    legend = column(value_column)
+    return SceneContent(faces=faces, states=states, fields=FIELDS, glyphs=glyphs,
+                        glyph_legend=legend, selected=chosen if chosen >= 0 else 0,
+                        caption=caption)
 
 
 def radial_loads(row: Mapping[str, Any]) -> np.ndarray:
     """s*(d_j) [N] of a row, shape (16,)."""
-    return np.array([float(row.get(f"radial_load_{j:02d}_n", math.nan))
-                     for j in range(DIRECTION_COUNT)])
+    return np.array([_finite(row, f"radial_load_{j:02d}_n") for j in range(DIRECTION_COUNT)])
+
+
+def _hull_edges(points: np.ndarray) -> np.ndarray:
+    """Edges of the convex hull of ``points`` (k, 3) as segments (s, 2, 3), without the
+    diagonals qhull adds to split a flat face into triangles."""
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(points)
+    sides: dict[tuple[int, int], list[int]] = {}
+    for index, face in enumerate(hull.simplices):
+        for a, b in ((face[0], face[1]), (face[1], face[2]), (face[2], face[0])):
+            sides.setdefault((min(int(a), int(b)), max(int(a), int(b))), []).append(index)
+    normals = hull.equations[:, :3]
+    kept = [edge for edge, faces in sorted(sides.items()) if len(faces) != 2
+            or abs(float(normals[faces[0]] @ normals[faces[1]])) < 1 - 1e-9]
+    return np.array([[points[a], points[b]] for a, b in kept]).reshape(-1, 2, 3)
 
 
 def force_space_scene(row: Mapping[str, Any]) -> tuple[SceneContent | None,
                                                         list[dict[str, Any]]]:
-    """Fig. 2 from the radial loads (see the module docstring) and its table."""
+    """The force-space view from the radial loads (see the module docstring) and its table."""
     from scipy.spatial import ConvexHull, QhullError
 
     from softgrasp.geometry.directions import gravity_directions
@@ -145,17 +351,24 @@ def force_space_scene(row: Mapping[str, Any]) -> tuple[SceneContent | None,
         faces = ConvexHull(vertices).simplices
     except (QhullError, ValueError):
         return None, table
+    outline = _hull_edges(weight * directions)
+    budget = row.get("budget") or "B1"
+    q_sec, q_dir = _finite(row, "q_sec_n"), _finite(row, "q_dir_n")
     scene = SceneContent(
-        positions=vertices, faces=faces, values=clipped, points=weight * directions,
-        point_groups=np.ones(DIRECTION_COUNT, dtype=int),
-        legend={"color_label": "radius", "color_unit": "N", "color_scale": 1.0,
-                "points_label": "pink = m g d_j"},
-        caption=f"{row['task_id']}: force space [N] (drawn in metres as newtons). Surface: "
-                "hull of min(s*(d_j), m g) d_j over the 16 gravity directions, the radial "
-                "approximation of P_int = F_sec ∩ m g K16 (not F_sec's exact facets); pink "
-                f"points: the vertices m g d_j of m g K16 (m g = {weight:.3f} N); colour: "
-                f"radius. Q_sec = {float(row['q_sec_n']):.4g} N, "
-                f"Q_dir = {float(row['q_dir_n']):.4g} N ({row.get('budget', 'B1')}) (Fig. 2)")
+        faces=faces, states=[SurfaceState(positions=vertices, fields={"radius": clipped},
+                                          points=weight * directions,
+                                          point_groups=np.ones(DIRECTION_COUNT, dtype=int))],
+        fields={"radius": Column("radius", "N", "")}, length=FORCE, lines=outline,
+        axis_labels=("f_x", "f_y", "f_z"),
+        points_label=f"pink = m g d_j, the weight ({weight:.3g} N) along each gravity "
+                     "direction; grey: the edges of m g K16",
+        caption=f"{row['task_id']}: force space [N]. Surface: hull of min(s*(d_j), m g) d_j over "
+                "the 16 gravity directions, the radial approximation of P_int = F_sec ∩ m g K16 "
+                f"(not F_sec's exact facets), budget {budget}; pink points: m g d_j; colour: "
+                f"radius; grey: the edges of m g K16. Q_sec = {format_value('q_sec_n', q_sec)} "
+                f"N, Q_dir = {format_value('q_dir_n', q_dir)} N. The view always contains the "
+                "pink points: "
+                "a hull far inside them resists far less than the weight.")
     return scene, table
 
 
@@ -171,10 +384,58 @@ def _flatten(data: Mapping[str, Any], prefix: str = "") -> list[dict[str, Any]]:
     return out
 
 
+def _results_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Every grasp, compact: the shown columns it has; a failed row keeps its known values."""
+    present = [c for c in SHOWN_COLUMNS if any(not is_missing(r.get(c)) for r in rows)]
+    out = []
+    for row in rows[:MAX_RESULT_ROWS]:
+        entry = {c: row.get(c) for c in present}
+        if row.get("status", "ok") == "ok" and "message" in entry:
+            entry["message"] = ""
+        out.append(entry)
+    return out
+
+
+def _texts(analysis: Analysis) -> dict[str, str]:
+    return {str(s["task_id"]): str(s["text"]) for s in analysis.summary.get("sentences") or ()}
+
+
+def _glyph_rows(analysis: Analysis, rows: Sequence[Mapping[str, Any]],
+                chosen: Mapping[str, Any] | None) -> tuple[list[Mapping[str, Any]], str]:
+    """The grasps of the 3D view (best first, one object) and the column they are coloured by:
+    a plan's ranking, else the chosen grasp's object's best by Q_sec."""
+    by_id = {r["task_id"]: r for r in rows}
+    if analysis.experiment == "plan" and analysis.tables:
+        column_name = str(analysis.summary.get("column") or "q_sec_n")
+        ranked = [{**by_id[e["task_id"]], "rank": e["rank"]} for e in analysis.tables[0][1]
+                  if e.get("task_id") in by_id]
+        if chosen is not None and chosen["task_id"] not in {r["task_id"] for r in ranked}:
+            ranked = [chosen, *ranked]
+        return ranked, column_name
+    if chosen is None:
+        return [], "q_sec_n"
+    same = [r for r in ok_rows(rows) if r.get("object") == chosen.get("object")
+            and math.isfinite(_finite(r, "q_sec_n"))]
+    same.sort(key=lambda r: -float(r["q_sec_n"]))
+    shown = same[:MAX_GLYPHS]
+    if chosen["task_id"] not in {r["task_id"] for r in shown}:
+        shown = [chosen, *shown[:MAX_GLYPHS - 1]]
+    return [{**r, "rank": i + 1} for i, r in enumerate(shown)], "q_sec_n"
+
+
+def _columns_shown(sections: Sequence[SectionContent]) -> list[str]:
+    names: dict[str, None] = {}
+    for section in sections:
+        for _, table in section.tables:
+            for row in table:
+                names.update(dict.fromkeys(row))
+    return [n for n in names if n not in ("parameter", "value")]
+
+
 def report_sections(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]], *,
                     analysis: Analysis | None = None, grasp: str | None = None
                     ) -> tuple[str, list[SectionContent], str]:
-    """(title, sections, footer) of the report of ``run_dir``."""
+    """(title, sections, footer) of the report of ``run_dir``, answer first."""
     run_dir = Path(run_dir)
     analysis = analysis or load_analysis(run_dir)
     config = json.loads((run_dir / "config.json").read_text())
@@ -183,32 +444,60 @@ def report_sections(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]
     statuses: dict[str, int] = {}
     for row in rows:
         statuses[str(row.get("status"))] = statuses.get(str(row.get("status")), 0) + 1
+    counts = (f"{len(rows)} grasps; statuses " + ", ".join(f"{k}: {v}" for k, v in
+                                                           sorted(statuses.items())) + ".")
+    plan = analysis.experiment == "plan"
+    chosen_column = str(analysis.summary.get("column") or "q_sec_n") if plan else "q_sec_n"
+    chosen = choose_grasp(rows, grasp, chosen_column)
+    if plan and grasp is None and analysis.tables and analysis.tables[0][1]:
+        best_id = analysis.tables[0][1][0].get("task_id")
+        chosen = next((r for r in rows if r.get("task_id") == best_id), chosen)
+    headline = max(1, int(analysis.headline_tables))
+    tables = list(analysis.tables)
     sections = [SectionContent(
-        heading="Run",
-        paragraphs=(f"Experiment {config['name']}: {len(rows)} grasps; statuses "
-                    + ", ".join(f"{k}: {v}" for k, v in sorted(statuses.items())) + ".",),
-        tables=(("Configuration (config.json)", _flatten(config)),
-                ("Environment (environment.json)", _flatten(env))))]
-    sections.append(SectionContent(
-        heading=f"Results: {analysis.experiment}", paragraphs=tuple(analysis.paragraphs),
-        tables=tuple(analysis.tables) + (("Analysis parameters", _flatten(analysis.parameters)),),
-        figures=tuple(analysis.figures)))
-    shown = [{c: r.get(c) for c in SHOWN_COLUMNS if c in r} for r in rows[:MAX_RESULT_ROWS]]
-    more = f" (first {MAX_RESULT_ROWS} of {len(rows)})" if len(rows) > MAX_RESULT_ROWS else ""
-    sections.append(SectionContent(heading="Grasps", tables=((f"results.csv{more}", shown),)))
-    chosen = choose_grasp(rows, grasp)
-    if chosen is not None and chosen.get("trajectory"):
+        heading="Answer" if plan else f"Results: {analysis.experiment}",
+        paragraphs=(*analysis.paragraphs, counts))]
+    shown, value_column = _glyph_rows(analysis, rows, chosen)
+    scene = grasp_scene(run_dir, shown, value_column=value_column,
+                        selected=chosen["task_id"] if chosen is not None else None,
+                        texts=_texts(analysis),
+                        caption="Drag to rotate, wheel to zoom, click a gripper (or pick it "
+                                "in the list) to see that grasp; the colour of the object is "
+                                "chosen in the second list.")
+    if scene is not None:
         sections.append(SectionContent(
-            heading=f"Deformed object and contacts: {chosen['task_id']}",
-            scene=deformation_scene(run_dir, chosen)))
-    if chosen is not None and math.isfinite(float(chosen.get("weight_n", math.nan))):
-        scene, table = force_space_scene(chosen)
+            heading=(f"The best grasps on {shown[0].get('object')}" if plan else
+                     f"Grasps on {shown[0].get('object')}"),
+            paragraphs=(f"Each gripper is a grasp pose (two pads, the bridge between them and "
+                        f"the approach direction), coloured by {column(value_column).heading}. "
+                        "A grasp whose trajectory is saved shows the object as deformed at its "
+                        "target squeeze force.",), scene=scene))
+    items = tuple(str(s["text"]) for s in analysis.summary.get("sentences") or ())
+    sections.append(SectionContent(
+        heading="Ranking" if plan else "Headline tables", items=items,
+        tables=tuple(tables[:headline]), figures=tuple(analysis.figures)))
+    if chosen is not None and math.isfinite(_finite(chosen, "weight_n")) and \
+            math.isfinite(_finite(chosen, "radial_load_00_n")):
+        space, table = force_space_scene(chosen)
         sections.append(SectionContent(
             heading=f"Gravity metric in force space: {chosen['task_id']}",
             paragraphs=("Radial loads s*(d_j): the largest load along gravity direction d_j "
                         "that the grasp's wrench space resists; Q_dir = min_j min(s*(d_j), m g)."
-                        ,) + (() if scene else ("(degenerate: no 3D hull to draw)",)),
-            tables=(("Radial loads", table),), scene=scene))
+                        ,) + (() if space else ("(degenerate: no 3D hull to draw)",)),
+            tables=(("Radial loads", table),), scene=space, folded=False))
+    if tables[headline:]:
+        sections.append(SectionContent(heading="More tables", tables=tuple(tables[headline:])))
+    more = f" (first {MAX_RESULT_ROWS} of {len(rows)})" if len(rows) > MAX_RESULT_ROWS else ""
+    sections.append(SectionContent(heading=f"Every grasp{more}", folded=len(rows) > 20,
+                                   tables=((f"results.csv{more}", _results_table(rows)),)))
+    sections.append(SectionContent(
+        heading="Glossary: what each column means", folded=True,
+        tables=(("Columns", glossary(_columns_shown(sections))),)))
+    sections.append(SectionContent(
+        heading="Analysis parameters, configuration and versions", folded=True,
+        tables=(("Analysis parameters", _flatten(analysis.parameters)),
+                ("Configuration (config.json)", _flatten(config)),
+                ("Environment (environment.json)", _flatten(env)))))
     footer = (f"softgrasp {env.get('packages', {}).get('softgrasp', '?')}, git "
               f"{env.get('git_revision')}; run directory {run_dir}")
     return f"softgrasp {config['name']} run", sections, footer

@@ -105,8 +105,10 @@ class Analysis:
     headline_tables: int = 1
 
     def to_json(self) -> str:
-        """JSON text (NaN allowed, as Python's json writes it)."""
-        return json.dumps(_plain(asdict(self)), indent=1, allow_nan=True)
+        """Strict JSON text: a NaN or infinite number is written as null."""
+        from softgrasp.experiments.columns import strict
+
+        return json.dumps(strict(_plain(asdict(self))), indent=1, allow_nan=False)
 
     @classmethod
     def from_json(cls, text: str) -> Analysis:

@@ -36,7 +36,7 @@ from typing import Any
 
 from softgrasp._files import write_text_atomic
 from softgrasp.errors import InvalidConfigError
-from softgrasp.experiments import force_sweep, monotonicity, plan, timing
+from softgrasp.experiments import force_sweep, monotonicity, plan, planning, timing
 from softgrasp.experiments.config import (
     ExperimentConfig,
     config_from_dict,
@@ -60,7 +60,8 @@ from softgrasp.experiments.table import write_csv
 logger = logging.getLogger(__name__)
 
 EXPERIMENT_MODULES: dict[str, ModuleType] = {
-    "monotonicity": monotonicity, "force_sweep": force_sweep, "timing": timing, "plan": plan}
+    "monotonicity": monotonicity, "force_sweep": force_sweep, "timing": timing, "plan": plan,
+    "planning": planning}
 """Experiment kind -> module with ``build_tasks(config, run_dir)`` and ``analyse(rows, config)``
 (and optionally ``finish(run_dir, rows, config)``)."""
 

@@ -69,7 +69,7 @@ def plot_metric_vs_ground_truth(ground_truth: ArrayLike, metrics: Mapping[str, A
         if name == "volume":
             v = np.cbrt(np.sqrt(np.maximum(v, 0.0)))
         label = METRIC_LABELS.get(name, name)
-        if monotonicity and name in monotonicity:
+        if monotonicity and monotonicity.get(name) is not None:  # None: undefined (JSON)
             label += f" (mon {monotonicity[name]:.2f})"
         ax.plot(np.arange(len(gt)), min_max(v[order]), "o-", ms=3, lw=1,
                 color=METRIC_COLORS.get(name), label=label)
@@ -103,8 +103,9 @@ def plot_quality_vs_force(forces: ArrayLike, curves: Mapping[str, ArrayLike],
         v = np.asarray(values, dtype=float)
         v = min_max(v) if normalise else v
         (line,) = ax.plot(f, v, "o-", ms=3, label=label, color=f"C{i}")
-        if plateau_onsets and label in plateau_onsets and np.isfinite(plateau_onsets[label]):
-            onset = plateau_onsets[label]
+        onset_value = (plateau_onsets or {}).get(label)  # None: no plateau (strict JSON)
+        if onset_value is not None and np.isfinite(onset_value):
+            onset = float(onset_value)
             ax.axvline(onset, color=line.get_color(), ls=":", lw=1)
             ax.annotate(f"plateau {onset:.1f} N", (onset, np.nanmax(v)), fontsize=7,
                         color=line.get_color(), xytext=(3, -10 - 10 * i),
@@ -134,4 +135,44 @@ def plot_timing(vertices: ArrayLike, series: Mapping[str, ArrayLike],
     ax.set_title(title)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, which="both")
+    return _save(fig, out_stem)
+
+
+def plot_success_rates(levels: Sequence[str], rates: Mapping[str, Sequence[float | None]],
+                       out_stem: str | os.PathLike, *,
+                       lows: Mapping[str, Sequence[float | None]] | None = None,
+                       highs: Mapping[str, Sequence[float | None]] | None = None,
+                       title: str = "") -> list[Path]:
+    """Grouped bars: the success rate of each chooser (label) at each test level, with
+    interval whiskers (the planning experiment).
+
+    Args:
+        levels: Test names along x (e.g. ``pickup``, ``shake 5 m/s^2``).
+        rates: Chooser label -> success rate per level in [0, 1] (None: no grasps).
+        lows, highs: Chooser label -> interval bounds per level (None: none).
+    """
+    plt = _pyplot()
+    labels = list(rates)
+    fig, ax = plt.subplots(figsize=(7.0, 3.8))
+    width = 0.8 / max(1, len(labels))
+    x = np.arange(len(levels))
+
+    def numbers(values) -> np.ndarray:
+        return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
+
+    for i, label in enumerate(labels):
+        y = numbers(rates[label])
+        offset = x - 0.4 + width * (i + 0.5)
+        ax.bar(offset, np.nan_to_num(y), width, label=label, color=f"C{i}")
+        if lows is not None and highs is not None:
+            low, high = numbers(lows[label]), numbers(highs[label])
+            keep = np.isfinite(low) & np.isfinite(high) & np.isfinite(y)
+            ax.errorbar(offset[keep], y[keep], yerr=[y[keep] - low[keep], high[keep] - y[keep]],
+                        fmt="none", ecolor="k", elinewidth=0.8, capsize=2)
+    ax.set_xticks(x, levels)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("success rate")
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="upper right")
+    ax.grid(alpha=0.3, axis="y")
     return _save(fig, out_stem)
