@@ -22,6 +22,7 @@ def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")  # headless: figures are files
+    matplotlib.rcParams["svg.hashsalt"] = "softgrasp"  # the same SVG ids on every run
     import matplotlib.pyplot as plt
 
     return plt
@@ -33,7 +34,8 @@ def _save(fig, out_stem: str | os.PathLike) -> list[Path]:
     paths = []
     for suffix in (".png", ".svg"):
         path = stem.with_suffix(suffix)
-        fig.savefig(path, dpi=130, bbox_inches="tight")
+        fig.savefig(path, dpi=130, bbox_inches="tight",  # no date: regenerated files match
+                    metadata={"Date": None} if suffix == ".svg" else None)
         paths.append(path)
     _pyplot().close(fig)
     return paths
