@@ -343,8 +343,13 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         paragraphs.append(f"{held} of the top {len(lifted)} held when lifted in simulation "
                           "(squeeze, then the platform removed under gravity, as in the shake "
                           "test's pickup).")
+    shown = [_shown(e) for e in top]
+    if shown and all(is_missing(e.get("plateau_onset_n")) for e in shown):
+        shown = [{k: v for k, v in e.items() if k != "plateau_onset_n"} for e in shown]
+        paragraphs.append(f"No shown grasp's {label} levels off before the target force (it "
+                          "still rises), so the table gives no plateau onset.")
     tables: list[tuple[str, Sequence[Mapping[str, Any]]]] = [
-        (f"Top {len(top)} of {len(table)} ranked grasps by {label}", [_shown(e) for e in top])]
+        (f"Top {len(top)} of {len(table)} ranked grasps by {label}", shown)]
     if over:
         tables.append((f"Excluded by a limit ({len(over)})", over))
     if failed:
@@ -352,7 +357,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     summary = {"candidates": len(rows), "scored": len(table) + len(over),
                "ranked": len(table), "excluded": len(over), "failed": len(failed),
                "metric": config.plan.metric, "column": column,
-               "best": _shown(top[0]) if top else None, "sentences": sentences,
+               "best": shown[0] if shown else None, "sentences": sentences,
                "lifted": len(lifted), "held": held,
                "limits": {name: getattr(config.plan, name) for name in LIMITS}}
     return Analysis(
