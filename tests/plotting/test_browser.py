@@ -114,3 +114,25 @@ def test_every_kind_of_report_renders_offline_without_errors(tmp_path, monkeypat
             assert pixels is not None, f"{kind}: blank screenshot"
             histogram = image.convert("L").histogram()
             assert sum(histogram[:245]) > 20_000, f"{kind}: screenshot nearly blank"
+
+
+def test_a_contact_behind_the_object_is_hidden(tmp_path):
+    """Depth-correct points: of two contacts at the centres of opposite faces of a box, the one
+    on the face turned away from the default camera (which looks from -x, -y, +z) is hidden."""
+    import numpy as np
+
+    from softgrasp.experiments.report import SceneContent, SurfaceState
+    from softgrasp.geometry.primitives import box_tet_mesh
+    from softgrasp.plotting.report import Section, write_report
+
+    executable = browser()
+    mesh = box_tet_mesh([0.04, 0.04, 0.04], [2, 2, 2])
+    ids = mesh.surface_vertex_ids
+    remap = np.full(mesh.vertex_count, -1)
+    remap[ids] = np.arange(len(ids))
+    state = SurfaceState(positions=mesh.rest_positions[ids],
+                         points=[[-0.02, 0, 0], [0.02, 0, 0]], point_groups=[0, 1])
+    scene = SceneContent(faces=remap[mesh.surface_faces], states=[state])
+    page = write_report(tmp_path / "depth.html", "depth", [Section("box", scene=scene)])
+    dom, _ = open_offline(executable, page, tmp_path / "profile", tmp_path / "depth.png")
+    assert 'data-errors="0"' in dom and 'data-points="1/2"' in dom

@@ -95,9 +95,10 @@ def test_figures_and_report(tmp_path):
         Section("Answer", paragraphs=["the best grasp"], items=["#1 held"], scene=scene),
         Section("Tables", tables=[("ranked", [{"rank": 1, "task_id": "box-g000",
                                                "q_sec_n": 0.0959, "peak_von_mises_pa": 1832.9,
-                                               "plateau_onset_n": math.nan},
+                                               "plateau_onset_n": math.nan, "q_dir_n": None},
                                               {"task_id": "box-g001", "status": "diverged",
-                                               "message": "no equilibrium " * 20}])],
+                                               "message": "no equilibrium " * 20,
+                                               "plateau_onset_n": 3.0}])],
                 figures=[("figure 4", paths[1])]),
         Section("Configuration", tables=[("config", [{"parameter": "seed", "value": 0}])],
                 folded=True)])
@@ -108,6 +109,7 @@ def test_figures_and_report(tmp_path):
     assert "<th title='q_sec_n'>gravity resistance Q_sec, B1 [N]</th>" in page
     assert "<th title='peak_von_mises_pa'>peak stress (von Mises) [kPa]</th>" in page
     assert "<td>1.83</td>" in page and "<td>-</td>" in page
+    assert "title='q_dir_n'" not in page  # a column without any value is left out
     assert "<tr class='failed'>" in page and "class='msg'" in page
     assert "<details><summary><h2>Configuration</h2></summary>" in page
     assert "<div class='scroll'><table>" in page

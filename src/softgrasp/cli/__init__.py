@@ -26,7 +26,8 @@ COMMANDS = (
     ("metrics", "_metrics", "grasp quality metrics of a saved trajectory, per frame"),
     ("shake", "_shake", "ground truth: pickup and the 16-direction shake test of one grasp"),
     ("plan", "_plan", "rank grasp candidates on a mesh or scan and export the best"),
-    ("run", "_run", "run an experiment (monotonicity, force_sweep, timing, plan) into a folder"),
+    ("run", "_run", "run an experiment (monotonicity, force_sweep, timing, plan, planning) into "
+     "a folder"),
     ("report", "_report", "figures and the self-contained HTML report of a run directory"),
 )
 

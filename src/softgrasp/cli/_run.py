@@ -70,10 +70,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"{config.name}: {len(result.rows)} grasps ({counts}), {result.tasks_run} run now, "
           f"in {time.perf_counter() - start:.1f} s")
     from softgrasp.experiments.columns import text_table
+    from softgrasp.experiments.results import load_analysis
 
-    for paragraph in result.analysis.paragraphs[:1]:
+    analysis = load_analysis(result.run_dir)  # as finished (plan's lift updates it)
+    for paragraph in analysis.paragraphs[:1]:
         print(paragraph)
-    for caption, rows in result.analysis.tables[:result.analysis.headline_tables]:
+    for caption, rows in analysis.tables[:analysis.headline_tables]:
         print(caption)
         for line in text_table(rows):
             print(line)

@@ -218,6 +218,12 @@ COLUMNS: dict[str, Column] = {
     "m_g_n": Column("weight m g", "N", "Object weight."),
     "p_int_radius_n": Column("P_int radius", "N", "min(s*(d_j), m g): the radial function of "
                              "P_int = F_sec ∩ m g K16 along d_j."),
+    "chosen_peak_von_mises_pa": Column("peak stress, mean of the chosen", "kPa", "Mean over "
+                                       "the chosen grasps of their peak von Mises stress at the "
+                                       "target force.", scale=1e-3, short="stress"),
+    "chosen_max_deformation_m": Column("max deformation, mean of the chosen", "mm", "Mean over "
+                                       "the chosen grasps of their largest deformation (rigid "
+                                       "motion removed).", scale=1e3, short="deform"),
     "candidates": Column("candidates", "", "Grasp candidates per object.", digits=0),
 }
 """Column name -> how it is shown. One line per column."""
@@ -323,11 +329,13 @@ def strict(value: Any) -> Any:
 
 def text_table(rows: Sequence[Mapping[str, Any]], *, indent: str = "  ",
                skip: Iterable[str] = ()) -> list[str]:
-    """A fixed-width text table of ``rows`` (short headers, display units, each column once)
-    followed by one legend line that spells out every header with its unit."""
+    """A fixed-width text table of ``rows`` (short headers, display units, each column once;
+    columns without any value left out) followed by one legend line that spells out every
+    header with its unit."""
     skipped = set(skip)
     names = [n for n in dict.fromkeys(k for row in rows for k in row)
-             if n not in skipped and not any(isinstance(r.get(n), list | dict) for r in rows)]
+             if n not in skipped and not any(isinstance(r.get(n), list | dict) for r in rows)
+             and not all(is_missing(r.get(n)) for r in rows)]  # a column of '-' says nothing
     if not rows or not names:
         return []
     headers = [column(n).short or column(n).label for n in names]

@@ -17,7 +17,8 @@ best of each on a robot (lift, accelerate, reorient) and counted the grasps that
    ``planning.shake_levels`` (2.5, 5, 10 m/s^2), the pickup held and its linear instability
    (mean failure acceleration over the 16 directions, the paper's ground truth scalar) is at
    least a. The stricter reading, every one of the 16 directions held at a, is tabled too.
-4. Success rates per chooser over all objects with percentile bootstrap intervals
+4. Success rates per chooser over all objects with percentile bootstrap intervals, and the mean
+   peak stress and deformation of the chosen grasps (what they do to the object),
    (``analysis.bootstrap`` resamples at ``analysis.confidence``, seed ``analysis.seed``),
    resampling the chosen grasps within each object; and per object and metric the AUC of the
    metric for pickup success over all its scored candidates (the probability that a grasp that
@@ -48,6 +49,9 @@ GROUND_TRUTH = "linear_instability_m_s2"
 WORST_DIRECTION = "min_failure_accel_m_s2"
 EVERY = "every candidate"
 PICKUP = "pickup"
+DAMAGE_MEANS = {"peak_von_mises_pa": "chosen_peak_von_mises_pa",
+                "max_deformation_m": "chosen_max_deformation_m"}
+"""Damage measure -> its mean over the chosen grasps (a held grasp can still crush)."""
 
 
 def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
@@ -202,6 +206,11 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                 strict_rows.append({"chosen_by": label, "level": level_name(level),
                                     "grasps": grasps, "success_rate": s_rate, "ci_low": s_low,
                                     "ci_high": s_high})
+        everything = [r for g in per_object.values() for r in g]
+        for measure, name in DAMAGE_MEANS.items():
+            values = [_number(r, measure) for r in everything]
+            values = [v for v in values if math.isfinite(v)]
+            wide[name] = float(np.mean(values)) if values else math.nan
         wide_rows.append(wide)
     auc_rows, auc_means = [], {}
     for key in config.planning.metrics:

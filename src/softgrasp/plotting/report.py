@@ -8,7 +8,8 @@ lets the reader pick a grasp (in a list or by clicking its gripper) and a colour
 
 The page records its own script errors (``window.onerror`` and ``console.error``) in the
 ``data-errors`` attribute of ``<html>`` and each viewer the number of pixels it painted in its
-canvas' ``data-painted`` attribute, so a headless browser's ``--dump-dom`` can check both.
+canvas' ``data-painted`` attribute (and ``data-points``: marked points drawn / not hidden by a
+surface in front, of all), so a headless browser's ``--dump-dom`` can check them.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from softgrasp._files import write_text_atomic
-from softgrasp.experiments.columns import column, format_value, strict
+from softgrasp.experiments.columns import column, format_value, is_missing, strict
 from softgrasp.experiments.report import SceneContent, SurfaceState
 
 __all__ = ["Section", "render_report", "scene_json", "write_report", "SceneContent",
@@ -162,14 +163,15 @@ function softgraspViewer(root, S){
     // read the canvas back: the pixels the surface and the grippers left (before the overlay)
     const back=ctx.getImageData(0,0,W,H).data;let painted=0;
     for(let i=0;i<back.length;i+=4)if(back[i]<250||back[i+1]<250||back[i+2]<250)painted++;
-    st.points.forEach((p,i)=>{const q=proj(p),X=Math.round(q[0]),Y=Math.round(q[1]);
-      if(X<0||Y<0||X>=W||Y>=H||q[2]-0.03*r>=zb[Y*W+X])return;
+    let shown=0;st.points.forEach((p,i)=>{const q=proj(p),X=Math.round(q[0]),Y=Math.round(q[1]);
+      if(X<0||Y<0||X>=W||Y>=H||q[2]-0.03*r>=zb[Y*W+X])return;shown++;
       ctx.fillStyle=st.groups[i]?'#e0218a':'#ffffff';ctx.strokeStyle='#000';ctx.lineWidth=1;
       ctx.beginPath();ctx.arc(q[0],q[1],3,0,2*Math.PI);ctx.fill();ctx.stroke();});
     ctx.font='12px sans-serif';
     G.forEach((g,gi)=>{const q=proj(g.center);ctx.fillStyle=gi===sel?'#000':'#555';
       ctx.fillText(g.label.split(' ')[0],q[0]+6,q[1]-6);});
-    axes();bar();canvas.setAttribute('data-painted',String(painted));}
+    axes();bar();canvas.setAttribute('data-painted',String(painted));
+    canvas.setAttribute('data-points',shown+'/'+st.points.length);}
   function axes(){const o=[W-50,H-50],cy=Math.cos(yaw),sy=Math.sin(yaw),cp=Math.cos(pitch),
     sp=Math.sin(pitch),L=32,cols=['#d62728','#2ca02c','#1f77b4'];
     [[1,0,0],[0,1,0],[0,0,1]].forEach((e,k)=>{const X=cy*e[0]+sy*e[1],Y=-sy*e[0]+cy*e[1],
@@ -273,7 +275,8 @@ def _table(rows: Sequence[Mapping[str, Any]]) -> str:
     if not rows:
         return "<p><em>(no rows)</em></p>"
     columns = [c for c in dict.fromkeys(k for row in rows for k in row)
-               if not any(isinstance(r.get(c), list | dict) for r in rows)]
+               if not any(isinstance(r.get(c), list | dict) for r in rows)
+               and not all(is_missing(r.get(c)) for r in rows)]  # no column of '-' only
     plain = set(columns) <= {"parameter", "value", "column", "label", "unit", "meaning"}
     head = "".join(f"<th title='{html.escape(c, quote=True)}'>"
                    f"{html.escape(c if plain else column(c).heading)}</th>" for c in columns)
