@@ -42,7 +42,8 @@ def test_ci_small_end_to_end(tmp_path, capsys):
             assert 0 <= row["linear_instability_m_s2"] <= 50
     assert json.loads((run_dir / "config.json").read_text())["squeeze"]["steps"] == 3
     page = (run_dir / "report.html").read_text()
-    assert "Deformed object and contacts" in page and "<canvas" in page
+    assert "<h2>Grasps on " in page and "<canvas" in page
+    assert '"fields":{"deformation":' in page  # a saved grasp shown deformed
     if HAVE_SHAKE:
         assert list((run_dir / "figures").glob("monotonicity_*.svg"))
 

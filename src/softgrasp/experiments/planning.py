@@ -108,7 +108,7 @@ def random_k(rows: Sequence[Mapping[str, Any]], k: int, seed: int, object_index:
     rng = np.random.default_rng([int(seed), int(object_index), 7])
     order = sorted(rows, key=lambda r: str(r["task_id"]))
     picked = rng.choice(len(order), size=min(k, len(order)), replace=False)
-    return [order[i] for i in sorted(picked)]
+    return [order[int(i)] for i in sorted(picked)]
 
 
 def auc(scores: Sequence[float], outcomes: Sequence[bool]) -> float:
@@ -129,15 +129,15 @@ def bootstrap_rate(groups: Sequence[Sequence[bool]], *, resamples: int, confiden
                    rng: np.random.Generator) -> tuple[float, float, float]:
     """Success rate over all groups and its percentile bootstrap interval, resampling within
     each group (an object's chosen grasps); (NaN, NaN, NaN) without grasps."""
-    groups = [np.asarray(g, dtype=float) for g in groups if len(g)]
-    if not groups:
+    arrays = [np.asarray(g, dtype=float) for g in groups if len(g)]
+    if not arrays:
         return math.nan, math.nan, math.nan
-    rate = float(np.concatenate(groups).mean())
+    rate = float(np.concatenate(arrays).mean())
     if resamples < 1:
         return rate, math.nan, math.nan
-    total = sum(len(g) for g in groups)
+    total = sum(len(g) for g in arrays)
     sums = np.zeros(resamples)
-    for g in groups:
+    for g in arrays:
         picks = rng.integers(0, len(g), size=(resamples, len(g)))
         sums += g[picks].sum(axis=1)
     tail = (1 - confidence) / 2
@@ -227,9 +227,9 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         defined = [v for v in values if math.isfinite(v)]
         auc_means[name] = (float(np.mean(defined)) if defined else math.nan, len(defined))
     for wide in wide_rows:
-        name = choosers(config)[wide["chosen_by"]]
-        if name is not None:
-            wide["auc"], wide["auc_objects"] = auc_means[name]
+        chooser = choosers(config)[wide["chosen_by"]]
+        if chooser is not None:
+            wide["auc"], wide["auc_objects"] = auc_means[chooser]
     per_object_rows = []
     for label in choosers(config):
         for obj, group in chosen[label].items():
@@ -256,10 +256,10 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
               "title": "grasps chosen by each metric, executed in simulation"})
     failed = len(rows) - len(ok_rows(rows))
     missing = len(ok_rows(rows)) - len(executed)
-    per_object: dict[str, int] = {}
+    counts: dict[str, int] = {}
     for row in rows:
-        per_object[object_of(row)] = per_object.get(object_of(row), 0) + 1
-    candidates = ", ".join(f"{k}: {v}" for k, v in per_object.items())
+        counts[object_of(row)] = counts.get(object_of(row), 0) + 1
+    candidates = ", ".join(f"{k}: {v}" for k, v in counts.items())
     paragraphs = [
         f"{len(objects)} objects, {len(rows)} candidates ({candidates}); {len(executed)} "
         f"executed (pickup and shake), {failed} whose squeeze failed and {missing} without "

@@ -160,8 +160,9 @@ class SectionContent:
 
 
 def _finite(row: Mapping[str, Any], name: str) -> float:
+    """A numeric cell as a float; NaN when it is missing or not a number."""
     value = row.get(name)
-    if is_missing(value) or isinstance(value, bool | str):
+    if value is None or isinstance(value, bool | str):
         return math.nan
     return float(value)
 
@@ -401,7 +402,7 @@ def _texts(analysis: Analysis) -> dict[str, str]:
 
 
 def _glyph_rows(analysis: Analysis, rows: Sequence[Mapping[str, Any]],
-                chosen: Mapping[str, Any] | None) -> tuple[list[Mapping[str, Any]], str]:
+                chosen: Mapping[str, Any] | None) -> tuple[list[dict[str, Any]], str]:
     """The grasps of the 3D view (best first, one object) and the column they are coloured by:
     a plan's ranking, else the chosen grasp's object's best by Q_sec."""
     by_id = {r["task_id"]: r for r in rows}
@@ -410,7 +411,7 @@ def _glyph_rows(analysis: Analysis, rows: Sequence[Mapping[str, Any]],
         ranked = [{**by_id[e["task_id"]], "rank": e["rank"]} for e in analysis.tables[0][1]
                   if e.get("task_id") in by_id]
         if chosen is not None and chosen["task_id"] not in {r["task_id"] for r in ranked}:
-            ranked = [chosen, *ranked]
+            ranked = [dict(chosen), *ranked]
         return ranked, column_name
     if chosen is None:
         return [], "q_sec_n"
@@ -419,7 +420,7 @@ def _glyph_rows(analysis: Analysis, rows: Sequence[Mapping[str, Any]],
     same.sort(key=lambda r: -float(r["q_sec_n"]))
     shown = same[:MAX_GLYPHS]
     if chosen["task_id"] not in {r["task_id"] for r in shown}:
-        shown = [chosen, *shown[:MAX_GLYPHS - 1]]
+        shown = [dict(chosen), *shown[:MAX_GLYPHS - 1]]
     return [{**r, "rank": i + 1} for i, r in enumerate(shown)], "q_sec_n"
 
 
