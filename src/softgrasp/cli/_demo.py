@@ -1,11 +1,13 @@
 """The main job on a built-in object: sample 50 grasps, squeeze and score them, rank, report.
 
 Runs ``softgrasp plan builtin:box`` with its defaults (50 antipodal candidates on the coarse box,
-each squeezed to DefGraspSim's target force in 10 load steps and scored at every step; ranked by
-the gravity-resistant metric Q_sec; the smallest squeeze force reaching Q_sec = 0.05 N per
-grasp) and writes the run directory with the top 10 grasps (DefGraspSim ``poses`` file and JSON),
-the results table, figures and the HTML report. About a minute on a 2-core machine (49.6 s
-measured from a fresh clone).
+each squeezed to DefGraspSim's target force in 10 load steps and scored at every step, with its
+damage measures; ranked by the gravity-resistant metric Q_sec; the smallest squeeze force
+reaching Q_sec = 0.05 N per grasp; the top 10 lifted in simulation) and writes the run directory
+with the top 10 grasps (DefGraspSim ``poses`` file and JSON), the results table, figures and the
+HTML report; the terminal shows the best grasp first. About a minute on a 2-core machine: 49.6 s
+measured from a fresh clone before the lift of the top 10 was added, which costs about 20 s of
+CPU time more (user time 110.7 -> 132.3 s, measured on a loaded machine).
 
 The metrics of a saved trajectory without simulating: ``softgrasp metrics
 src/softgrasp/data/example_trajectory.npz`` (an analytic two-pad grasp shipped with the package).
