@@ -198,7 +198,7 @@ def test_planning_run_with_a_fake_evaluation_and_its_report(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.sim
 def test_planning_ci_end_to_end(tmp_path, capsys):
-    """The CI-sized planning experiment with the real simulator (1 object x 4 grasps)."""
+    """The CI-sized planning experiment with the real simulator (1 object x 3 grasps)."""
     from softgrasp.cli import main
 
     out = tmp_path / "run"
@@ -206,7 +206,7 @@ def test_planning_ci_end_to_end(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "Success rate of the chosen grasps" in text and "legend:" in text
     analysis = load_analysis(out)
-    assert analysis.summary["candidates"] == 4
+    assert analysis.summary["candidates"] == 3
     rates = [r["success_rate"] for r in analysis.summary["table"]]
     assert all(r is None or 0 <= r <= 1 for r in rates)
     page = (out / "report.html").read_text()
