@@ -42,7 +42,8 @@ def test_ci_small_end_to_end(tmp_path, capsys):
             assert 0 <= row["linear_instability_m_s2"] <= 50
     assert json.loads((run_dir / "config.json").read_text())["squeeze"]["steps"] == 3
     page = (run_dir / "report.html").read_text()
-    assert "Deformed object and contacts" in page and "<canvas" in page
+    assert "<h2>Grasps on " in page and "<canvas" in page
+    assert '"fields":{"deformation":' in page  # a saved grasp shown deformed
     if HAVE_SHAKE:
         assert list((run_dir / "figures").glob("monotonicity_*.svg"))
 
@@ -56,6 +57,10 @@ def test_plan_command_on_a_builtin_object(tmp_path, capsys):
             "--no-progress"]
     assert _plan.run(parse(_plan, argv)) == 0
     out = capsys.readouterr().out
-    assert "#1" in out and "force to Q=0.01" in out
+    assert out.startswith("Best grasp: #1 ") and "when lifted in simulation" in out
+    assert "F(Q) = squeeze force to reach the quality [N]" in out  # the legend line
     assert read_grasps(tmp_path / "plan" / "top_grasps.h5").shape == (1, 7)
     assert (tmp_path / "plan" / "report.html").exists()
+    ranked = json.loads((tmp_path / "plan" / "ranking.json").read_text())["grasps"]
+    assert ranked[0]["peak_von_mises_pa"] > 0 and ranked[0]["max_deformation_m"] > 0
+    assert isinstance(ranked[0]["pickup_success"], bool)
