@@ -38,6 +38,17 @@ def _optional_positive(owner: str, name: str, value: Any) -> None:
         raise InvalidConfigError(f"{owner}.{name} must be None or finite and > 0, got {value!r}")
 
 
+def _lag_convergence(owner: str, tolerance: Any, relaxation: Any) -> None:
+    if tolerance is not None and not (isinstance(tolerance, int | float)
+                                      and not isinstance(tolerance, bool) and 0 < tolerance < 1):
+        raise InvalidConfigError(f"{owner}.friction_lag_tolerance must be None or in (0, 1), "
+                                 f"got {tolerance!r}")
+    if not (isinstance(relaxation, int | float) and not isinstance(relaxation, bool)
+            and 0 < relaxation <= 1):
+        raise InvalidConfigError(f"{owner}.friction_lag_relaxation must be in (0, 1], got "
+                                 f"{relaxation!r}")
+
+
 def _count(owner: str, name: str, value: Any) -> None:
     if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
         raise InvalidConfigError(f"{owner}.{name} must be an int >= 1, got {value!r}")
@@ -111,8 +122,20 @@ class SolveOptions:
         max_step: Clamp of |dq|_inf before CCD [m] (an unbounded step crashes CCD).
         min_step_fraction: A CCD- or line-search step fraction below this counts as a step
             collapse (divergence).
-        friction_lag_passes: Friction lag updates per step (>= 1): normal forces and tangent
-            bases are re-linearised at the result of the previous pass.
+        friction_lag_passes: Friction lag passes per step (>= 1): normal forces and tangent
+            bases are re-linearised at the result of the previous pass. Without
+            ``friction_lag_tolerance`` exactly this many passes run; with it, at most this many.
+        friction_lag_tolerance: None (the default) runs ``friction_lag_passes`` passes. A value
+            in (0, 1) iterates the lag to convergence (``docs/engine.md#friction``): passes run
+            until the contact normal forces at a pass's result differ from those it was lagged
+            at by at most this fraction (sum over the object surface vertices of the change of
+            each vertex's normal force vector, over the sum of their magnitudes; it measures the
+            normal forces and the tangent bases together), at most ``friction_lag_passes``;
+            the step reports whether it converged (``StepResult.lag_converged``).
+        friction_lag_relaxation: Under-relaxation w in (0, 1] of the lag update: pass k + 1 is
+            lagged at p_k + w (x_k - p_k) (p_k the lag of pass k, x_k its result). 1 (the
+            default) lags at the result; about 0.5 damps the period-2 oscillation of the normal
+            forces that plain re-lagging can fall into near the friction limit.
         max_motion: If set, a Newton iterate that has moved an object vertex by more than this
             along any axis from the start of the solve [m] ends it with SolverDivergedError
             ("motion grows without bound"). The shake uses it to stop solves with no nearby
@@ -134,6 +157,8 @@ class SolveOptions:
     max_step: float = 0.01
     min_step_fraction: float = 1e-10
     friction_lag_passes: int = 1
+    friction_lag_tolerance: float | None = None
+    friction_lag_relaxation: float = 1.0
     max_motion: float | None = None
     time_step: float | None = None
     time_increment: float | None = None
@@ -147,6 +172,7 @@ class SolveOptions:
             _count(owner, name, getattr(self, name))
         for name in ("max_motion", "time_step"):
             _optional_positive(owner, name, getattr(self, name))
+        _lag_convergence(owner, self.friction_lag_tolerance, self.friction_lag_relaxation)
         increment = self.time_increment
         if increment is not None:
             if not (isinstance(increment, int | float) and math.isfinite(increment)
@@ -205,6 +231,8 @@ class SolverSettings:
     time_step: float | None = None
     max_motion: float | None = None
     linear_solver: str = "auto"
+    friction_lag_tolerance: float | None = None
+    friction_lag_relaxation: float = 1.0
 
     def __post_init__(self) -> None:
         # Validate through the parts, but name this class in the message.

@@ -17,6 +17,7 @@ is in the returned :class:`StepResult`.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -56,6 +57,12 @@ class StepResult:
         friction: The final pass's friction linearisation: pass it to
             :meth:`~softgrasp.sim.model.SimModel.contact_report` for the friction forces of
             ``state``.
+        lag_passes: Friction lag passes run.
+        lag_change: With ``SolveOptions.friction_lag_tolerance``: the last pass's relative
+            change of the contact normal forces (its result against its lag); NaN without.
+        lag_converged: Whether that change is within the tolerance (True without one). A
+            step whose lag did not converge in ``friction_lag_passes`` passes still returns
+            its last pass; the caller decides what that means.
     """
 
     state: SimState
@@ -64,6 +71,25 @@ class StepResult:
     wall_time: float
     timings: dict[str, float] = field(default_factory=dict)
     friction: FrictionLag | None = None
+    lag_passes: int = 1
+    lag_change: float = math.nan
+    lag_converged: bool = True
+
+
+def _normal_forces(model: SimModel, positions: NDArray, control: Control) -> NDArray:
+    """Contact normal force of every object surface vertex at collision positions [N]:
+    fingers and (if on) platform, shape (3, surface_count, 3)."""
+    report = model.contact.report(positions, platform=control.platform)
+    return np.concatenate([report.finger_normal, report.ground_normal[None]])
+
+
+def _force_change(forces: NDArray, reference: NDArray) -> float:
+    """Relative change of per-vertex normal force vectors: sum |f - f_ref| / sum |f|."""
+    total = float(np.linalg.norm(forces, axis=-1).sum())
+    moved = float(np.linalg.norm(forces - reference, axis=-1).sum())
+    if total == 0.0:
+        return 0.0 if moved == 0.0 else math.inf
+    return moved / total
 
 
 class _StepProblem:
@@ -227,14 +253,32 @@ def step(model: SimModel, state: SimState, control: Control,
     iterations = 0
     solve_time = 0.0
     report = None
+    tolerance = options.friction_lag_tolerance
+    relaxation = options.friction_lag_relaxation
+    lag_forces = None if tolerance is None else _normal_forces(model, lag.positions, control)
+    result_forces = lag_forces
+    change = math.nan
+    passes = 0
     for lag_pass in range(options.friction_lag_passes):
         if lag_pass > 0:
-            lag = FrictionLag(problem.collision_positions(q), reference)
+            result = problem.collision_positions(q)
+            positions = (result if relaxation == 1.0
+                         else lag.positions + relaxation * (result - lag.positions))
+            lag = FrictionLag(positions, reference)
             problem.contact = model.contact.energy_term(lag.positions, lag.reference,
                                                         platform=control.platform)
+            if tolerance is not None:
+                lag_forces = (result_forces if relaxation == 1.0
+                              else _normal_forces(model, positions, control))
         q, report = minimize(problem, q, options=options, solver=model.solver, step=index)
         iterations += report.iterations
         solve_time += report.timings["solve"]
+        passes += 1
+        if tolerance is not None and lag_forces is not None:
+            result_forces = _normal_forces(model, problem.collision_positions(q), control)
+            change = _force_change(result_forces, lag_forces)
+            if change <= tolerance:
+                break
     assert report is not None  # friction_lag_passes >= 1
     history = state.force_history
     if isinstance(problem.drive, ForceDrive):
@@ -251,4 +295,6 @@ def step(model: SimModel, state: SimState, control: Control,
     timings = {"elastic": problem.timings["elastic"], "contact": problem.timings["contact"],
                "solve": solve_time}
     timings["other"] = max(0.0, wall - sum(timings.values()))
-    return StepResult(new_state, report, iterations, wall, timings, lag)
+    converged = tolerance is None or change <= tolerance
+    return StepResult(new_state, report, iterations, wall, timings, lag, passes, change,
+                      converged)
