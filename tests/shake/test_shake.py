@@ -1,5 +1,8 @@
-"""Pickup and the quasi-static shake test against Coulomb's law; failures record 0."""
+"""Pickup and the shake test against closed forms of rigid-body friction and contact loss;
+the canonical load path (order, first level and worker count do not move an answer), mirror
+symmetry, censoring and the contact-loss criterion."""
 
+import dataclasses
 import multiprocessing
 
 import numpy as np
@@ -12,7 +15,7 @@ from softgrasp.io.ground_truth import read_shake_result
 from softgrasp.sim.protocols import ProtocolSqueeze
 from softgrasp.sim.scene import Grasp, Gripper, Scene
 from softgrasp.sim.settings import SolverSettings
-from softgrasp.sim.shake import run_pickup, run_shake, run_twist
+from softgrasp.sim.shake import run_dynamic_shake, run_pickup, run_shake, run_twist
 from softgrasp.sim.simulator import Simulator
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
@@ -31,7 +34,7 @@ def cylinder():
     return cylinder_tet_mesh(0.03, 0.10, edge_length=0.01)  # 421 vertices, 0.28 kg
 
 
-def squeezed(mesh, *, youngs_modulus=2e5, force=10.0, friction=0.8, steps=5):
+def squeezed(mesh, *, youngs_modulus=2e5, force=10.0, friction=0.8, steps=5) -> Simulator:
     sim = Simulator(Scene(mesh, Material(youngs_modulus=youngs_modulus), side_grasp(),
                           Gripper()), SolverSettings(friction=friction))
     ProtocolSqueeze(target_force=force, steps=steps).run(sim)
@@ -48,6 +51,7 @@ def test_failure_acceleration_in_the_pad_plane_matches_coulomb(cylinder):
     coulomb = 2 * 0.8 * normal_force / frame.object_mass
     assert result.pickup.success and result.statuses == ("failed",)
     assert result.failure_accelerations[0] == pytest.approx(coulomb, rel=0.10)
+    assert result.failure_modes == ("no_equilibrium",) and result.lag_unconverged[0] == 0
 
 
 def test_twist_about_the_closing_axis_matches_the_friction_torque(cylinder):
@@ -129,3 +133,88 @@ def test_parallel_direction_chains_give_the_same_answers(cylinder):
     # The forked chain's CPU time is counted (measured: 1.16x the serial CPU time with it,
     # 0.77x without it).
     assert parallel.cpu_time_s > 0.95 * serial.cpu_time_s
+
+
+def test_a_grasp_that_holds_at_the_cap_is_censored(cylinder):
+    sim = squeezed(cylinder, youngs_modulus=2e6, force=10.0)
+    result = run_shake(sim, squeeze_force=10.0, pickup=False, directions=[[0.0, 0.0, 1.0]],
+                       max_acceleration=5.0)  # the capacity is about 40 m/s^2
+    assert result.statuses == ("censored",) and result.failure_accelerations[0] == 5.0
+    assert result.censored.tolist() == [True] and result.mean_censored
+    assert result.failure_modes == ("",) and result.levels[0] == 1
+    row = result.as_dict()
+    assert row["shake_censored_count"] == 1 and row["linear_instability_censored"] is True
+
+
+def test_patch_slip_is_the_translation_of_the_patch_on_its_pad_not_its_rotation(cylinder):
+    from softgrasp.sim.shake import patch_slip
+
+    sim = squeezed(cylinder, force=5.0, steps=2)
+    model, anchor = sim.model, sim.state
+    normal = model.contact_report(anchor, platform=False).finger_normal
+    axis = model.closing_axis
+    shift = np.array([0.4, 1.0e-3, -2.0e-3])  # along the closing axis it does not count
+    moved = dataclasses.replace(anchor, positions=anchor.positions + shift)
+    np.testing.assert_allclose(patch_slip(model, moved, anchor, normal),
+                               np.linalg.norm(shift - (shift @ axis) * axis), rtol=1e-12)
+    # A rotation about the closing axis through finger 0's centre of pressure: that patch has
+    # not slid (it pivots); finger 1's, whose centre is near the same axis, hardly.
+    weights = np.linalg.norm(normal[0], axis=1)
+    centre = weights @ anchor.positions[model.surface_ids] / weights.sum()
+    angle = 0.2
+    c, s = np.cos(angle), np.sin(angle)
+    turn = np.eye(3) * c + s * np.cross(np.eye(3), axis) + (1 - c) * np.outer(axis, axis)
+    turned = dataclasses.replace(anchor, positions=(anchor.positions - centre) @ turn.T + centre)
+    slides = patch_slip(model, turned, anchor, normal)
+    motion = np.linalg.norm(turned.positions - anchor.positions, axis=1).max()
+    assert slides[0] < 1e-9 * motion and slides[1] < 0.1 * motion
+
+
+def test_closing_axis_failure_is_contact_loss_at_the_preload_quasi_static_and_dynamic(cylinder):
+    # Along the closing axis the load pushes the object away from one finger, whose normal
+    # force N falls by half the load until it is gone: a = 2 N / m (both fingers equally
+    # compliant). DefGraspSim's slow ramp (the first elastic mode is about 20 Hz) loses the
+    # contact at about the same level.
+    closing = gravity_directions(16)[[4]]
+    sim = squeezed(cylinder, force=5.0)
+    quasi = run_shake(sim, squeeze_force=5.0, pickup=False, directions=closing)
+    report = sim.model.contact_report(sim.state, platform=False)  # the base state
+    preload = np.linalg.norm(report.finger_normal, axis=2).sum(axis=1)
+    unloaded = 1 if closing[0] @ sim.model.closing_axis > 0 else 0
+    expected = 2 * preload[unloaded] / sim.model.object_mass
+    assert quasi.failure_modes == ("contact_lost",)
+    assert quasi.failure_accelerations[0] == pytest.approx(expected, rel=0.10)
+    dynamic = run_shake(squeezed(cylinder, force=5.0), squeeze_force=5.0, pickup=False,
+                        directions=closing, criterion="contact-loss")
+    assert dynamic.criterion == "contact-loss" and dynamic.failure_modes == ("contact_lost",)
+    assert dynamic.failure_accelerations[0] == pytest.approx(expected, rel=0.10)
+    run = run_dynamic_shake(sim, direction=closing[0])  # from the base state, the same ramp
+    assert run.mode == "contact_lost" and run.level == dynamic.failure_accelerations[0]
+
+
+MIRROR_PAIRS = ((0, 2), (5, 7))
+"""Directions that x -> -x maps onto each other: an oblique one in the pad plane's upper half
+and a horizontal one between the closing and the approach axis."""
+
+
+def test_mirror_symmetric_directions_of_a_symmetric_grasp_agree(symmetric_cylinder):
+    dirs = gravity_directions(16)
+    for a, b in MIRROR_PAIRS:
+        np.testing.assert_allclose(dirs[a] * [-1.0, 1.0, 1.0], dirs[b], atol=1e-12)
+    sim = squeezed(symmetric_cylinder, force=5.0)
+    order = [j for pair in MIRROR_PAIRS for j in pair]
+    result = run_shake(sim, squeeze_force=5.0, pickup=False, directions=dirs[order])
+    levels = dict(zip(order, result.failure_accelerations, strict=True))
+    for a, b in MIRROR_PAIRS:
+        assert levels[a] == pytest.approx(levels[b], rel=0.03), (a, b, levels)
+
+
+def test_answers_do_not_depend_on_order_first_level_or_workers(symmetric_cylinder):
+    dirs = gravity_directions(16)[[1, 12]]
+    first = run_shake(squeezed(symmetric_cylinder, force=5.0), squeeze_force=5.0,
+                      pickup=False, directions=dirs)
+    other = run_shake(squeezed(symmetric_cylinder, force=5.0), squeeze_force=5.0,
+                      pickup=False, directions=dirs[::-1], guess_scale=0.6, workers=2)
+    np.testing.assert_allclose(other.failure_accelerations[::-1], first.failure_accelerations,
+                               rtol=0.02)
+    assert (first.levels > 1).all()  # real ramps, not a lucky first level

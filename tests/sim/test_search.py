@@ -1,11 +1,13 @@
-"""The bracket-and-bisect failure search, against fake ``holds`` functions (no simulator)."""
+"""The monotone-ramp failure search, against fake ``holds`` functions (no simulator)."""
 
 from __future__ import annotations
+
+import math
 
 import pytest
 
 from softgrasp.errors import InvalidConfigError
-from softgrasp.sim.search import failure_level
+from softgrasp.sim.search import ramp_search
 
 
 def threshold(value: float):
@@ -13,71 +15,94 @@ def threshold(value: float):
     return lambda level: level <= value
 
 
-def test_cold_start_tries_the_cap_then_bisects():
-    search = failure_level(threshold(17.3), cap=50.0, resolution=0.5)
-    assert search.tried[0] == (50.0, False)
-    assert not search.reached_cap
-    assert search.level <= 17.3 < search.level + 0.5
-    # Bisection of (0, 50) halves the bracket until it is at most 0.5 wide: 7 more questions.
-    assert len(search.tried) == 1 + 7
+def test_a_ramp_grows_until_it_fails_then_bisects_upwards():
+    search = ramp_search(threshold(17.3), cap=50.0, resolution=0.5, first=4.0)
+    # Doubling from 4 to 16, 32 fails; each failure halves the step from the level that held
+    # last; 18 failed from 16 and is asked again from 17 before (17, 17.5) ends the search.
+    assert search.tried == ((4.0, True), (8.0, True), (16.0, True), (32.0, False),
+                            (24.0, False), (20.0, False), (18.0, False), (17.0, True),
+                            (18.0, False), (17.5, False))
+    assert search.level == 17.0 and not search.reached_cap
+    assert search.bracket == (17.0, 17.5)
 
 
-def test_a_level_that_holds_at_the_cap_needs_one_question():
-    search = failure_level(threshold(80.0), cap=50.0, resolution=0.5)
-    assert search.level == 50.0 and search.reached_cap
-    assert search.tried == ((50.0, True),)
+def test_every_level_asked_is_above_every_level_that_held_before_it():
+    search = ramp_search(threshold(33.3), cap=50.0, resolution=0.1, relative_resolution=0.01,
+                         first=3.0)
+    held_so_far = 0.0
+    for level, held in search.tried:
+        assert level > held_so_far
+        if held:
+            held_so_far = level
+    assert search.level <= 33.3 < search.level + max(0.1, 0.01 * search.level)
+
+
+def test_a_failure_seen_from_a_lower_level_is_asked_again_from_a_higher_one():
+    # Not monotone: 10 fails when asked from below 7, holds from 7 on (a level that failed
+    # from a lower state may hold from a higher one).
+    state = {"at": 0.0}
+
+    def holds(level):
+        ok = level <= 8.0 or (level <= 12.0 and state["at"] >= 7.0)
+        if ok:
+            state["at"] = level
+        return ok
+
+    search = ramp_search(holds, cap=50.0, resolution=1.0, first=5.0)
+    # 10 fails from 5; the step is halved (7.5 holds) and 10 is asked again from there.
+    assert search.tried[:4] == ((5.0, True), (10.0, False), (7.5, True), (10.0, True))
+    assert 11.0 <= search.level <= 12.0 and search.bracket[1] <= search.level + 1.0
+
+
+def test_a_level_that_holds_at_the_cap_is_censored():
+    search = ramp_search(threshold(80.0), cap=50.0, resolution=0.5, first=30.0)
+    assert search.tried == ((30.0, True), (50.0, True))
+    assert search.level == 50.0 and search.reached_cap and search.bracket == (50.0, math.inf)
 
 
 def test_nothing_holds_records_zero():
-    search = failure_level(lambda level: False, cap=10.0, resolution=2.0)
+    search = ramp_search(lambda level: False, cap=10.0, resolution=2.0, first=7.0)
     assert search.level == 0.0 and not search.reached_cap
-    assert all(not held for _, held in search.tried)
-    assert 0.0 not in [level for level, _ in search.tried]  # 0 itself is never asked
+    assert [level for level, _ in search.tried] == [7.0, 3.5, 2.0]  # 0 is never asked
 
 
-def test_guess_below_the_answer_steps_up_in_doubling_steps():
-    search = failure_level(threshold(17.3), cap=50.0, resolution=0.5, guess=12.0)
-    # First step 4 x 0.5 = 2, then 4; the bracket (14, 18) is bisected to 0.5.
-    assert search.tried == ((12.0, True), (14.0, True), (18.0, False), (16.0, True),
-                            (17.0, True), (17.5, False))
-    assert search.level == 17.0
+def test_a_proposal_sets_the_next_level_but_never_below_the_width():
+    proposals = []
+
+    def propose(lo):
+        proposals.append(lo)
+        return lo + 0.01  # below the width: the search steps by the width instead
+
+    search = ramp_search(threshold(3.2), cap=10.0, resolution=0.5, first=2.0, propose=propose)
+    assert search.tried[:3] == ((2.0, True), (2.5, True), (3.0, True))
+    assert proposals[:2] == [2.0, 2.5] and search.level == 3.0
 
 
-def test_guess_above_the_answer_steps_down():
-    search = failure_level(threshold(5.2), cap=50.0, resolution=0.5, guess=12.0)
-    # Steps of 2 and 4 down to 6; the next (8) would reach 0, so (0, 6) is bisected.
-    assert search.tried == ((12.0, False), (10.0, False), (6.0, False), (3.0, True),
-                            (4.5, True), (5.25, False), (4.875, True))
-    assert search.level == 4.875
+def test_first_level_is_clamped_to_the_resolution_and_the_cap():
+    assert ramp_search(threshold(0.7), cap=50.0, resolution=0.5, first=0.0).tried[0] == \
+        (0.5, True)
+    assert ramp_search(threshold(60.0), cap=50.0, resolution=0.5, first=70.0).tried == \
+        ((50.0, True),)
 
 
-def test_guess_at_or_above_the_cap_holds_there():
-    search = failure_level(threshold(60.0), cap=50.0, resolution=0.5, guess=70.0)
-    assert search.tried == ((50.0, True),) and search.reached_cap
-
-
-def test_guess_below_the_resolution_starts_at_the_resolution():
-    search = failure_level(threshold(0.7), cap=50.0, resolution=0.5, guess=0.0)
-    assert search.tried[0] == (0.5, True)
-    assert search.level <= 0.7 < search.level + 0.5
-
-
-def test_any_threshold_and_guess_bracket_the_answer(rng):
+def test_any_threshold_and_first_level_bracket_the_answer(rng):
     for _ in range(200):
         cap = float(rng.uniform(1.0, 100.0))
         resolution = float(rng.uniform(0.01, 0.3)) * cap
+        relative = float(rng.uniform(0.0, 0.1))
         answer = float(rng.uniform(-0.2, 1.2)) * cap
-        guess = None if rng.random() < 0.3 else float(rng.uniform(0.0, 1.5)) * cap
-        search = failure_level(threshold(answer), cap=cap, resolution=resolution, guess=guess)
+        first = float(rng.uniform(0.0, 1.5)) * cap
+        search = ramp_search(threshold(answer), cap=cap, resolution=resolution,
+                             relative_resolution=relative, first=first)
         levels = [level for level, _ in search.tried]
         assert all(0.0 < level <= cap for level in levels)
+        width = max(resolution, relative * search.level)
         if answer >= cap:
             assert search.reached_cap and search.level == cap
         elif answer < 0:
             assert search.level == 0.0 and not search.reached_cap
         else:
-            assert search.level <= answer < search.level + resolution + 1e-12
-        # The answer is the largest level that held among those asked.
+            assert search.level <= answer < search.level + width + 1e-12
         held = [level for level, ok in search.tried if ok]
         assert search.level == (max(held) if held else 0.0)
 
@@ -85,18 +110,20 @@ def test_any_threshold_and_guess_bracket_the_answer(rng):
 def test_the_search_is_deterministic_given_the_answers():
     calls = []
 
-    def noisy(level):  # not monotone: the search still returns the largest held level it saw
+    def noisy(level):  # not monotone: the search still ends, on a level that held
         calls.append(level)
         return int(level * 10) % 3 != 0
 
-    first = failure_level(noisy, cap=20.0, resolution=0.5, guess=7.0)
-    second = failure_level(noisy, cap=20.0, resolution=0.5, guess=7.0)
+    first = ramp_search(noisy, cap=20.0, resolution=0.5, first=7.0)
+    second = ramp_search(noisy, cap=20.0, resolution=0.5, first=7.0)
     assert first == second
     assert len(calls) == 2 * len(first.tried)
 
 
-@pytest.mark.parametrize("cap, resolution", [(0.0, 0.5), (10.0, 0.0), (1.0, 2.0),
-                                             (float("nan"), 0.5)])
-def test_bad_cap_or_resolution(cap, resolution):
-    with pytest.raises(InvalidConfigError, match="resolution"):
-        failure_level(threshold(1.0), cap=cap, resolution=resolution)
+@pytest.mark.parametrize("cap, resolution, relative, first", [
+    (0.0, 0.5, 0.0, 1.0), (10.0, 0.0, 0.0, 1.0), (1.0, 2.0, 0.0, 1.0),
+    (float("nan"), 0.5, 0.0, 1.0), (10.0, 0.5, -0.1, 1.0), (10.0, 0.5, 0.0, float("nan"))])
+def test_bad_arguments(cap, resolution, relative, first):
+    with pytest.raises(InvalidConfigError, match="resolution|first"):
+        ramp_search(threshold(1.0), cap=cap, resolution=resolution,
+                    relative_resolution=relative, first=first)

@@ -1,8 +1,11 @@
 """Ground truth of one grasp: squeeze, pickup, then the 16-direction quasi-static shake.
 
 Prints the failure acceleration along each of the 16 Deserno directions (object frame, capped
-at --max-acceleration) and their mean, the "linear instability" (higher is better). The squeeze
-trajectory is saved to --out and the shake result beside it as ``<out>.shake.json``
+at --max-acceleration) and their mean, the "linear instability" (higher is better), by the
+chosen --criterion: ``slip-onset`` (the quasi-static onset of gross slip, the default) or
+``contact-loss`` (DefGraspSim's rule: a finger has lost all contacts during its dynamic ramp).
+A direction that held at the cap is printed as censored. The squeeze trajectory is saved to
+--out and the shake result beside it as ``<out>.shake.json``
 (:func:`softgrasp.io.ground_truth.read_shake_result` reads it back).
 """
 
@@ -22,10 +25,19 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(out=Path("grasp.h5"))
     parser.add_argument("--max-acceleration", type=float, default=50.0, metavar="A",
                         help="acceleration cap [m/s^2] (DefGraspSim: 50)")
-    parser.add_argument("--resolution", type=float, default=0.5, metavar="DA",
-                        help="bisection resolution of each failure acceleration [m/s^2]")
+    parser.add_argument("--resolution", type=float, default=0.1, metavar="DA",
+                        help="smallest width of the final bracket of each failure acceleration "
+                             "[m/s^2] (slip onset)")
+    parser.add_argument("--relative-resolution", type=float, default=0.01, metavar="R",
+                        help="width of the final bracket as a fraction of the level")
+    parser.add_argument("--criterion", choices=("slip-onset", "contact-loss"),
+                        default="slip-onset",
+                        help="failure criterion: the quasi-static onset of gross slip, or "
+                             "DefGraspSim's dynamic ramp until a finger loses all contacts")
+    parser.add_argument("--time-step", type=float, default=2e-3, metavar="DT",
+                        help="implicit-Euler step of the contact-loss test [s]")
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), metavar="W",
-                        help="processes for the direction chains (Linux; same answers for any "
+                        help="processes for the directions (Linux; same answers for any "
                              "count)")
 
 
@@ -50,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
     force = protocol.force_levels(sim)[-1]
     print(f"shake {args.mesh}: {mesh.vertex_count} vertices; squeeze to {force:.3f} N in "
           f"{args.steps} steps, then pickup and 16 directions up to {args.max_acceleration:g} "
-          f"m/s^2 (resolution {args.resolution:g})")
+          f"m/s^2 ({args.criterion}, resolution {args.resolution:g} m/s^2 or "
+          f"{args.relative_resolution:g} of the level)")
     start = time.perf_counter()
     with tqdm(total=args.steps, desc="squeeze", unit="step", disable=args.no_progress,
               file=sys.stderr) as bar:
@@ -62,17 +75,23 @@ def run(args: argparse.Namespace) -> int:
             bar.update(1)
 
         result = run_shake(sim, squeeze_force=force, max_acceleration=args.max_acceleration,
-                           resolution=args.resolution, progress=progress,
-                           workers=args.workers)
+                           resolution=args.resolution,
+                           relative_resolution=args.relative_resolution,
+                           criterion=args.criterion, time_step=args.time_step,
+                           progress=progress, workers=args.workers)
     pickup = result.pickup
     print(f"pickup: {'held' if pickup.success else 'FAILED'} ({pickup.reason}), "
           f"contacts {pickup.contact_counts[0]} | {pickup.contact_counts[1]}")
-    print(" dir      d_x     d_y     d_z   a_fail [m/s^2]  status")
-    for j, (d, a, status) in enumerate(zip(result.directions, result.failure_accelerations,
-                                           result.statuses, strict=True)):
-        print(f"  {j:2d}  {d[0]:+.3f}  {d[1]:+.3f}  {d[2]:+.3f}  {a:14.2f}  {status}")
-    print(f"linear instability (mean): {result.mean:.2f} m/s^2, minimum {result.minimum:.2f} "
-          f"m/s^2")
+    print(" dir      d_x     d_y     d_z   a_fail [m/s^2]  status    how")
+    for j, (d, a, status, mode) in enumerate(zip(
+            result.directions, result.failure_accelerations, result.statuses,
+            result.failure_modes or ("",) * len(result.statuses), strict=True)):
+        print(f"  {j:2d}  {d[0]:+.3f}  {d[1]:+.3f}  {d[2]:+.3f}  {a:14.2f}  {status:<8}  "
+              f"{mode}")
+    bound = (f" (a lower bound: {int(result.censored.sum())} directions held at the cap)"
+             if result.mean_censored else "")
+    print(f"linear instability (mean): {result.mean:.2f} m/s^2{bound}, minimum "
+          f"{result.minimum:.2f} m/s^2")
     trajectory_path = trajectory.save(args.out)
     result_path = write_shake_result(shake_result_path(trajectory_path), result)
     print(f"saved {trajectory_path} and {result_path} ({time.perf_counter() - start:.1f} s)")

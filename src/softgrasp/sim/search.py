@@ -1,10 +1,11 @@
-"""Bracket-and-bisect search for the largest load level that holds
-(``docs/engine.md#failure-search``).
+"""The failure search along a monotone load ramp (``docs/engine.md#failure-search``).
 
 The search knows nothing about simulation: it asks a ``holds(level) -> bool`` callable, which
-the shake implements with a quasi-static solve. What a level starts from (the shake starts each
-level from the last one that held) is the callable's business, so the search itself is a pure
-function of the answers it gets and can be tested with a fake ``holds``.
+the shake implements with a quasi-static solve from the highest level that has held so far
+(the base state at first). Every level it asks is above every level that held before it, so
+the callable only ever loads the object further along one monotone ramp: the load path is a
+function of the answers alone, not of a previous direction or of a search order. The search is
+therefore a pure function of the answers it gets and is tested with fake ``holds`` functions.
 """
 
 from __future__ import annotations
@@ -15,18 +16,21 @@ from dataclasses import dataclass
 
 from softgrasp.errors import InvalidConfigError
 
-__all__ = ["BRACKET_STEPS", "LevelSearch", "failure_level"]
+__all__ = ["GROWTH", "LevelSearch", "RECOVERY", "ramp_search"]
 
-BRACKET_STEPS = 4
-"""First bracketing step around a guess, in units of the resolution."""
+GROWTH = 2.0
+"""Without a proposal, the next level after a hold is this many times the level that held."""
+RECOVERY = 1.25
+"""After a failure the step is limited to half the step that failed; each hold after it lets
+the limit grow by this factor again."""
 
 
 @dataclass(frozen=True)
 class LevelSearch:
-    """Outcome of :func:`failure_level`.
+    """Outcome of :func:`ramp_search`.
 
     Attributes:
-        level: The largest level that held: the cap if it never failed, 0 if nothing above 0
+        level: The largest level that held: the cap if it held there, 0 if nothing above 0
             held (0 itself is never asked).
         reached_cap: Whether ``level`` is the cap (it held there).
         tried: Every (level, held) pair asked, in order.
@@ -36,72 +40,79 @@ class LevelSearch:
     reached_cap: bool
     tried: tuple[tuple[float, bool], ...]
 
+    @property
+    def bracket(self) -> tuple[float, float]:
+        """(the answer, the lowest level above it that failed); (cap, inf) when censored."""
+        above = [level for level, held in self.tried if not held and level > self.level]
+        return self.level, (min(above) if above else math.inf)
 
-def failure_level(holds: Callable[[float], bool], *, cap: float, resolution: float,
-                  guess: float | None = None, bracket_steps: int = BRACKET_STEPS
-                  ) -> LevelSearch:
-    """Bracket and bisect the largest level in (0, cap] for which ``holds`` is true.
 
-    Without a guess the cap is tried first (most grasps of a direction either hold there or
-    fail far below), then the interval (0, cap) is bisected. With a guess (a neighbouring
-    direction's answer) the search steps outwards from it in doubling steps of
-    ``bracket_steps * resolution`` until the answer changes, then bisects that bracket. The
-    result is within ``resolution`` of the transition when ``holds`` is monotone (true below a
-    threshold, false above it).
+def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float,
+                relative_resolution: float = 0.0, first: float,
+                propose: Callable[[float], float] | None = None) -> LevelSearch:
+    """The largest level in (0, cap] that holds on a monotone ramp from 0.
+
+    ``holds`` is asked ``first`` (clamped to [resolution, cap]), then:
+
+    - the next level is ``propose(lo)`` (the caller's estimate of how far the ramp can go
+      from the highest level ``lo`` that held; default ``GROWTH * lo``, the cap before
+      anything held), clamped to at most the lowest failure ``hi`` seen above ``lo`` and
+      lo + the step limit, then to at least lo + width and at most the cap;
+    - after a failure the step limit is half the step that failed (so the next level is at
+      most the midpoint of (lo, hi)); each hold lets it grow by ``RECOVERY``;
+    - once hi - lo <= width, ``hi`` itself is asked again, so that the failure that ends the
+      search is seen from the highest level that held (a level that failed from a lower level
+      may hold from a higher one);
+    - the search ends when a level fails within ``width`` above the level that held last,
+      or when the cap holds.
+
+    width = max(resolution, relative_resolution * lo). Every level asked is above every level
+    that held before it. When ``holds`` is monotone (true below a threshold, false above it)
+    the answer is within ``width`` below the threshold.
 
     Args:
-        holds: Whether a level holds.
+        holds: Whether a level holds (loaded from the highest level that held so far).
         cap: Largest level asked (> 0).
-        resolution: Width of the final bracket (0 < resolution <= cap).
-        guess: Where to start; None starts at the cap.
-        bracket_steps: First bracketing step in units of the resolution (>= 1).
+        resolution: Smallest width of the final bracket (0 < resolution <= cap).
+        relative_resolution: Width of the final bracket as a fraction of the level (>= 0).
+        first: The first level asked (e.g. a deterministic estimate from the base state).
+        propose: The next level to ask after a hold at ``lo`` when no failure is known.
 
     Raises:
-        InvalidConfigError: on a non-positive cap or resolution, or a resolution above the cap.
+        InvalidConfigError: on a non-positive cap or resolution, a resolution above the cap,
+            a negative or non-finite relative resolution or a non-finite first level.
     """
     if not (math.isfinite(cap) and math.isfinite(resolution) and 0 < resolution <= cap):
         raise InvalidConfigError(f"need 0 < resolution <= cap, got {resolution}, {cap}")
-    if not (isinstance(bracket_steps, int) and bracket_steps >= 1):
-        raise InvalidConfigError(f"bracket_steps must be an int >= 1, got {bracket_steps!r}")
+    if not (math.isfinite(relative_resolution) and relative_resolution >= 0):
+        raise InvalidConfigError(
+            f"relative_resolution must be finite and >= 0, got {relative_resolution}")
+    if not math.isfinite(first):
+        raise InvalidConfigError(f"the first level must be finite, got {first}")
     tried: list[tuple[float, bool]] = []
-
-    def ask(level: float) -> bool:
+    lo, hi, limit = 0.0, math.inf, math.inf
+    level = min(max(first, resolution), cap)
+    while True:
         held = bool(holds(level))
         tried.append((level, held))
-        return held
-
-    def done(level: float, reached_cap: bool) -> LevelSearch:
-        return LevelSearch(level, reached_cap, tuple(tried))
-
-    lo, hi = 0.0, cap
-    if guess is None:
-        if ask(cap):
-            return done(cap, True)
-    else:
-        step = bracket_steps * resolution
-        level = min(max(guess, resolution), cap)
-        if ask(level):
+        if held:
             lo = level
-            while lo < cap:
-                level = min(cap, lo + step)
-                if not ask(level):
-                    hi = level
-                    break
-                lo, step = level, 2 * step
-            else:
-                return done(cap, True)
+            if lo >= cap:
+                return LevelSearch(cap, True, tuple(tried))
+            if hi <= lo:
+                hi = math.inf
+            limit *= RECOVERY
         else:
             hi = level
-            while hi - step > 0:
-                level = hi - step
-                if ask(level):
-                    lo = level
-                    break
-                hi, step = level, 2 * step
-    while hi - lo > resolution:
-        middle = 0.5 * (lo + hi)
-        if ask(middle):
-            lo = middle
+            limit = 0.5 * (hi - lo)
+        width = max(resolution, relative_resolution * lo)
+        # hi <= lo + width, not hi - lo <= width: the same rounding as the level lo + width.
+        if not held and hi <= lo + width:
+            return LevelSearch(lo, False, tuple(tried))
+        if hi <= lo + width:
+            level = hi
         else:
-            hi = middle
-    return done(lo, False)
+            guess = (GROWTH * lo if lo > 0 else cap) if propose is None else float(propose(lo))
+            if not math.isfinite(guess):
+                guess = cap
+            level = min(cap, max(lo + width, min(guess, hi, lo + limit)))

@@ -1,7 +1,7 @@
-"""Ground truth: pickup and DefGraspSim's shake test ("linear instability"), quasi-statically.
+"""Ground truth: pickup and DefGraspSim's shake test ("linear instability").
 
-Protocol (``docs/ground-truth.md#pickup``, ``docs/ground-truth.md#shake-levels``; how it runs on
-the engine's values: ``docs/engine.md#protocols``):
+Protocol (``docs/ground-truth.md``; how it runs on the engine's values:
+``docs/engine.md#protocols``):
 
 1. **Pickup.** After the squeeze reaches its target force the platform is switched off and the
    object is held against gravity by the same squeeze force (force control), friction anchored
@@ -9,28 +9,29 @@ the engine's values: ``docs/engine.md#protocols``):
    the fingers are locked where they are (displacement control), as DefGraspSim does.
 2. **Shake.** Back to the post-squeeze state (the pickup only decides whether there is a grasp,
    its sag is not carried over, as in DefGraspSim's gravity-free shake mode), gravity off,
-   fingers locked. For each of the 16 Deserno directions d (fixed in the
+   fingers locked: the *base state*. For each of the 16 Deserno directions d (fixed in the
    object frame, the same table as the gravity metric) the gripper's acceleration a along d is
-   raised; in the gripper frame that is the body load -rho a d on the object. A level *holds*
-   when an equilibrium exists with both fingers touching the object. The failure acceleration is
-   found by bracketing and bisection (:func:`softgrasp.sim.search.failure_level`) to
-   ``resolution`` (0.5 m/s^2), capped at ``max_acceleration`` (50 m/s^2): a direction that holds
-   at the cap records the cap, one that fails at once records 0. Every level starts from the
-   converged state of the last level that held, with friction anchored at the post-squeeze
-   state. The directions are searched in :data:`CHAINS` fixed chains (each search starts from
-   the previous direction's answer); the chains are independent, so they can run in forked
-   processes (:mod:`softgrasp.sim._fork`) with the same answers.
+   raised; in the gripper frame that is the body load -rho a d on the object. Two criteria
+   (:class:`~softgrasp.ground_truth.ShakeCriterion`):
+
+   - **slip onset** (quasi-static, the default): each direction is loaded along its own
+     monotone ramp from the base state (:func:`softgrasp.sim.search.ramp_search`: every level
+     is solved from the highest level that held, bisection only upwards), with the friction
+     lag iterated to convergence at every level. A level *holds* when the solve converges,
+     both fingers touch the object and neither contact patch has slid across its pad by more
+     than :data:`SLIDE_OUT_FRACTION` of the pad width. The first level of a ramp and the
+     steps after a hold come from the friction capacity of the contacts of the state the ramp
+     is at (a deterministic function of that state), never from another direction, so the
+     answer of a direction does not depend on the order of the directions or on the number
+     of processes.
+   - **contact loss** (DefGraspSim's rule): DefGraspSim's dynamic ramp (jerk 100 m/s^3 up to
+     the cap) with inertia from the base state; the commanded acceleration when a finger has
+     no contact left (:func:`dynamic_shake`).
+
+   A direction that holds at the cap records the cap with status ``censored`` (its failure
+   level is above the cap); a failed pickup records 0 everywhere (``no_grasp``).
 3. **Linear instability** = the mean failure acceleration over the 16 directions (higher is
    better, as in the paper); the 16 values and the minimum are kept.
-
-Failure means no equilibrium (Newton does not converge: the object accelerates away, which the
-step clamp turns into a stalled solve) or a finger with no contact left. A centre-of-mass
-displacement threshold is deliberately not used: a soft object deforms by millimetres under the
-load long before it slips.
-
-The dynamic variant (:func:`dynamic_shake`) integrates the same loads with implicit Euler
-and inertia along DefGraspSim's ramp (jerk 100 m/s^3 up to 50 m/s^2), failing when a finger loses
-all contacts; it exists to measure how far the quasi-static answer is from the dynamic one.
 
 Every test here works on values: :func:`pickup`, :func:`shake_test`, :func:`twist_test` and
 :func:`dynamic_shake` take a model, the squeezed state and options and return new values. The
@@ -43,7 +44,7 @@ import dataclasses
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,14 +56,17 @@ from softgrasp.fem.material import Material
 from softgrasp.geometry.directions import gravity_directions
 from softgrasp.geometry.mesh import TetMesh
 from softgrasp.ground_truth import (
+    FailureMode,
     PickupReason,
     PickupResult,
+    ShakeCriterion,
     ShakeKind,
     ShakeResult,
     ShakeStatus,
 )
 from softgrasp.sim._fork import ForkedCalls, can_fork
 from softgrasp.sim.model import (
+    CONTACT_FORCE_MIN,
     Control,
     DisplacementDrive,
     ForceDrive,
@@ -72,51 +76,58 @@ from softgrasp.sim.model import (
 )
 from softgrasp.sim.protocols import ProtocolSqueeze
 from softgrasp.sim.scene import Grasp, Gripper, Scene
-from softgrasp.sim.search import failure_level
+from softgrasp.sim.search import ramp_search
 from softgrasp.sim.settings import SolveOptions, SolverSettings
 from softgrasp.sim.simulator import Simulator
-from softgrasp.sim.step import StepResult, step
+from softgrasp.sim.step import step
 
-__all__ = ["PickupOutcome", "PickupResult", "ShakeOutcome", "ShakeResult", "dynamic_shake",
-           "pickup", "run_dynamic_shake", "run_pickup", "run_shake", "run_twist",
-           "shake_options", "shake_test", "simulate_grasp_test", "twist_test"]
+__all__ = ["DynamicShake", "PickupOutcome", "PickupResult", "ShakeOutcome", "ShakeResult",
+           "dynamic_shake", "patch_slip", "pickup", "run_dynamic_shake", "run_pickup",
+           "run_shake", "run_twist", "shake_options", "shake_test", "simulate_grasp_test",
+           "twist_test"]
 
 logger = logging.getLogger(__name__)
 
 DEFAULT_MAX_ACCELERATION = 50.0
 """DefGraspSim's acceleration cap [m/s^2]."""
-DEFAULT_RESOLUTION = 0.5
-"""Bisection resolution of the failure acceleration [m/s^2]."""
+DEFAULT_RESOLUTION = 0.1
+"""Smallest width of a direction's final bracket [m/s^2] (see
+:data:`DEFAULT_RELATIVE_RESOLUTION`)."""
+DEFAULT_RELATIVE_RESOLUTION = 0.01
+"""Width of a direction's final bracket as a fraction of the answer: the answer lies within it
+below the onset of failure along the ramp, so two ramps agree to about this."""
 DEFAULT_MAX_ANGULAR_ACCELERATION = 1250.0
 """DefGraspSim's twist cap [rad/s^2]."""
 DEFAULT_ANGULAR_RESOLUTION = 10.0
-"""Bisection resolution of the twist failure level [rad/s^2]."""
+"""Smallest width of a twist direction's final bracket [rad/s^2]."""
 SHAKE_NEWTON_ITERATIONS = 40
-"""Newton iterations allowed per shake level: near capacity a level needs 5-35
-(``docs/ground-truth.md#shake-levels``); a level that needs more is treated as having no
-equilibrium."""
-SHAKE_MAX_MOTION = 2e-2
-"""A shake level whose solve moves a vertex by more than this [m] along any axis has no nearby
-equilibrium: the object is sliding out ("motion grows without bound"). Each level starts from
-the last level that held, and a holding level moves vertices by elastic deformation, micro-slip
-(a fraction of a millimetre, ``docs/engine.md#friction``) and pivoting. Pivoting can come close
-to the cut-off on tall objects: on two tall-cylinder grasps, levels that held moved by up to
-19.4 and 18.7 mm (4.1 and 6.4 mm on the short cylinder), so there a hold that needs more than
-20 mm counts as a failure (``docs/ground-truth.md#limitations``). The Coulomb tests check that
-the cut-off moves no answer in the pad plane."""
-SHAKE_LAG_PASSES = 2
-"""Friction lag passes per pickup and shake level (holding needs more than the squeeze's one:
-``docs/engine.md#friction``)."""
-CHAINS = 2
-"""The directions are searched in this many independent chains (consecutive blocks of the
-direction table). Within a chain each search starts from the previous direction's answer; the
-first direction of a chain starts cold. Fixed, so that the answers do not depend on how many
-processes run the chains."""
-
-BodyLoad = Callable[[float, SimState], NDArray[np.float64]]
-"""Body acceleration (3,) or (vertex_count, 3) [m/s^2] at a load level, from the state the
-level starts from (a lagged load)."""
-
+"""Newton iterations allowed per friction lag pass of a shake level: a level that needs more
+is treated as having no equilibrium (``docs/ground-truth.md#levels``)."""
+SHAKE_LAG_PASSES = 6
+"""Friction lag passes allowed per pickup and shake level."""
+SHAKE_LAG_TOLERANCE = 1e-2
+"""A shake level's friction lag has converged when the contact normal forces at its result
+differ from those it was lagged at by at most this fraction (``docs/engine.md#friction``)."""
+SHAKE_LAG_RELAXATION = 0.5
+"""Under-relaxation of the shake's lag passes: plain re-lagging can settle into a period-2
+oscillation of the normal forces near the friction limit (``docs/ground-truth.md#levels``)."""
+SLIDE_OUT_FRACTION = 0.25
+"""A level whose contact patch of either finger has slid relative to its pad, as a whole, by
+more than this fraction of the pad width has no hold: the object is sliding out of the grasp.
+The patch's slide is the normal-force-weighted mean of its vertices' tangential displacements
+since the squeezed state, i.e. the translation of the patch at its centre of pressure;
+rotation about a point of the patch (pivoting) does not count (``docs/ground-truth.md#levels``).
+"""
+FIRST_FRACTION = 0.8
+"""A ramp's first level is this fraction of the friction capacity estimate of the base state."""
+STEP_FRACTION = 0.8
+"""After a hold the next level goes this fraction of the way to the capacity estimate of the
+held state (never less than the bracket width)."""
+DEFGRASPSIM_JERK = 100.0
+"""DefGraspSim's shake ramp rate [m/s^3]."""
+DYNAMIC_TIME_STEP = 2e-3
+"""Implicit-Euler step of the contact-loss test [s]: within 1 % of the answer at 0.5 ms on the
+convergence check of ``docs/ground-truth.md#contact-loss`` (DefGraspSim's FleX uses 1/1500 s)."""
 
 @dataclass(frozen=True, eq=False)
 class PickupOutcome:
@@ -155,6 +166,39 @@ class ShakeOutcome:
     friction: FrictionLag | None
 
 
+@dataclass(frozen=True)
+class DynamicShake:
+    """What :func:`dynamic_shake` returns.
+
+    Attributes:
+        level: The commanded acceleration [m/s^2] at the first time step at which a finger had
+            no contact left (or whose solve did not converge), or the cap.
+        reached_cap: Whether the ramp reached the cap with both fingers touching.
+        mode: :class:`~softgrasp.ground_truth.FailureMode` (contact lost, diverged, or none).
+        steps: Time steps taken.
+        iterations: Newton iterations spent.
+    """
+
+    level: float
+    reached_cap: bool
+    mode: FailureMode
+    steps: int
+    iterations: int
+
+
+@dataclass(frozen=True)
+class _Direction:
+    """One direction's answer (what travels back from a forked process)."""
+
+    index: int
+    level: float
+    status: ShakeStatus
+    iterations: int
+    levels: int
+    lag_unconverged: int
+    mode: FailureMode
+
+
 def _check_squeeze_force(squeeze_force: float) -> None:
     if not (math.isfinite(squeeze_force) and squeeze_force > 0):
         raise InvalidConfigError(f"squeeze_force must be > 0 N, got {squeeze_force}")
@@ -168,19 +212,31 @@ def _quasi_static(options: SolveOptions | None, test: str) -> SolveOptions:
     return options
 
 
+def _held_lag(options: SolveOptions) -> SolveOptions:
+    """The friction lag of a hold: iterated to :data:`SHAKE_LAG_TOLERANCE` (or the caller's
+    tolerance), at most :data:`SHAKE_LAG_PASSES` passes (or the caller's count), relaxed."""
+    tolerance = (SHAKE_LAG_TOLERANCE if options.friction_lag_tolerance is None
+                 else options.friction_lag_tolerance)
+    relaxation = (SHAKE_LAG_RELAXATION if options.friction_lag_relaxation == 1.0
+                  else options.friction_lag_relaxation)
+    return dataclasses.replace(
+        options, friction_lag_passes=max(SHAKE_LAG_PASSES, options.friction_lag_passes),
+        friction_lag_tolerance=tolerance, friction_lag_relaxation=relaxation,
+        time_increment=0.0, extrapolate=False)
+
+
 def shake_options(options: SolveOptions) -> SolveOptions:
     """The per-level options of the shake and twist tests, from the caller's options.
 
-    At most :data:`SHAKE_NEWTON_ITERATIONS` Newton iterations, at least
-    :data:`SHAKE_LAG_PASSES` lag passes, a :data:`SHAKE_MAX_MOTION` cut-off unless the caller
-    set one, and no time increment (the levels are not a time sequence).
+    At most :data:`SHAKE_NEWTON_ITERATIONS` Newton iterations per pass, the friction lag
+    iterated to convergence (:data:`SHAKE_LAG_TOLERANCE`, at most :data:`SHAKE_LAG_PASSES`
+    passes, relaxation :data:`SHAKE_LAG_RELAXATION`, unless the caller set its own), the
+    caller's motion cut-off (none by default) and no time increment (the levels are not a time
+    sequence).
     """
     return dataclasses.replace(
-        options, max_newton_iterations=min(options.max_newton_iterations,
-                                           SHAKE_NEWTON_ITERATIONS),
-        friction_lag_passes=max(SHAKE_LAG_PASSES, options.friction_lag_passes),
-        max_motion=SHAKE_MAX_MOTION if options.max_motion is None else options.max_motion,
-        time_increment=0.0, extrapolate=False)
+        _held_lag(options),
+        max_newton_iterations=min(options.max_newton_iterations, SHAKE_NEWTON_ITERATIONS))
 
 
 def _both_touch(model: SimModel, state: SimState) -> tuple[bool, tuple[int, int]]:
@@ -188,17 +244,35 @@ def _both_touch(model: SimModel, state: SimState) -> tuple[bool, tuple[int, int]
     return counts[0] > 0 and counts[1] > 0, counts
 
 
-def _solve_level(model: SimModel, state: SimState, control: Control, options: SolveOptions, *,
-                 index: int) -> tuple[StepResult | None, int]:
-    """One quasi-static solve; the step result if it holds (both fingers touching), else None,
-    and the Newton iterations spent."""
-    try:
-        result = step(model, state, control, options, index=index)
-    except SolverDivergedError as error:
-        return None, error.iterations
-    if not _both_touch(model, result.state)[0]:
-        return None, result.iterations
-    return result, result.iterations
+def patch_slip(model: SimModel, state: SimState, anchor: SimState,
+               finger_normal: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """How far each finger's contact patch has slid on its pad since ``anchor`` [m], (2,).
+
+    The slide of finger k's patch is |sum_i lambda_i P (x_i - x_i^anchor)| / sum_i lambda_i
+    over the object surface vertices i that finger k loads (lambda_i > 0), with P the
+    projection onto the pad plane (normal to the closing axis, along which alone the fingers
+    move): the translation of the patch relative to the pad at its centre of pressure. A patch
+    that pivots about a point of itself has rotated, not slid; 0 for a finger without contact.
+
+    Args:
+        model: The model.
+        state: The state.
+        anchor: Where the slip is measured from (the squeezed state of a shake).
+        finger_normal: The per-vertex finger normal forces of ``state`` [N],
+            (2, surface_count, 3) (``ContactReport.finger_normal``); computed when None.
+    """
+    if finger_normal is None:
+        finger_normal = model.contact_report(state, platform=False).finger_normal
+    axis = model.closing_axis
+    moved = (state.positions - anchor.positions)[model.surface_ids]
+    moved = moved - np.outer(moved @ axis, axis)
+    slides = np.zeros(2)
+    for k in range(2):
+        weights = np.linalg.norm(finger_normal[k], axis=1)
+        weights[weights <= CONTACT_FORCE_MIN] = 0.0
+        if weights.sum() > 0:
+            slides[k] = float(np.linalg.norm(weights @ moved) / weights.sum())
+    return slides
 
 
 def pickup(model: SimModel, squeezed: SimState, *, squeeze_force: float,
@@ -211,19 +285,16 @@ def pickup(model: SimModel, squeezed: SimState, *, squeeze_force: float,
         squeezed: The squeezed state (after :meth:`ProtocolSqueeze.squeeze`).
         squeeze_force: Total squeeze force [N] held during the pickup.
         control: The squeeze's control (its body load is kept; default gravity).
-        options: Per-solve options (quasi-static); the pickup uses at least
-            :data:`SHAKE_LAG_PASSES` lag passes and no motion cut-off beyond the caller's: an
-            off-centre grasp may pivot by centimetres at its far end before friction balances
-            the gravity torque, and that is still a hold.
+        options: Per-solve options (quasi-static); the pickup iterates the friction lag to
+            convergence as a shake level does and has no motion cut-off beyond the caller's:
+            an off-centre grasp may pivot by centimetres at its far end before friction
+            balances the gravity torque, and that is still a hold.
     """
     _check_squeeze_force(squeeze_force)
-    options = _quasi_static(options, "pickup")
+    options = _held_lag(_quasi_static(options, "pickup"))
     control = model.control() if control is None else control
     held = dataclasses.replace(control, drive=ForceDrive(squeeze_force), platform=False,
                                friction_anchor=squeezed)
-    options = dataclasses.replace(
-        options, friction_lag_passes=max(SHAKE_LAG_PASSES, options.friction_lag_passes),
-        time_increment=0.0, extrapolate=False)
     com_before = model.mesh.center_of_mass(squeezed.positions)
     try:
         result = step(model, squeezed, held, options, index=0)
@@ -237,30 +308,143 @@ def pickup(model: SimModel, squeezed: SimState, *, squeeze_force: float,
                          result.state, held, result.friction)
 
 
-def _direction_search(model: SimModel, base: SimState, base_control: Control, load: BodyLoad,
-                      options: SolveOptions, *, cap: float, resolution: float,
-                      guess: float | None) -> tuple[float, ShakeStatus, int]:
-    """The largest load level that holds along one direction, fingers locked at ``base``.
+# ---------------------------------------------------------------------- loads
+@dataclass(frozen=True)
+class _Linear:
+    """The shake's load along d: -a d per unit mass, and its friction capacity estimate."""
 
-    Each level starts from the state of the last level that held (``base`` at first).
-    """
+    direction: NDArray[np.float64]
+
+    def body_acceleration(self, level: float, state: SimState) -> NDArray[np.float64]:
+        return -level * self.direction
+
+    def capacity(self, model: SimModel, state: SimState, finger_normal: NDArray[np.float64],
+                 base_totals: NDArray[np.float64], level: float) -> float:
+        """The load level [m/s^2] at which the contacts of ``state`` would fail.
+
+        Two rigid-body bounds with the normal forces of ``state``: friction, the tangential
+        load m a |d_t| against mu sum lambda (the friction force the lag of this state can
+        give), and contact loss, the normal force of the finger the load pulls away from
+        extrapolated linearly from the base state to zero (at the base state: each finger
+        takes half of m a |d_n|).
+        """
+        axis = model.closing_axis
+        normal = float(self.direction @ axis)
+        tangential = float(np.linalg.norm(self.direction - normal * axis))
+        totals = np.linalg.norm(finger_normal, axis=2).sum(axis=1)
+        mass = model.object_mass
+        friction = math.inf
+        if tangential > 1e-9:
+            friction = model.settings.friction * float(totals.sum()) / (mass * tangential)
+        loss = math.inf
+        if abs(normal) > 1e-9:
+            finger = 0 if normal < 0 else 1  # -a d pushes the object away from this finger
+            if level <= 0:
+                loss = 2 * float(totals[finger]) / (mass * abs(normal))
+            else:
+                drop = (float(base_totals[finger]) - float(totals[finger])) / level
+                if drop > 0:
+                    loss = level + float(totals[finger]) / drop
+        return min(friction, loss)
+
+
+@dataclass(frozen=True)
+class _Angular:
+    """The twist's Euler load about the axis d through ``centre``, lagged at the start state,
+    and its friction-torque capacity estimate."""
+
+    direction: NDArray[np.float64]
+    centre: NDArray[np.float64]
+
+    def body_acceleration(self, level: float, state: SimState) -> NDArray[np.float64]:
+        return -level * np.cross(self.direction, state.positions - self.centre)
+
+    def capacity(self, model: SimModel, state: SimState, finger_normal: NDArray[np.float64],
+                 base_totals: NDArray[np.float64], level: float) -> float:
+        """mu sum lambda_i rho_i / I: the friction torque of the contacts about the axis over
+        the moment of inertia (normal-force couples, which carry torques about axes in the pad
+        plane, are left out, so this is low for those axes)."""
+        surface = state.positions[model.surface_ids] - self.centre
+        arm = np.linalg.norm(np.cross(self.direction, surface), axis=1)
+        torque = model.settings.friction * float(
+            sum(np.linalg.norm(finger_normal[k], axis=1) @ arm for k in range(2)))
+        inertia = float(model.masses @ np.linalg.norm(
+            np.cross(self.direction, state.positions - self.centre), axis=1) ** 2)
+        return torque / inertia if inertia > 0 else math.inf
+
+
+_Load = _Linear | _Angular
+
+
+# ---------------------------------------------------------------------- the slip-onset ramp
+def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: SimState,
+                load: _Load, options: SolveOptions, *, index: int, cap: float,
+                resolution: float, relative_resolution: float, guess_scale: float
+                ) -> _Direction:
+    """The largest level that holds on the direction's monotone ramp from ``base``."""
     locked = dataclasses.replace(base_control, drive=DisplacementDrive(base.closing))
-    current = base
-    spent = 0
+    slide_limit = SLIDE_OUT_FRACTION * model.scene.gripper.geometry.pad_width
+    base_normal = model.contact_report(base, platform=False).finger_normal
+    base_totals = np.linalg.norm(base_normal, axis=2).sum(axis=1)
+    # The ramp is at the highest level that held (the base state at first).
+    state, normal, at = base, base_normal, 0.0
+    iterations = solved = unconverged = 0
+    modes: dict[float, FailureMode] = {}
 
     def holds(level: float) -> bool:
-        nonlocal current, spent
-        control = dataclasses.replace(locked, body_acceleration=load(level, current))
-        result, iterations = _solve_level(model, current, control, options,
-                                          index=int(round(level / resolution)))
-        spent += iterations
-        if result is not None:
-            current = result.state
-        return result is not None
+        nonlocal state, normal, at, iterations, solved, unconverged
+        control = dataclasses.replace(locked, body_acceleration=load.body_acceleration(
+            level, state))
+        solved += 1
+        try:
+            result = step(model, state, control, options, index=solved)
+        except SolverDivergedError as error:
+            iterations += error.iterations
+            modes[level] = FailureMode.NO_EQUILIBRIUM
+            logger.debug("direction %d level %.4f from %.4f: no equilibrium (%d iterations)",
+                         index, level, at, error.iterations)
+            return False
+        iterations += result.iterations
+        logger.debug("direction %d level %.4f from %.4f: solved in %d iterations, %d lag "
+                     "passes (change %.2e)", index, level, at, result.iterations,
+                     result.lag_passes, result.lag_change)
+        found = model.contact_report(result.state, platform=False).finger_normal
+        if not (np.linalg.norm(found, axis=2) > CONTACT_FORCE_MIN).any(axis=1).all():
+            modes[level] = FailureMode.CONTACT_LOST
+            return False
+        if patch_slip(model, result.state, anchor, found).max() > slide_limit:
+            modes[level] = FailureMode.SLID_OUT
+            return False
+        unconverged += not result.lag_converged
+        state, normal, at = result.state, found, level
+        return True
 
-    search = failure_level(holds, cap=cap, resolution=resolution, guess=guess)
-    status = ShakeStatus.HELD if search.reached_cap else ShakeStatus.FAILED
-    return search.level, status, spent
+    def capacity() -> float:
+        return load.capacity(model, state, normal, base_totals, at)
+
+    def propose(lo: float) -> float:
+        return lo + STEP_FRACTION * (capacity() - lo)
+
+    first = guess_scale * FIRST_FRACTION * capacity()
+    search = ramp_search(holds, cap=cap, resolution=resolution,
+                         relative_resolution=relative_resolution,
+                         first=first if math.isfinite(first) else cap, propose=propose)
+    status = ShakeStatus.CENSORED if search.reached_cap else ShakeStatus.FAILED
+    above = search.bracket[1]
+    mode = modes.get(above, FailureMode.NONE) if math.isfinite(above) else FailureMode.NONE
+    return _Direction(index, search.level, status, iterations, solved, unconverged, mode)
+
+
+def _contact_loss(model: SimModel, base: SimState, base_control: Control, load: _Load,
+                  options: SolveOptions, *, index: int, cap: float, time_step: float
+                  ) -> _Direction:
+    if not isinstance(load, _Linear):
+        raise InvalidConfigError("the contact-loss criterion is DefGraspSim's linear shake; "
+                                 "the twist has only the slip-onset criterion")
+    run = dynamic_shake(model, base, base_control, direction=load.direction, options=options,
+                        time_step=time_step, max_acceleration=cap)
+    status = ShakeStatus.CENSORED if run.reached_cap else ShakeStatus.FAILED
+    return _Direction(index, run.level, status, run.iterations, run.steps, 0, run.mode)
 
 
 def _unit_directions(directions: ArrayLike | None) -> NDArray[np.float64]:
@@ -270,11 +454,22 @@ def _unit_directions(directions: ArrayLike | None) -> NDArray[np.float64]:
     return dirs
 
 
-def _directional_test(model: SimModel, squeezed: SimState, dirs: NDArray[np.float64],
-                      load_along: Callable[[NDArray[np.float64]], BodyLoad], *,
+def _check_search(cap: float, resolution: float, relative_resolution: float,
+                  guess_scale: float) -> None:
+    if not (cap > 0 and 0 < resolution <= cap):
+        raise InvalidConfigError(f"need 0 < resolution <= cap, got {resolution}, {cap}")
+    if not (math.isfinite(relative_resolution) and 0 <= relative_resolution < 1):
+        raise InvalidConfigError(
+            f"relative_resolution must be in [0, 1), got {relative_resolution}")
+    if not (math.isfinite(guess_scale) and guess_scale > 0):
+        raise InvalidConfigError(f"guess_scale must be > 0, got {guess_scale}")
+
+
+def _directional_test(model: SimModel, squeezed: SimState, loads: Sequence[_Load], *,
                       control: Control | None, options: SolveOptions | None,
                       squeeze_force: float, pickup_first: bool, cap: float, resolution: float,
-                      kind: ShakeKind, start: float,
+                      relative_resolution: float, kind: ShakeKind, criterion: ShakeCriterion,
+                      guess_scale: float, time_step: float, start: float,
                       progress: Callable[[int, float], None] | None, workers: int
                       ) -> ShakeOutcome:
     """Pickup, then lock the fingers, switch gravity off and find the failure level along each
@@ -285,54 +480,77 @@ def _directional_test(model: SimModel, squeezed: SimState, dirs: NDArray[np.floa
     is a grasp to test, but its sag (an off-centre grasp can pivot by centimetres) is not carried
     into the shake. Friction stays anchored at the post-squeeze state. Because the pickup and the
     directions are independent, the base state (fingers locked, gravity off) is solved first and
-    the forked chains start before the pickup runs; a failed pickup cancels them.
+    the forked processes start before the pickup runs; a failed pickup cancels them.
     """
-    if not (cap > 0 and 0 < resolution <= cap):
-        raise InvalidConfigError(f"need 0 < resolution <= cap, got {resolution}, {cap}")
+    criterion = ShakeCriterion(criterion)
+    _check_search(cap, resolution, relative_resolution, guess_scale)
+    if criterion == ShakeCriterion.CONTACT_LOSS and not (math.isfinite(time_step)
+                                                          and time_step > 0):
+        raise InvalidConfigError(f"time_step must be > 0 s, got {time_step}")
     if pickup_first:
         _check_squeeze_force(squeeze_force)  # before the base solve and the fork
     options = _quasi_static(options, f"{kind} test")
     control = model.control() if control is None else control
-    count = len(dirs)
-    failure = np.zeros(count)
-    iterations = np.zeros(count, dtype=np.int64)
-    statuses = [ShakeStatus.FAILED] * count
+    count = len(loads)
+    dirs = np.array([load.direction for load in loads])
     child_cpu = 0.0
 
-    def result(held: PickupResult, statuses: tuple[ShakeStatus, ...]) -> ShakeResult:
-        return ShakeResult(dirs, failure, statuses, iterations, cap, resolution, held,
-                           time.process_time() - start + child_cpu, kind)
+    def result(held: PickupResult, found: Sequence[_Direction]) -> ShakeResult:
+        ordered = sorted(found, key=lambda item: item.index)
+        if not ordered:  # no grasp: every direction records 0
+            ordered = [_Direction(j, 0.0, ShakeStatus.NO_GRASP, 0, 0, 0, FailureMode.NONE)
+                       for j in range(count)]
+        return ShakeResult(
+            dirs, np.array([d.level for d in ordered]), tuple(d.status for d in ordered),
+            np.array([d.iterations for d in ordered], dtype=np.int64), cap, resolution, held,
+            time.process_time() - start + child_cpu, kind, criterion=criterion,
+            relative_resolution=relative_resolution,
+            levels=np.array([d.levels for d in ordered], dtype=np.int64),
+            lag_unconverged=np.array([d.lag_unconverged for d in ordered], dtype=np.int64),
+            failure_modes=tuple(d.mode for d in ordered))
 
     level_options = shake_options(options)
     # Lock the fingers, switch gravity and the platform off: the base state of every direction.
     base_control = dataclasses.replace(
         control, drive=DisplacementDrive(squeezed.closing), body_acceleration=np.zeros(3),
         platform=False, friction_anchor=squeezed)
-    base_result, _ = _solve_level(model, squeezed, base_control, level_options, index=0)
-    base_ok = base_result is not None
+    try:
+        base_result = step(model, squeezed, base_control, level_options, index=0)
+        base_ok = _both_touch(model, base_result.state)[0]
+    except SolverDivergedError:
+        base_result, base_ok = None, False
     base = squeezed if base_result is None else base_result.state
 
-    def chain(indices: range, report: bool = True) -> list[tuple[int, float, ShakeStatus, int]]:
-        found, guess = [], None
+    def solve(j: int) -> _Direction:
+        if criterion == ShakeCriterion.CONTACT_LOSS:
+            answer = _contact_loss(model, base, base_control, loads[j], options, index=j,
+                                   cap=cap, time_step=time_step)
+        else:
+            answer = _slip_onset(model, base, base_control, squeezed, loads[j], level_options,
+                                 index=j, cap=cap, resolution=resolution,
+                                 relative_resolution=relative_resolution,
+                                 guess_scale=guess_scale)
+        logger.info("%s direction %d (%s): %.3f (%s, %s, %d levels, %d Newton iterations)",
+                    kind, j, criterion, answer.level, answer.status, answer.mode,
+                    answer.levels, answer.iterations)
+        return answer
+
+    def block(indices: range, report: bool = True) -> list[_Direction]:
+        found = []
         for j in indices:
-            value, status, spent = _direction_search(
-                model, base, base_control, load_along(dirs[j]), level_options, cap=cap,
-                resolution=resolution, guess=guess)
-            guess = value if status == ShakeStatus.FAILED else None
-            logger.info("%s direction %d: %.2f (%s, %d Newton iterations)", kind, j, value,
-                        status, spent)
+            found.append(solve(j))
             if report and progress is not None:
-                progress(j, value)
-            found.append((j, value, status, spent))
+                progress(j, found[-1].level)
         return found
 
-    bounds = np.linspace(0, count, min(CHAINS, count) + 1).round().astype(int)
-    chains = [range(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    groups = max(1, min(workers, count))
+    bounds = np.linspace(0, count, groups + 1).round().astype(int)
+    blocks = [range(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
     forked = None
     try:
-        if base_ok and can_fork(workers, len(chains)):
-            forked = ForkedCalls(lambda indices: chain(indices, False), chains[1:],
-                                 name="softgrasp-shake-chain")
+        if base_ok and can_fork(workers, len(blocks)):
+            forked = ForkedCalls(lambda indices: block(indices, False), blocks[1:],
+                                 name="softgrasp-shake")
         # The pickup, with the caller's options and body load, from the squeezed state.
         if pickup_first:
             held = pickup(model, squeezed, squeeze_force=squeeze_force, control=control,
@@ -346,34 +564,35 @@ def _directional_test(model: SimModel, squeezed: SimState, dirs: NDArray[np.floa
             logger.info("no grasp to test (pickup %s, base state %s): every direction "
                         "records 0", held.reason, "ok" if base_ok else "diverged")
             after = dataclasses.replace(control, platform=False, friction_anchor=squeezed)
-            return ShakeOutcome(result(held, (ShakeStatus.NO_GRASP,) * count), squeezed,
-                                after, None)
+            return ShakeOutcome(result(held, ()), squeezed, after, None)
         if forked is None:
-            found = [item for indices in chains for item in chain(indices)]
+            found = [item for indices in blocks for item in block(indices)]
         else:
-            found = chain(chains[0])
+            found = block(blocks[0])
             late, child_cpu = forked.collect()
             forked = None
             for item in (item for part in late for item in part):
                 if progress is not None:
-                    progress(item[0], item[1])  # the children's directions, once they are back
+                    progress(item.index, item.level)  # the children's, once they are back
                 found.append(item)
-        for j, value, status, spent in found:
-            failure[j], iterations[j], statuses[j] = value, spent, status
     finally:
         if forked is not None:
             forked.cancel()
-    friction = None if base_result is None else base_result.friction
-    return ShakeOutcome(result(held, tuple(statuses)), base, base_control, friction)
+    assert base_result is not None  # base_ok
+    return ShakeOutcome(result(held, found), base, base_control, base_result.friction)
 
 
 def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
                control: Control | None = None, options: SolveOptions | None = None,
                max_acceleration: float = DEFAULT_MAX_ACCELERATION,
-               resolution: float = DEFAULT_RESOLUTION, directions: ArrayLike | None = None,
-               pickup: bool = True, progress: Callable[[int, float], None] | None = None,
+               resolution: float = DEFAULT_RESOLUTION,
+               relative_resolution: float = DEFAULT_RELATIVE_RESOLUTION,
+               directions: ArrayLike | None = None, pickup: bool = True,
+               criterion: ShakeCriterion | str = ShakeCriterion.SLIP_ONSET,
+               time_step: float = DYNAMIC_TIME_STEP, guess_scale: float = 1.0,
+               progress: Callable[[int, float], None] | None = None,
                workers: int = 1) -> ShakeOutcome:
-    """Pickup, then the quasi-static shake along every direction, on values.
+    """Pickup, then the shake along every direction, on values.
 
     Args:
         model: The model.
@@ -383,13 +602,19 @@ def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
         options: The caller's per-solve options (quasi-static); the levels use
             :func:`shake_options` of them.
         max_acceleration: Cap [m/s^2].
-        resolution: Bisection resolution [m/s^2].
+        resolution: Smallest width of the final bracket [m/s^2] (slip onset).
+        relative_resolution: Width of the final bracket as a fraction of the level.
         directions: Unit directions (k, 3) in the object frame; default the 16 Deserno ones.
         pickup: Run the pickup (platform off under gravity) first; False shakes straight
             from the squeezed state, as DefGraspSim's gravity-free ``lin_acc`` mode.
+        criterion: ``"slip-onset"`` (quasi-static, default) or ``"contact-loss"``
+            (DefGraspSim's dynamic ramp, :func:`dynamic_shake`).
+        time_step: Implicit-Euler step of the contact-loss test [s].
+        guess_scale: Scales the first level of every ramp (a check of how much the answers
+            depend on where the ramp starts; they should not beyond the resolution).
         progress: Called with (direction index, failure acceleration) after each direction.
-        workers: Processes for the direction chains (:data:`CHAINS` of them; forked, Linux
-            only). The answers are the same for any number of workers.
+        workers: Processes for the directions (forked, Linux only; each direction is
+            independent, so the answers do not depend on the number).
 
     Returns:
         The result (a failed pickup records 0 for every direction, not an exception) and the
@@ -397,10 +622,12 @@ def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
     """
     start = time.process_time()
     dirs = _unit_directions(directions)
-    return _directional_test(model, squeezed, dirs, lambda d: (lambda a, state: -a * d),
-                             control=control, options=options, squeeze_force=squeeze_force,
-                             pickup_first=pickup, cap=max_acceleration, resolution=resolution,
-                             kind=ShakeKind.LINEAR, start=start, progress=progress,
+    return _directional_test(model, squeezed, [_Linear(d) for d in dirs], control=control,
+                             options=options, squeeze_force=squeeze_force, pickup_first=pickup,
+                             cap=max_acceleration, resolution=resolution,
+                             relative_resolution=relative_resolution, kind=ShakeKind.LINEAR,
+                             criterion=ShakeCriterion(criterion), guess_scale=guess_scale,
+                             time_step=time_step, start=start, progress=progress,
                              workers=workers)
 
 
@@ -408,7 +635,9 @@ def twist_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
                control: Control | None = None, options: SolveOptions | None = None,
                max_angular_acceleration: float = DEFAULT_MAX_ANGULAR_ACCELERATION,
                resolution: float = DEFAULT_ANGULAR_RESOLUTION,
+               relative_resolution: float = DEFAULT_RELATIVE_RESOLUTION,
                directions: ArrayLike | None = None, pickup: bool = True,
+               guess_scale: float = 1.0,
                progress: Callable[[int, float], None] | None = None,
                workers: int = 1) -> ShakeOutcome:
     """Pickup, then the quasi-static twist test ("angular instability") along every direction.
@@ -416,7 +645,8 @@ def twist_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
     The gripper's angular acceleration alpha about the axis along d through the grasp centre p
     (DefGraspSim re-centres the hand so that the point between the fingertips is on the twist
     axis) loads each vertex with the Euler force -m alpha d x (x - p), applied as a lagged load
-    (fixed at the positions each level starts from; the Euler force is not conservative).
+    (fixed at the positions each level starts from; the Euler force is not conservative). The
+    levels follow the same monotone ramp as the shake's slip onset.
 
     Limitation: only the Euler term is modelled. DefGraspSim ramps alpha at 2500 rad/s^3, so at
     its 1250 rad/s^2 cap the angular velocity is 312 rad/s and the centrifugal load
@@ -429,28 +659,29 @@ def twist_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
     dirs = _unit_directions(directions)
     centre = model.scene.grasp.X_object_grasp @ np.array(
         [0.0, 0.0, model.scene.gripper.geometry.standoff, 1.0])
-
-    def load_along(d: NDArray[np.float64]) -> BodyLoad:
-        return lambda alpha, state: -alpha * np.cross(d, state.positions - centre[:3])
-
-    return _directional_test(model, squeezed, dirs, load_along, control=control,
-                             options=options, squeeze_force=squeeze_force, pickup_first=pickup,
-                             cap=max_angular_acceleration, resolution=resolution,
-                             kind=ShakeKind.ANGULAR, start=start, progress=progress,
-                             workers=workers)
+    return _directional_test(model, squeezed, [_Angular(d, centre[:3]) for d in dirs],
+                             control=control, options=options, squeeze_force=squeeze_force,
+                             pickup_first=pickup, cap=max_angular_acceleration,
+                             resolution=resolution, relative_resolution=relative_resolution,
+                             kind=ShakeKind.ANGULAR, criterion=ShakeCriterion.SLIP_ONSET,
+                             guess_scale=guess_scale, time_step=DYNAMIC_TIME_STEP, start=start,
+                             progress=progress, workers=workers)
 
 
 def dynamic_shake(model: SimModel, base: SimState, control: Control, *, direction: ArrayLike,
-                  options: SolveOptions | None = None, time_step: float = 2e-3,
-                  jerk: float = 100.0, max_acceleration: float = DEFAULT_MAX_ACCELERATION
-                  ) -> float:
+                  options: SolveOptions | None = None, time_step: float = DYNAMIC_TIME_STEP,
+                  jerk: float = DEFGRASPSIM_JERK,
+                  max_acceleration: float = DEFAULT_MAX_ACCELERATION) -> DynamicShake:
     """DefGraspSim's ramp with inertia (implicit Euler) along one direction.
 
-    The gripper acceleration ramps as a(t) = min(max_acceleration, jerk t); in the gripper frame
-    the object feels -a(t) d. The fingers stay locked at ``base``; the run stops when a finger
-    has no contact left (DefGraspSim's failure rule) and returns the commanded acceleration then,
-    or ``max_acceleration`` if the ramp reaches the cap. Friction is referenced to the previous
-    time step (it acts on velocities), so the control's friction anchor is not used.
+    The gripper acceleration ramps as a_k = min(max_acceleration, jerk k dt); in the gripper
+    frame the object feels -a_k d. The fingers stay locked at ``base``; the run stops at the
+    first step after which a finger has no contact left (DefGraspSim's failure rule) and
+    returns the commanded acceleration of that step, or ``max_acceleration`` when the ramp
+    reaches the cap with both fingers touching (DefGraspSim stops there too). Friction is
+    referenced to the previous time step (it acts on velocities), so the control's friction
+    anchor is not used. A step whose solve does not converge ends the run too, recorded as
+    :attr:`~softgrasp.ground_truth.FailureMode.DIVERGED` (never as a hold).
 
     Args:
         model: The model.
@@ -462,6 +693,10 @@ def dynamic_shake(model: SimModel, base: SimState, control: Control, *, directio
         jerk: Ramp rate [m/s^3].
         max_acceleration: Cap [m/s^2].
     """
+    if not (math.isfinite(time_step) and time_step > 0 and math.isfinite(jerk) and jerk > 0
+            and math.isfinite(max_acceleration) and max_acceleration > 0):
+        raise InvalidConfigError(f"dynamic shake needs time_step, jerk and max_acceleration > "
+                                 f"0, got {time_step}, {jerk}, {max_acceleration}")
     d = np.asarray(direction, dtype=float)
     d = d / np.linalg.norm(d)
     options = dataclasses.replace(SolveOptions() if options is None else options,
@@ -471,19 +706,21 @@ def dynamic_shake(model: SimModel, base: SimState, control: Control, *, directio
     # The previous step is the friction reference: dynamic friction works on velocities.
     locked = dataclasses.replace(control, drive=DisplacementDrive(base.closing),
                                  friction_anchor=None)
-    steps = int(math.ceil(max_acceleration / (jerk * time_step)))
+    steps = int(math.ceil(max_acceleration / (jerk * time_step) - 1e-9))
+    iterations = 0
     for k in range(1, steps + 1):
         a = min(max_acceleration, jerk * k * time_step)
         try:
             result = step(model, state,
                           dataclasses.replace(locked, body_acceleration=-a * d), options,
                           index=k)
-        except SolverDivergedError:
-            return a
+        except SolverDivergedError as error:
+            return DynamicShake(a, False, FailureMode.DIVERGED, k, iterations + error.iterations)
+        iterations += result.iterations
         state = result.state
         if not _both_touch(model, state)[0]:
-            return a
-    return max_acceleration
+            return DynamicShake(a, False, FailureMode.CONTACT_LOST, k, iterations)
+    return DynamicShake(max_acceleration, True, FailureMode.NONE, steps, iterations)
 
 
 # ---------------------------------------------------------------------- Simulator wrappers
@@ -508,8 +745,11 @@ def _run_directional(sim: Simulator, outcome: ShakeOutcome) -> ShakeResult:
 
 def run_shake(sim: Simulator, *, squeeze_force: float,
               max_acceleration: float = DEFAULT_MAX_ACCELERATION,
-              resolution: float = DEFAULT_RESOLUTION, directions: ArrayLike | None = None,
-              pickup: bool = True,
+              resolution: float = DEFAULT_RESOLUTION,
+              relative_resolution: float = DEFAULT_RELATIVE_RESOLUTION,
+              directions: ArrayLike | None = None, pickup: bool = True,
+              criterion: ShakeCriterion | str = ShakeCriterion.SLIP_ONSET,
+              time_step: float = DYNAMIC_TIME_STEP, guess_scale: float = 1.0,
               progress: Callable[[int, float], None] | None = None,
               workers: int = 1) -> ShakeResult:
     """:func:`shake_test` on a :class:`Simulator` holding the squeezed state.
@@ -521,12 +761,15 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
     return _run_directional(sim, shake_test(
         sim.model, sim.state, squeeze_force=squeeze_force, control=sim.control,
         options=sim.options, max_acceleration=max_acceleration, resolution=resolution,
-        directions=directions, pickup=pickup, progress=progress, workers=workers))
+        relative_resolution=relative_resolution, directions=directions, pickup=pickup,
+        criterion=criterion, time_step=time_step, guess_scale=guess_scale, progress=progress,
+        workers=workers))
 
 
 def run_twist(sim: Simulator, *, squeeze_force: float,
               max_angular_acceleration: float = DEFAULT_MAX_ANGULAR_ACCELERATION,
               resolution: float = DEFAULT_ANGULAR_RESOLUTION,
+              relative_resolution: float = DEFAULT_RELATIVE_RESOLUTION,
               directions: ArrayLike | None = None, pickup: bool = True,
               progress: Callable[[int, float], None] | None = None,
               workers: int = 1) -> ShakeResult:
@@ -535,13 +778,13 @@ def run_twist(sim: Simulator, *, squeeze_force: float,
     return _run_directional(sim, twist_test(
         sim.model, sim.state, squeeze_force=squeeze_force, control=sim.control,
         options=sim.options, max_angular_acceleration=max_angular_acceleration,
-        resolution=resolution, directions=directions, pickup=pickup, progress=progress,
-        workers=workers))
+        resolution=resolution, relative_resolution=relative_resolution,
+        directions=directions, pickup=pickup, progress=progress, workers=workers))
 
 
-def run_dynamic_shake(sim: Simulator, *, direction: ArrayLike, time_step: float = 2e-3,
-                      jerk: float = 100.0, max_acceleration: float = DEFAULT_MAX_ACCELERATION
-                      ) -> float:
+def run_dynamic_shake(sim: Simulator, *, direction: ArrayLike,
+                      time_step: float = DYNAMIC_TIME_STEP, jerk: float = DEFGRASPSIM_JERK,
+                      max_acceleration: float = DEFAULT_MAX_ACCELERATION) -> DynamicShake:
     """:func:`dynamic_shake` from ``sim``'s state and control (e.g. after :func:`run_shake`);
     ``sim`` is not changed."""
     return dynamic_shake(sim.model, sim.state, sim.control, direction=direction,
@@ -555,6 +798,9 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
                         shake: bool = True,
                         max_acceleration: float = DEFAULT_MAX_ACCELERATION,
                         resolution: float = DEFAULT_RESOLUTION,
+                        relative_resolution: float = DEFAULT_RELATIVE_RESOLUTION,
+                        criterion: ShakeCriterion | str = ShakeCriterion.SLIP_ONSET,
+                        time_step: float = DYNAMIC_TIME_STEP,
                         callback=None, workers: int = 1
                         ) -> tuple[Trajectory, ShakeResult | None]:
     """Squeeze, then (optionally) pickup and shake: the metric data and its ground truth.
@@ -565,9 +811,11 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
         steps: Squeeze load steps.
         settings, gripper: Solver settings and gripper.
         shake: Run the pickup and the shake after the squeeze.
-        max_acceleration, resolution: Shake cap and bisection resolution [m/s^2].
+        max_acceleration, resolution, relative_resolution: Shake cap and the final bracket's
+            widths (see :func:`shake_test`).
+        criterion, time_step: The failure criterion and the contact-loss time step.
         callback: Per-squeeze-step callback (see :meth:`ProtocolSqueeze.run`).
-        workers: Processes for the shake's direction chains (see :func:`shake_test`).
+        workers: Processes for the shake's directions (see :func:`shake_test`).
     """
     settings = SolverSettings() if settings is None else settings
     model = SimModel(Scene(mesh, material, grasp, Gripper() if gripper is None else gripper),
@@ -580,5 +828,6 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
     outcome = shake_test(model, squeezed.state, squeeze_force=squeezed.force,
                          control=squeezed.control, options=options,
                          max_acceleration=max_acceleration, resolution=resolution,
-                         workers=workers)
+                         relative_resolution=relative_resolution, criterion=criterion,
+                         time_step=time_step, workers=workers)
     return squeezed.trajectory, outcome.result
