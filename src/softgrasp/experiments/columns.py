@@ -140,6 +140,12 @@ COLUMNS: dict[str, Column] = {
                              "the platform was removed under gravity.", short="lifted"),
     "pickup_reason": Column("pickup outcome", "", "ok, diverged (no equilibrium) or "
                             "lost_contact."),
+    "shake_criterion": Column("shake criterion", "", "slip-onset (quasi-static onset of gross "
+                              "slip) or contact-loss (DefGraspSim's dynamic rule)."),
+    "shake_censored_count": Column("directions held at the cap", "", "Shake directions whose "
+                                   "failure level is above the cap (censored).", digits=0),
+    "ground_truth_censored": Column("ground truth censored", "", "Some direction held at the "
+                                    "cap: the linear instability is a lower bound."),
     # times
     "squeeze_wall_time_s": Column("squeeze time", "s", "Wall time of the squeeze."),
     "shake_wall_time_s": Column("pickup + shake time", "s", "Wall time of the ground truth."),
@@ -167,6 +173,16 @@ COLUMNS: dict[str, Column] = {
                       short="kendall"),
     "kendall_ci_low": Column("Kendall 95 % low", "", "Lower bootstrap bound."),
     "kendall_ci_high": Column("Kendall 95 % high", "", "Upper bootstrap bound."),
+    "kendall_censored": Column("Kendall tau (censored)", "", "Kendall's tau with the ground "
+                               "truth of a grasp held at the cap as a lower bound: a pair "
+                               "whose order that hides counts as a tie.",
+                               short="kendall.cens"),
+    "kendall_censored_ci_low": Column("Kendall (censored) 95 % low", "",
+                                      "Lower bootstrap bound."),
+    "kendall_censored_ci_high": Column("Kendall (censored) 95 % high", "",
+                                       "Upper bootstrap bound."),
+    "censored": Column("censored grasps", "", "Grasps whose shake held at the cap in some "
+                       "direction (their ground truth is a lower bound).", digits=0),
     # force sweep tables
     "budget": Column("budget", "", "Contact force budget of the metric (B1 paper, B3)."),
     "q_sec_b1_at_max_n": Column("Q_sec (B1) at the largest force", "N", "Q_sec, B1, at the "

@@ -53,13 +53,30 @@ class MetricsConfig:
     include_b3: bool = True
 
 
+SHAKE_CRITERIA = ("slip-onset", "contact-loss")
+"""The shake's failure criteria (``softgrasp.ground_truth.ShakeCriterion``)."""
+
+
 @dataclass(frozen=True)
 class ShakeConfig:
-    """Quasi-static shake ground truth."""
+    """The shake ground truth (``docs/ground-truth.md``).
+
+    Attributes:
+        enabled: Run the pickup and the shake.
+        resolution: Smallest width of a direction's final bracket [m/s^2].
+        max_acceleration: The cap [m/s^2]; a direction that holds there is censored.
+        relative_resolution: Width of the final bracket as a fraction of the level.
+        criterion: ``"slip-onset"`` (quasi-static) or ``"contact-loss"`` (DefGraspSim's
+            dynamic ramp).
+        time_step: Implicit-Euler step of the contact-loss test [s].
+    """
 
     enabled: bool = True
-    resolution: float = 0.5
+    resolution: float = 0.1
     max_acceleration: float = 50.0
+    relative_resolution: float = 0.01
+    criterion: str = "slip-onset"
+    time_step: float = 2e-3
 
 
 @dataclass(frozen=True)
@@ -206,6 +223,15 @@ class ExperimentConfig:
             raise InvalidConfigError("squeeze.force_levels must all be > 0 N")
         if not self.shake.resolution > 0 or not self.shake.max_acceleration > 0:
             raise InvalidConfigError("shake.resolution and shake.max_acceleration must be > 0")
+        if not 0 <= self.shake.relative_resolution < 1:
+            raise InvalidConfigError("shake.relative_resolution must be in [0, 1), got "
+                                     f"{self.shake.relative_resolution}")
+        if self.shake.criterion not in SHAKE_CRITERIA:
+            raise InvalidConfigError(f"shake.criterion must be one of {SHAKE_CRITERIA}, got "
+                                     f"{self.shake.criterion!r}")
+        if not (math.isfinite(self.shake.time_step) and self.shake.time_step > 0):
+            raise InvalidConfigError(f"shake.time_step must be > 0 s, got "
+                                     f"{self.shake.time_step}")
         if self.name not in EXPERIMENTS:
             raise InvalidConfigError(f"name must be one of {EXPERIMENTS}, got {self.name!r}")
         if self.metrics.budget not in ("B1", "B2", "B3"):

@@ -96,15 +96,21 @@ class GroundTruth(Protocol):
 
 Simulate = Callable[..., tuple[Any, GroundTruth | None]]
 """``simulate(mesh, material, grasp, *, target_force, steps, levels, settings, shake,
-max_acceleration, resolution, callback) -> (Trajectory, ShakeResult | None)``; ``callback`` is
-called after every squeeze load step (it times the end of the squeeze)."""
+max_acceleration, resolution, relative_resolution, criterion, time_step, callback) ->
+(Trajectory, ShakeResult | None)``; ``callback`` is called after every squeeze load step (it
+times the end of the squeeze)."""
+
+CENSORED_STATUSES = ("censored", "held")
+"""Statuses of a direction that held at the cap ("held" in results written before censoring
+was recorded)."""
 
 
 def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
                      target_force: float | None, steps: int, levels: Sequence[float] | None,
                      settings: Any = None, shake: bool = False, max_acceleration: float = 50.0,
-                     resolution: float = 0.5, callback: Callable | None = None
-                     ) -> tuple[Any, GroundTruth | None]:
+                     resolution: float = 0.1, relative_resolution: float = 0.01,
+                     criterion: str = "slip-onset", time_step: float = 2e-3,
+                     callback: Callable | None = None) -> tuple[Any, GroundTruth | None]:
     """The simulator: :func:`~softgrasp.sim.protocols.simulate_squeeze`, or, with ``shake``,
     :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake).
 
@@ -131,7 +137,8 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
             f"({error}); set shake.enabled = false (or --no-shake)") from error
     return simulate_grasp_test(mesh, material, grasp, target_force=target_force, steps=steps,
                                settings=settings, shake=True, max_acceleration=max_acceleration,
-                               resolution=resolution, callback=callback)
+                               resolution=resolution, relative_resolution=relative_resolution,
+                               criterion=criterion, time_step=time_step, callback=callback)
 
 
 @functools.lru_cache(maxsize=8)
@@ -251,6 +258,10 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
         steps=int(squeeze["steps"]), levels=levels, settings=settings,
         shake=bool(shake["enabled"]), max_acceleration=float(shake["max_acceleration"]),
         resolution=float(shake["resolution"]),
+        # payloads of runs started before these existed have the old protocol's values
+        relative_resolution=float(shake.get("relative_resolution", 0.0)),
+        criterion=str(shake.get("criterion", "slip-onset")),
+        time_step=float(shake.get("time_step", 2e-3)),
         callback=lambda *_: marks.append(time.perf_counter()))
     end = time.perf_counter()
     simulate_cpu = time.process_time() - cpu_start
@@ -312,6 +323,10 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     row["min_failure_accel_m_s2"] = math.nan if truth is None else float(truth.minimum)
     row["pickup_success"] = None if truth is None else bool(truth.pickup_success)
     row["shake_statuses"] = "" if truth is None else ";".join(truth.statuses)
+    censored = 0 if truth is None else sum(str(s) in CENSORED_STATUSES for s in truth.statuses)
+    row["shake_criterion"] = "" if truth is None else str(shake.get("criterion", "slip-onset"))
+    row["shake_censored_count"] = censored
+    row["ground_truth_censored"] = None if truth is None else censored > 0
     pickup = getattr(truth, "pickup", None)
     row["pickup_reason"] = str(getattr(pickup, "reason", ""))
     row.update({f"failure_accel_{j:02d}_m_s2": float(a) for j, a in enumerate(accelerations)})

@@ -18,6 +18,12 @@ n - 1), moving-mean window ``analysis.window``. Grasps whose squeeze failed (sta
 ground truth is missing, or whose metric is NaN are left out of that metric's scores (counted).
 The means over objects are given twice: over every object with a defined score (the paper's
 way) and over the objects with at least :data:`MIN_HELD` grasps whose ground truth is above 0.
+
+A grasp whose shake held at the cap in some direction has a *censored* ground truth: its mean
+is only a lower bound. Spearman and Kendall above treat it as observed (at the cap a tie); the
+tables add Kendall's tau for censored data (:func:`softgrasp.metrics.monotonicity.
+censored_kendall`: a pair whose order the censoring hides counts as a tie) and the number of
+censored grasps, so a cap that saturates shows in the tables.
 """
 
 from __future__ import annotations
@@ -45,6 +51,19 @@ METRICS = {  # metric key -> (column at the target, per-step curve column, label
 """The metrics compared; B1 is the paper-literal budget, B3 the per-contact limit."""
 
 GROUND_TRUTH = "linear_instability_m_s2"
+CENSORED_STATUSES = ("censored", "held")
+"""Direction statuses that mean "held at the cap" ("held" in results written before censoring
+was recorded)."""
+
+
+def ground_truth_censored(row: Mapping[str, Any]) -> bool:
+    """Whether a row's ground truth is a lower bound (a direction held at the cap); read from
+    ``ground_truth_censored``, or from the statuses in results written before that column."""
+    flag = row.get("ground_truth_censored")
+    if flag is not None and flag != "":
+        return str(flag).lower() in ("true", "1") if isinstance(flag, str) else bool(flag)
+    return any(status in CENSORED_STATUSES
+               for status in str(row.get("shake_statuses") or "").split(";"))
 
 MIN_HELD = 5
 """An object enters the second average (``summary["table_supported"]``) only when at least this
@@ -84,7 +103,12 @@ def _p1_curve(row: Mapping[str, Any], curve_column: str, key: str) -> tuple[np.n
 
 def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Analysis:
     """Per-object and mean monotonicity of each metric (P1 and P2); Table I and Fig. 4 data."""
-    from softgrasp.metrics.monotonicity import finite_mean, protocol_p1, protocol_p2
+    from softgrasp.metrics.monotonicity import (
+        censored_kendall,
+        finite_mean,
+        protocol_p1,
+        protocol_p2,
+    )
 
     a = config.analysis
     good = [r for r in ok_rows(rows)
@@ -99,14 +123,17 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     supported = {name for name, count in held.items() if count >= MIN_HELD}
     figure_metrics: dict[str, dict[str, list[float]]] = {name: {} for name in by_object}
     mon_for_legend: dict[str, dict[str, float]] = {name: {} for name in by_object}
+    censored_per_object = {name: int(sum(ground_truth_censored(r) for r in group))
+                           for name, group in by_object.items()}
     for metric, (column, curve_column, label) in METRICS.items():
-        values, truths, curves, keys = {}, {}, {}, {}
+        values, truths, curves, keys, flags = {}, {}, {}, {}, {}
         for name, group in by_object.items():
             m = finite([r.get(column) for r in group])
             gt = finite([r[GROUND_TRUTH] for r in group])
             keep = np.isfinite(m)
             if keep.sum() >= 2:
                 values[name], truths[name] = m[keep], gt[keep]
+                flags[name] = np.array([ground_truth_censored(r) for r in group])[keep]
             figure_metrics[name][metric] = m.tolist()
             pairs = [_p1_curve(r, curve_column, a.p1_key) for r in group]
             pairs = [(y, k) for y, k in pairs if y.size >= 2]
@@ -119,22 +146,30 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         p2 = protocol_p2(values, truths, gs_ties=a.gs_ties, window=a.window,
                          bootstrap=a.bootstrap, seed=a.seed)
         p1 = protocol_p1(curves, keys, window=a.window) if curves else None
+        censored_tau = {name: censored_kendall(values[name], truths[name], flags[name],
+                                               bootstrap=a.bootstrap, seed=a.seed,
+                                               confidence=a.confidence)
+                        for name in p2.per_object}
         for name, result in p2.per_object.items():
             c = result.correlations
             mon_for_legend[name][metric] = result.mon_signed
             per_object_rows.append({
                 "object": name, "metric": label, "grasps": c.sample_count,
-                "held": held[name],
+                "held": held[name], "censored": censored_per_object[name],
                 "p1_mon_ch": p1.per_object.get(name, math.nan) if p1 else math.nan,
                 "p2_mon_signed": result.mon_signed, "p2_mon_ch": result.mon_ch,
                 "spearman": c.spearman, "spearman_ci_low": c.spearman_ci[0],
                 "spearman_ci_high": c.spearman_ci[1], "kendall": c.kendall,
-                "kendall_ci_low": c.kendall_ci[0], "kendall_ci_high": c.kendall_ci[1]})
+                "kendall_ci_low": c.kendall_ci[0], "kendall_ci_high": c.kendall_ci[1],
+                "kendall_censored": censored_tau[name][0],
+                "kendall_censored_ci_low": censored_tau[name][1][0],
+                "kendall_censored_ci_high": censored_tau[name][1][1]})
         summary_rows.append({
             "metric": label, "objects": len(p2.per_object),
             "p1_mon_ch": p1.mean if p1 else math.nan, "p2_mon_signed": p2.mean_mon_signed,
             "p2_mon_ch": p2.mean_mon_ch, "spearman": p2.mean_spearman,
-            "kendall": p2.mean_kendall})
+            "kendall": p2.mean_kendall,
+            "kendall_censored": finite_mean(t for t, _ in censored_tau.values())})
         kept = [name for name in p2.per_object if name in supported]
         kept_p2 = [p2.per_object[name] for name in kept]
         supported_rows.append({
@@ -144,7 +179,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
             "p2_mon_signed": finite_mean([r.mon_signed for r in kept_p2]),
             "p2_mon_ch": finite_mean([r.mon_ch for r in kept_p2]),
             "spearman": finite_mean([r.correlations.spearman for r in kept_p2]),
-            "kendall": finite_mean([r.correlations.kendall for r in kept_p2])})
+            "kendall": finite_mean([r.correlations.kendall for r in kept_p2]),
+            "kendall_censored": finite_mean(censored_tau[n][0] for n in kept)})
     figures = []
     for name, group in by_object.items():
         shown = {k: figure_metrics[name][k] for k in ("epsilon", "volume", "q_sec", "q_dir")
@@ -168,13 +204,20 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                "bootstrap": a.bootstrap, "confidence": a.confidence, "bootstrap_seed": a.seed},
         "ground_truth": "mean failure acceleration over 16 shake directions (m/s^2, capped at "
                         f"{config.shake.max_acceleration:g}, resolution "
-                        f"{config.shake.resolution:g})",
+                        f"{config.shake.resolution:g}, relative resolution "
+                        f"{config.shake.relative_resolution:g}, criterion "
+                        f"{config.shake.criterion})",
+        "censoring": "a grasp with a direction held at the cap has a censored ground truth "
+                     "(a lower bound); Spearman and Kendall treat it as observed, "
+                     "kendall_censored counts a pair whose order it hides as a tie",
         "target_force": "DefGraspSim F* = (1 + log10(E)/10) m g / mu" if
                         config.squeeze.target_force is None else
                         f"{config.squeeze.target_force:g} N",
     }
     left_out = sorted(set(by_object) - supported)
+    censored_total = sum(censored_per_object.values())
     summary = {"grasps": len(rows), "grasps_scored": len(good), "grasps_failed": failed,
+               "grasps_censored": censored_total, "censored_per_object": censored_per_object,
                "objects": list(by_object), "table": summary_rows,
                "held_per_object": held, "min_held": MIN_HELD,
                "objects_left_out_of_supported": left_out, "table_supported": supported_rows}
@@ -184,6 +227,10 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         f"The second average leaves out the objects with fewer than {MIN_HELD} grasps whose "
         f"ground truth is above 0 ({', '.join(left_out) if left_out else 'none here'}): their "
         "correlations rest on too few grasps that held.",
+        f"{censored_total} of {len(good)} scored grasps have a censored ground truth (a "
+        f"direction held at the cap of {config.shake.max_acceleration:g} m/s^2, so the mean is "
+        "a lower bound); the Kendall column for censored data counts a pair whose order that "
+        "hides as a tie, the other correlations take the lower bound as the value.",
         PHYSICS_NOTE]
     return Analysis(experiment="monotonicity", summary=summary, parameters=parameters,
                     tables=(("Average over objects (Table I)", summary_rows),

@@ -36,7 +36,6 @@ from softgrasp.experiments.config import (
     PLAN_METRICS,
     ExperimentConfig,
     PlanConfig,
-    ShakeConfig,
     SqueezeConfig,
 )
 from softgrasp.experiments.evaluate import candidate_tasks, evaluate_grasp, grasp_payload
@@ -81,8 +80,7 @@ def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str
         mesh="" if builtin else str(source), resolution=resolution,
         grasps_per_object=candidates, seed=seed, workers=workers,
         squeeze=dataclasses.replace(base.squeeze, steps=steps),
-        shake=ShakeConfig(enabled=False, resolution=base.shake.resolution,
-                          max_acceleration=base.shake.max_acceleration),
+        shake=dataclasses.replace(base.shake, enabled=False),
         plan=PlanConfig(metric=metric, top=top, quality=quality, max_stress=max_stress,
                         max_deformation=max_deformation, pickup=pickup))
 
@@ -392,7 +390,9 @@ class PickupOutcome:
 
 
 def squeeze_and_pickup(mesh, material, grasp, *, target_force, steps, levels, settings=None,
-                       shake=False, max_acceleration=50.0, resolution=0.5, callback=None):
+                       shake=False, max_acceleration=50.0, resolution=0.5,
+                       relative_resolution=0.0, criterion="slip-onset", time_step=2e-3,
+                       callback=None):
     """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning, then the pickup
     under gravity with the squeeze force held."""
     from softgrasp.sim.protocols import ProtocolSqueeze

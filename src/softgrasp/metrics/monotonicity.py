@@ -2,8 +2,9 @@
 
 Mon_CH = |n+ - n-| / (n - 1) (Coble & Hines 2009) with a tie tolerance tau, its signed and
 tie-free variants, an optional moving-mean smoothing and a multi-lag variant; Spearman rho and
-Kendall tau_b with seeded bootstrap confidence intervals; and the two protocols P1 (per grasp, over
-the squeeze) and P2 (across grasps, sorted by ground truth).
+Kendall tau_b with seeded bootstrap confidence intervals; Kendall's tau for a right-censored
+ground truth (:func:`censored_kendall`); and the two protocols P1 (per grasp, over the squeeze)
+and P2 (across grasps, sorted by ground truth).
 """
 
 from __future__ import annotations
@@ -204,6 +205,75 @@ def rank_correlations(
 
     return RankCorrelations(spearman, kendall, interval(np.concatenate(rho)),
                             interval(np.concatenate(tau_b)), len(x), int(bootstrap), confidence)
+
+
+def _censored_kendall_rows(x: NDArray, y: NDArray, censored: NDArray) -> NDArray:
+    """:func:`censored_kendall` of each row triple, shape (b,); NaN without usable pairs."""
+    n = x.shape[1]
+    upper = np.triu(np.ones((n, n), dtype=bool), k=1)
+    sx = np.sign(x[:, None, :] - x[:, :, None])[:, upper]     # sign(x_j - x_i), i < j
+    dy = (y[:, None, :] - y[:, :, None])[:, upper]            # y_j - y_i
+    ci = np.broadcast_to(censored[:, :, None], (len(x), n, n))[:, upper]
+    cj = np.broadcast_to(censored[:, None, :], (len(x), n, n))[:, upper]
+    # The order of a pair is known when the smaller observed value is exact; an exact value
+    # equal to a censored one is below it (censored values are strict lower bounds).
+    sy = np.where(dy > 0, np.where(ci, 0.0, 1.0), np.where(dy < 0, np.where(cj, 0.0, -1.0),
+                  np.where(ci == cj, 0.0, np.where(ci, -1.0, 1.0))))
+    concordance = (sx * sy).sum(axis=1)
+    denominator = np.sqrt(np.count_nonzero(sx, axis=1).astype(float)
+                          * np.count_nonzero(sy, axis=1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(denominator > 0, concordance / denominator, np.nan)
+
+
+def censored_kendall(metric: ArrayLike, ground_truth: ArrayLike, censored: ArrayLike, *,
+                     bootstrap: int = 1000, seed: int = 0, confidence: float = 0.95
+                     ) -> tuple[float, tuple[float, float]]:
+    """Kendall's tau between a metric and a right-censored ground truth, with a bootstrap CI.
+
+    A censored value is only a lower bound of the true one (a shake direction that held at the
+    cap failed somewhere above it). A pair's order is known when the smaller observed value is
+    exact (or an exact value equals a censored one, which lies above it); a pair whose order is
+    unknown counts as a tie of the ground truth (Brown, Hollander & Korwar 1974; Oakes 1982).
+    The score is sum a_ij b_ij / sqrt(sum a_ij^2 sum b_ij^2) over all pairs, with a = sign of
+    the metric difference and b that of the known ground-truth order (0 when unknown or tied);
+    without censoring it is Kendall's tau_b.
+
+    Args:
+        metric: One value per grasp, shape (n,).
+        ground_truth: Observed ground truth (the cap for a censored value), shape (n,).
+        censored: Whether each ground-truth value is censored, shape (n,).
+        bootstrap: Resamples of the percentile interval (0 = none).
+        seed: Seed of the resampling.
+        confidence: Interval level in (0, 1).
+
+    Returns:
+        tau (NaN without usable pairs) and its (low, high) interval.
+
+    Raises:
+        InvalidInputError: on NaN/inf, mismatched shapes, n < 2 or a bad confidence.
+    """
+    x = _finite_vector("metric", metric)
+    y = _finite_vector("ground_truth", ground_truth)
+    flags = np.asarray(censored, dtype=bool)
+    if x.shape != y.shape or flags.shape != x.shape or len(x) < 2:
+        raise InvalidInputError(f"metric, ground_truth and censored need the same length >= 2, "
+                                f"got {x.shape}, {y.shape} and {flags.shape}")
+    if not 0 < confidence < 1:
+        raise InvalidInputError(f"confidence must be in (0, 1), got {confidence}")
+    tau = float(_censored_kendall_rows(x[None], y[None], flags[None])[0])
+    if bootstrap <= 0:
+        return tau, (math.nan, math.nan)
+    index = np.random.default_rng(seed).integers(0, len(x), size=(int(bootstrap), len(x)))
+    chunk = max(1, 2_000_000 // max(1, len(x) ** 2))
+    samples = np.concatenate([_censored_kendall_rows(x[rows], y[rows], flags[rows])
+                              for rows in np.array_split(index, max(1, len(index) // chunk))])
+    samples = samples[np.isfinite(samples)]
+    if samples.size == 0:
+        return tau, (math.nan, math.nan)
+    tail = 100 * (1 - confidence) / 2
+    low, high = np.percentile(samples, [tail, 100 - tail])
+    return tau, (float(low), float(high))
 
 
 @dataclass(frozen=True)
