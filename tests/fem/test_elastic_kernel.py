@@ -271,6 +271,52 @@ def test_hessian_pattern_is_canonical_and_fixed(grid_model):
     np.testing.assert_array_equal(h3.toarray(), h2.toarray())
 
 
+def reference_pattern(model: ElasticModel):
+    """The Hessian pattern from all 144 DOF pairs of every tet (the direct construction)."""
+    n_dof = model.dof_count
+    tets = np.asarray(model.mesh.tets, dtype=np.int64)
+    dofs = (3 * tets[:, :, None] + np.arange(3)).reshape(-1, 12)
+    keys = (np.repeat(dofs, 12, axis=1) * n_dof + np.tile(dofs, (1, 12))).ravel()
+    unique, inverse = np.unique(keys, return_inverse=True)
+    indptr = np.zeros(n_dof + 1, dtype=np.int64)
+    np.cumsum(np.bincount(unique // n_dof, minlength=n_dof), out=indptr[1:])
+    return indptr, unique % n_dof, inverse.reshape(-1, 144)
+
+
+@pytest.mark.parametrize("mesh_fixture", ["cube_mesh", "grid_mesh", "single_tet_mesh"])
+def test_hessian_pattern_is_the_set_of_dof_pairs_sharing_a_tet(mesh_fixture, request):
+    mesh = request.getfixturevalue(mesh_fixture)
+    model = ElasticModel(mesh)
+    indptr, indices, scatter = model._pattern
+    expected = reference_pattern(model)
+    np.testing.assert_array_equal(indptr, expected[0])
+    np.testing.assert_array_equal(indices, expected[1])
+    np.testing.assert_array_equal(scatter, expected[2])
+    assert model.hessian_pattern[0] is indptr and not indices.flags.writeable
+
+
+def test_hessian_pattern_of_an_unstructured_mesh():
+    # Vertices numbered at random, tets of very different valence: a gmsh-like pattern.
+    rng = np.random.default_rng(3)
+    mesh = box_grid((3, 2, 2), (0.03, 0.02, 0.02))
+    order = rng.permutation(mesh.vertex_count)
+    inverse = np.argsort(order)
+    shuffled = TetMesh(mesh.rest_positions[order], inverse[np.asarray(mesh.tets)])
+    model = ElasticModel(shuffled)
+    for got, expected in zip(model._pattern, reference_pattern(model), strict=True):
+        np.testing.assert_array_equal(got, expected)
+
+
+def test_hessian_data_is_the_matrix_data(grid_model):
+    x = deformed(grid_model.mesh, 2, 0.3)
+    value, grad, hessian = grid_model.energy_gradient_hessian(x)
+    value2, grad2, data = grid_model.energy_gradient_hessian_data(x)
+    assert value2 == value
+    np.testing.assert_array_equal(grad2, grad)
+    np.testing.assert_array_equal(data, hessian.data)
+    np.testing.assert_array_equal(hessian.indices, grid_model.hessian_pattern[1])
+
+
 # -- invariances --------------------------------------------------------------------------------
 
 

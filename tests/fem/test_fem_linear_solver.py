@@ -10,9 +10,11 @@ from numpy.typing import NDArray
 
 from softgrasp.fem.inertia import lumped_masses, mass_matrix
 from softgrasp.fem.linear_solver import (
+    BorderedMatrix,
     BorderedSolver,
     LinearSolveError,
     LinearSolver,
+    PardisoSolver,
     available_linear_solvers,
     make_linear_solver,
 )
@@ -152,3 +154,68 @@ def test_bordered_pardiso_keeps_its_analysis_when_only_the_border_changes():
     for touching in ([1, 2], [10, 50, 70]):
         plain.solve(bordered_spd(80, np.array(touching), 11), b)
     assert plain.analyses == 2  # the full matrix's pattern changed
+
+
+def bordered_parts(a: sp.csr_matrix) -> BorderedMatrix:
+    """The parts of a bordered matrix (full CSR with a last row and column)."""
+    a = a.tocsr()
+    m = a.shape[0] - 1
+    block = a[:m, :m].tocsr()
+    block.sort_indices()
+    return BorderedMatrix(block, a[m, :m].toarray().ravel(), float(a[m, m]))
+
+
+def test_bordered_matrix_converts_back_to_the_full_matrix():
+    a = bordered_spd(50, np.array([2, 9, 40]), 12)
+    parts = bordered_parts(a)
+    assert parts.shape == (51, 51)
+    full = parts.tocsr()
+    assert full.has_canonical_format
+    np.testing.assert_array_equal(full.toarray(), a.toarray())
+    assert full.nnz == a.nnz  # zero border entries are not stored
+
+
+@pytest.mark.parametrize("name", [s for s in SOLVERS if s != "scipy-spsolve"])
+def test_bordered_solver_takes_the_parts_with_the_same_result(name):
+    rng = np.random.default_rng(13)
+    for touching in (np.array([3, 40, 77]), np.array([], dtype=int)):
+        a = bordered_spd(90, touching, 8)
+        b = rng.standard_normal(91)
+        full = BorderedSolver(make_linear_solver(name)).solve(a, b)
+        parts = bordered_parts(a)
+        # To the last bit: the same arithmetic on the same numbers.
+        np.testing.assert_array_equal(BorderedSolver(make_linear_solver(name)).solve(parts, b),
+                                      full)
+        # Any other solver takes the parts as the full matrix.
+        np.testing.assert_allclose(make_linear_solver(name).solve(parts, b), full, rtol=0,
+                                   atol=1e-9 * np.abs(full).max())
+
+
+def test_bordered_parts_with_nan_raise():
+    parts = bordered_parts(bordered_spd(20, np.array([1]), 3))
+    bad = BorderedMatrix(parts.block, np.full(20, np.nan), parts.corner)
+    with pytest.raises(LinearSolveError, match="NaN"):
+        BorderedSolver(make_linear_solver("auto")).solve(bad, np.ones(21))
+
+
+@pytest.mark.skipif("pardiso" not in SOLVERS,
+                    reason="pypardiso is installed only on x86-64 (pyproject)")
+def test_pardiso_solves_from_the_upper_triangle_alone():
+    a = random_spd(70, 21)
+    b = np.random.default_rng(2).standard_normal((70, 2))
+    upper = sp.triu(a, format="csr")
+    upper.sort_indices()
+    upper.indices = upper.indices.astype(np.int32)
+    upper.indptr = upper.indptr.astype(np.int32)
+    for array in (upper.indptr, upper.indices):
+        array.flags.writeable = False  # a fixed pattern: the comparison is skipped
+    solver = make_linear_solver("pardiso")
+    assert isinstance(solver, PardisoSolver)
+    expected = make_linear_solver("pardiso").solve(a, b)
+    np.testing.assert_array_equal(solver.solve_upper(upper, b), expected)
+    np.testing.assert_array_equal(solver.solve_upper(upper, b), expected)
+    assert solver.analyses == 1
+    with pytest.raises(LinearSolveError, match="NaN"):
+        solver.solve_upper(upper, np.full((70, 2), np.nan))
+    with pytest.raises(LinearSolveError, match="not fit"):
+        solver.solve_upper(upper, np.ones(69))

@@ -89,3 +89,82 @@ def test_ccd_narrow_phase_is_skipped_only_where_no_collision_is_possible():
     far = contact.rest_positions.copy()
     far[:len(vertices), 2] += 0.01
     assert model.clearance(far) == DHAT
+
+
+def _box_on_plane(small_box, rng, *, friction=0.0):
+    """The small box's surface with its bottom vertices scattered within 2 d^ of the plane."""
+    surface_ids = np.asarray(small_box.surface_vertex_ids)
+    remap = np.full(small_box.vertex_count, -1)
+    remap[surface_ids] = np.arange(len(surface_ids))
+    surface = small_box.rest_positions[surface_ids].copy()
+    surface[:, 2] -= surface[:, 2].min()
+    bottom = surface[:, 2] < 1e-9
+    surface[bottom, 2] = rng.uniform(-0.2, 2.0, bottom.sum()) * DHAT
+    surface[bottom, 2] = np.maximum(surface[bottom, 2], 1e-6)
+    finger = (np.array([[1.0, 1.0, 1.0], [1.01, 1.0, 1.0], [1.0, 1.01, 1.0]]),
+              np.array([[0, 1, 2]]))
+    model = _ipc.ContactModel(surface, remap[small_box.surface_faces],
+                              [finger, (finger[0] + 1.0, finger[1])],
+                              plane=((0.0, 0.0, 1.0), (0.0, 0.0, 0.0)), dhat=DHAT,
+                              barrier_stiffness=2e4, friction=friction, eps_v=1e-5)
+    return model, model.rest_positions.copy()
+
+
+def _ground(model):
+    return model._layers(True)[1]
+
+
+def test_plane_candidates_are_the_broad_phase_candidates(small_box, rng):
+    model, v0 = _box_on_plane(small_box, rng)
+    layer = _ground(model)
+    ns = model.surface_count
+    a = np.asfortranarray(v0[:ns])
+    motion = np.zeros_like(a)
+    motion[:, 2] = rng.uniform(-3, 3, ns) * DHAT
+    b = np.asfortranarray(a + motion)
+    for ours, theirs in ((layer.candidates(a), None), (layer.candidates(a, b), b)):
+        reference = ipctk.Candidates()
+        if theirs is None:
+            reference.build(layer.mesh, a, DHAT)
+        else:
+            reference.build(layer.mesh, a, theirs, inflation_radius=DHAT)
+        ids = [c.vertex_id for c in ours.pv_candidates]
+        expected = [c.vertex_id for c in reference.pv_candidates]
+        assert set(expected) <= set(ids) and ids == sorted(ids) and len(expected) > 3
+        assert not (len(ours.ee_candidates) or len(reference.ee_candidates)
+                    or len(reference.fv_candidates))
+        # The collision sets along the sweep are the same: the same barrier to the last bit.
+        for alpha in (0.0, 0.4, 1.0) if theirs is not None else (0.0,):
+            v = np.asfortranarray(a + alpha * motion)
+            ours_set, theirs_set = _ipc._new_collisions(), _ipc._new_collisions()
+            ours_set.build(ours, layer.mesh, v, DHAT)
+            theirs_set.build(reference, layer.mesh, v, DHAT)
+            assert len(ours_set) == len(theirs_set)
+            assert model.barrier(ours_set, layer.mesh, v) == model.barrier(theirs_set,
+                                                                          layer.mesh, v)
+            np.testing.assert_array_equal(model.barrier.gradient(ours_set, layer.mesh, v),
+                                          model.barrier.gradient(theirs_set, layer.mesh, v))
+        if theirs is not None:
+            assert ours.compute_collision_free_stepsize(layer.mesh, a, b) == \
+                reference.compute_collision_free_stepsize(layer.mesh, a, b) < 1.0
+
+
+def test_friction_reuses_the_normal_sets_of_its_lag_positions(small_box, rng):
+    model, v0 = _box_on_plane(small_box, rng, friction=0.5)
+    reference = v0.copy()
+    reference[:, 0] -= 3e-6  # some slip
+    v1 = v0.copy()
+    v1[:, 0] += 1e-6
+    # Evaluated first at the lag positions: their sets give the tangential sets.
+    reused = model.energy_term(v0, reference, platform=True)
+    values = [reused.energy(v0), reused.energy(v1)]
+    gradients = [reused.energy_gradient_hessian(v)[1] for v in (v0, v1)]
+    # Built on their own (a fresh model: the friction linearisation is cached per model).
+    fresh_model, _ = _box_on_plane(small_box, np.random.default_rng(7), friction=0.5)
+    fresh = fresh_model.energy_term(v0, reference, platform=True)
+    for layer in fresh.layers:
+        fresh.friction.tangential(layer)
+    assert [fresh.energy(v0), fresh.energy(v1)] == values
+    for v, gradient in zip((v0, v1), gradients, strict=True):
+        np.testing.assert_array_equal(fresh.energy_gradient_hessian(v)[1], gradient)
+    assert values[1] > values[0] > 0

@@ -38,7 +38,8 @@ def test_total_energy_gradient_matches_central_differences(single_thread_squeeze
     problem = _StepProblem.at(model, sim.state, dataclasses.replace(sim.control, drive=drive))
     q0 = model.dofs(sim.state)
     q = q0 + 2e-6 * rng.standard_normal(q0.shape)
-    energy, gradient, hessian = problem.energy_gradient_hessian(q)
+    energy, gradient, matrix = problem.energy_gradient_hessian(q)
+    hessian = matrix.tocsr()  # a BorderedMatrix (or a CSR matrix off the fixed pattern)
     assert problem.contact.collision_count(problem.collision_positions(q)) > 0
     for _ in range(3):
         direction = rng.standard_normal(q.shape)

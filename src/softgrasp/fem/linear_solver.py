@@ -45,7 +45,8 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from typing import Any, Protocol, runtime_checkable
+from dataclasses import dataclass
+from typing import Any, Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
@@ -55,12 +56,14 @@ from numpy.typing import ArrayLike, NDArray
 from softgrasp.errors import InvalidConfigError, SoftGraspError
 
 __all__ = [
+    "BorderedMatrix",
     "BorderedSolver",
     "CholespySolver",
     "LinearSolveError",
     "LinearSolver",
     "PardisoSolver",
     "ScipySolver",
+    "SolverMatrix",
     "available_linear_solvers",
     "make_linear_solver",
     "set_mkl_threads",
@@ -71,13 +74,54 @@ class LinearSolveError(SoftGraspError, RuntimeError):
     """A sparse factorisation failed, typically because the matrix is not positive definite."""
 
 
+@dataclass(frozen=True, eq=False)
+class BorderedMatrix:
+    """A symmetric matrix A = [[K, c], [c^T, d]] kept as its parts, as an assembler that knows
+    the structure produces it (the simulator's Newton matrix, ``docs/engine.md#bordered-solve``).
+
+    :class:`BorderedSolver` solves it without extracting the parts from a full matrix; every
+    other solver takes :meth:`tocsr`.
+
+    Attributes:
+        block: K (m, m), canonical CSR (sorted indices, no duplicates, no stored zeros), both
+            triangles.
+        border: c, shape (m,) (exact zeros where A stores no entry).
+        corner: d.
+        upper: K's upper triangle (canonical CSR, int32 indices), if the assembler has it
+            (PARDISO reads only that); None derives it from ``block`` when needed.
+    """
+
+    block: sp.csr_matrix
+    border: NDArray[np.float64]
+    corner: float
+    upper: sp.csr_matrix | None = None
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(m + 1, m + 1)."""
+        n = self.block.shape[0] + 1
+        return n, n
+
+    def tocsr(self) -> sp.csr_matrix:
+        """A as one canonical CSR matrix (m + 1, m + 1); zero border entries are not stored."""
+        m = self.block.shape[0]
+        columns = np.flatnonzero(self.border)
+        border = sp.csr_matrix((self.border[columns], columns, [0, len(columns)]), shape=(1, m))
+        return sp.bmat([[self.block, border.T], [border, sp.csr_matrix([[self.corner]])]],
+                       format="csr")
+
+
+SolverMatrix: TypeAlias = "sp.spmatrix | sp.sparray | BorderedMatrix"
+"""What :meth:`LinearSolver.solve` takes: a sparse matrix, or a :class:`BorderedMatrix`."""
+
+
 @runtime_checkable
 class LinearSolver(Protocol):
     """Solves A x = b for a sparse symmetric positive-definite A."""
 
     name: str
 
-    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
+    def solve(self, matrix: SolverMatrix, rhs: ArrayLike) -> NDArray[np.float64]:
         """Return x with ``matrix @ x = rhs``; ``rhs`` shape (n,) or (n, k).
 
         Raises:
@@ -86,8 +130,9 @@ class LinearSolver(Protocol):
         ...
 
 
-def _check(matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike
-           ) -> tuple[sp.csr_matrix, NDArray[np.float64]]:
+def _check(matrix: SolverMatrix, rhs: ArrayLike) -> tuple[sp.csr_matrix, NDArray[np.float64]]:
+    if isinstance(matrix, BorderedMatrix):
+        matrix = matrix.tocsr()
     a = sp.csr_matrix(matrix, dtype=np.float64)
     if a.shape[0] != a.shape[1]:
         raise LinearSolveError(f"matrix must be square, got shape {a.shape}")
@@ -125,7 +170,7 @@ class CholespySolver:
     def __init__(self) -> None:
         import cholespy  # noqa: F401  (fail at construction, not at first solve)
 
-    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
+    def solve(self, matrix: SolverMatrix, rhs: ArrayLike) -> NDArray[np.float64]:
         import cholespy
 
         a, b = _check(matrix, rhs)
@@ -174,25 +219,48 @@ class PardisoSolver:
         self.reuse_analysis = reuse_analysis
         self.analyses = 0
 
-    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
-        from pypardiso.pardiso_wrapper import PyPardisoError
-
+    def solve(self, matrix: SolverMatrix, rhs: ArrayLike) -> NDArray[np.float64]:
         a, b = _check(matrix, rhs)
         n = a.shape[0]
         a.sum_duplicates()  # canonical: sorted column indices, no duplicates
         # The upper triangle by a mask (scipy's triu costs as much as a small factorisation).
-        upper = _leading_entries(a, n, a.indices >= _row_ids(a.indptr))
+        return self._solve_upper(_leading_entries(a, n, a.indices >= _row_ids(a.indptr)), b)
+
+    def solve_upper(self, upper: sp.csr_matrix, rhs: ArrayLike) -> NDArray[np.float64]:
+        """Solve with the matrix given by its upper triangle (canonical CSR, int32 indices, the
+        diagonal included), which is all PARDISO reads; an assembler with a fixed pattern has it
+        without extracting it. Same result and errors as :meth:`solve` on the full matrix.
+
+        Passing the same read-only ``indptr`` and ``indices`` arrays again skips the pattern
+        comparison.
+        """
+        n = upper.shape[0]
+        b = np.ascontiguousarray(rhs, dtype=np.float64)
+        if upper.shape != (n, n) or b.shape[0] != n or b.ndim not in (1, 2):
+            raise LinearSolveError(f"upper triangle {upper.shape} and rhs {b.shape} do not fit")
+        if not np.isfinite(upper.data).all() or not np.isfinite(b).all():
+            raise LinearSolveError("matrix or rhs contains NaN or inf")
+        return self._solve_upper(upper, b)
+
+    def _same_pattern(self, indptr: NDArray, indices: NDArray) -> bool:
+        if not self.reuse_analysis or self._pattern is None:
+            return False
+        old_indptr, old_indices = self._pattern
+        if (old_indptr is indptr and old_indices is indices and not indptr.flags.writeable
+                and not indices.flags.writeable):
+            return True  # the caller's fixed pattern: unchanged by construction
+        return bool(np.array_equal(old_indptr, indptr) and np.array_equal(old_indices, indices))
+
+    def _solve_upper(self, upper: sp.csr_matrix, b: NDArray[np.float64]) -> NDArray[np.float64]:
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        n = upper.shape[0]
         indptr, indices = upper.indptr, upper.indices
         if np.diff(indptr).min(initial=1) == 0:
             raise LinearSolveError(
                 f"matrix ({n}x{n}) has an empty row: not positive definite"
             )
-        same_pattern = (
-            self.reuse_analysis
-            and self._pattern is not None
-            and np.array_equal(self._pattern[0], indptr)
-            and np.array_equal(self._pattern[1], indices)
-        )
+        same_pattern = self._same_pattern(indptr, indices)
         solver = self._solver
         solver.set_iparm(12, 0)  # CSR input, no transpose
         solver.set_phase(23 if same_pattern else 13)  # 23: factorise + solve, 13: + analysis
@@ -298,7 +366,10 @@ class BorderedSolver:
         self.inner = inner
         self.name = f"{inner.name}-bordered"
 
-    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
+    def solve(self, matrix: SolverMatrix, rhs: ArrayLike) -> NDArray[np.float64]:
+        if isinstance(matrix, BorderedMatrix):
+            return self._solve_parts(matrix.block, matrix.border, matrix.corner, rhs,
+                                     matrix.upper)
         a, b = _check(matrix, rhs)
         n = a.shape[0]
         if n < 2:
@@ -315,10 +386,26 @@ class BorderedSolver:
         off_diagonal = last_cols < m
         border[last_cols[off_diagonal]] = last_vals[off_diagonal]
         corner = float(last_vals[~off_diagonal].sum())
+        return self._solve_parts(block, border, corner, b, None)
+
+    def _solve_parts(self, block: sp.csr_matrix, border: NDArray[np.float64], corner: float,
+                     rhs: ArrayLike, upper: sp.csr_matrix | None) -> NDArray[np.float64]:
+        m = block.shape[0]
+        n = m + 1
+        b = np.ascontiguousarray(rhs, dtype=np.float64)
+        if b.shape[0] != n or b.ndim not in (1, 2) or border.shape != (m,):
+            raise LinearSolveError(f"rhs must have shape ({n},) or ({n}, k), got {b.shape}")
+        if not (np.isfinite(block.data).all() and np.isfinite(border).all()
+                and np.isfinite(corner) and np.isfinite(b).all()):
+            raise LinearSolveError("matrix or rhs contains NaN or inf")
         b2 = b.reshape(n, -1)
         coupled = bool(border.any())
         columns = np.column_stack([b2[:m], border]) if coupled else b2[:m]
-        solution = self.inner.solve(block, columns).reshape(m, -1)
+        if upper is not None and isinstance(self.inner, PardisoSolver):
+            solution = self.inner.solve_upper(upper, columns)
+        else:
+            solution = self.inner.solve(block, columns)
+        solution = solution.reshape(m, -1)
         y = solution[:, : b2.shape[1]]
         z = solution[:, -1] if coupled else np.zeros(m)
         schur = corner - float(border @ z)
@@ -348,7 +435,7 @@ class ScipySolver:
         self.method = method
         self.name = "scipy" if method == "splu" else "scipy-spsolve"
 
-    def solve(self, matrix: sp.spmatrix | sp.sparray, rhs: ArrayLike) -> NDArray[np.float64]:
+    def solve(self, matrix: SolverMatrix, rhs: ArrayLike) -> NDArray[np.float64]:
         a, b = _check(matrix, rhs)
         if self.method == "spsolve":
             x = spla.spsolve(a.tocsc(), b)

@@ -84,19 +84,49 @@ class ElasticModel:
 
     @cached_property
     def _pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int64]]:
-        """CSR (indptr, indices) of the 3n x 3n Hessian and the (m, 144) scatter map."""
-        n_dof = 3 * self.mesh.vertex_count
-        dofs = (3 * self._tets[:, :, None] + np.arange(3)).reshape(-1, 12)  # (m, 12)
-        rows = np.repeat(dofs, 12, axis=1)  # entry 12 i + k -> row dofs[i]
-        cols = np.tile(dofs, (1, 12))  # entry 12 i + k -> col dofs[k]
-        keys = rows.astype(np.int64).ravel() * n_dof + cols.ravel()
-        unique, inverse = np.unique(keys, return_inverse=True)  # sorted: row-major CSR order
-        unique_rows = unique // n_dof
-        indices = (unique % n_dof).astype(np.int32)
-        indptr = np.zeros(n_dof + 1, dtype=np.int32)
-        np.cumsum(np.bincount(unique_rows, minlength=n_dof), out=indptr[1:])
-        scatter = np.ascontiguousarray(inverse.reshape(-1, 144), dtype=np.int64)
+        """CSR (indptr, indices) of the 3n x 3n Hessian and the (m, 144) scatter map.
+
+        Built from the vertex adjacency (16 vertex pairs per tet instead of 144 DOF pairs): the
+        DOF pattern is its 3x3 expansion, row 3a + r holding columns 3b + c for every neighbour
+        b of a (sorted) and c = 0, 1, 2, so the result is the sorted row-major CSR of all DOF
+        pairs that share a tet.
+        """
+        n = self.mesh.vertex_count
+        tets = self._tets
+        m = len(tets)
+        pairs = (np.repeat(tets, 4, axis=1) * n + np.tile(tets, (1, 4))).ravel()  # 4 a + b
+        unique, inverse = np.unique(pairs, return_inverse=True)  # sorted: row-major order
+        degree = np.bincount(unique // n, minlength=n)
+        vptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(degree, out=vptr[1:])
+        # Row 3a + r starts after the 9 vptr[a] entries of earlier vertices and r rows of 3 deg(a).
+        row_start = (9 * vptr[:-1, None] + 3 * np.arange(3) * degree[:, None]).ravel()
+        indptr = np.append(row_start, 9 * vptr[-1]).astype(np.int32)
+        neighbour_dofs = (3 * (unique % n)[:, None] + np.arange(3)).ravel()  # per vertex row
+        indices = np.empty(9 * len(unique), dtype=np.int32)
+        # Entry 3 (p - vptr[a]) + c of row 3a + r is column 3 b + c for vertex pair p = (a, b).
+        a_of_pair = np.repeat(np.arange(n), degree)
+        rank = np.arange(len(unique)) - vptr[a_of_pair]
+        for r in range(3):
+            slots = (row_start.reshape(n, 3)[a_of_pair, r] + 3 * rank)[:, None] + np.arange(3)
+            indices[slots.ravel()] = neighbour_dofs
+        # Entry (i, k) = (3 a_l + r, 3 b_l + c) of tet e (local nodes a_l, b_l) sits in row
+        # 3 a + r at 3 rank(b in a's neighbours) + c.
+        pair = inverse.reshape(m, 4, 4)
+        a = tets[:, :, None]
+        base = row_start.reshape(n, 3)[np.broadcast_to(a, pair.shape)]  # (m, 4, 4, 3): r
+        offset = 3 * (pair - vptr[np.broadcast_to(a, pair.shape)])      # (m, 4, 4)
+        # (m, a_l, r, b_l, c) -> flat 12 i + k with i = 3 a_l + r, k = 3 b_l + c.
+        scatter = (np.transpose(base, (0, 1, 3, 2))[:, :, :, :, None]
+                   + offset[:, :, None, :, None] + np.arange(3))
+        scatter = np.ascontiguousarray(scatter.reshape(m, 144), dtype=np.int64)
         return _readonly(indptr), _readonly(indices), _readonly(scatter)
+
+    @property
+    def hessian_pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
+        """CSR (indptr, indices) of the Hessian, the same (read-only) arrays on every call."""
+        indptr, indices, _ = self._pattern
+        return indptr, indices
 
     @cached_property
     def diagonal_positions(self) -> NDArray[np.int64]:
@@ -160,17 +190,27 @@ class ElasticModel:
             ``(energy, gradient, hessian)``; the Hessian has canonical CSR format (sorted
             indices, no duplicates) and the same pattern on every call.
         """
-        indptr, indices, scatter = self._pattern
-        value, grad, data = _k.energy_gradient_hessian(
-            self._x(positions), self._tets, self.dm_inv, self.rest_volumes, *self._params,
-            self._psi0, bool(project), scatter, len(indices),
-        )
+        indptr, indices, _ = self._pattern
+        value, grad, data = self.energy_gradient_hessian_data(positions, project=project)
         n = self.dof_count
         # Copies of the pattern so callers may modify the matrix in place.
         hessian = sp.csr_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
         hessian.has_sorted_indices = True
         hessian.has_canonical_format = True
         return float(value), grad, hessian
+
+    def energy_gradient_hessian_data(
+        self, positions: ArrayLike, *, project: bool = True
+    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`energy_gradient_hessian` without the matrix object: energy [J], gradient [N]
+        (vertex_count, 3) and the Hessian's CSR data [N/m], shape (:attr:`hessian_nnz`,), in
+        the fixed :attr:`hessian_pattern` (a new array the caller may modify)."""
+        _, indices, scatter = self._pattern
+        value, grad, data = _k.energy_gradient_hessian(
+            self._x(positions), self._tets, self.dm_inv, self.rest_volumes, *self._params,
+            self._psi0, bool(project), scatter, len(indices),
+        )
+        return float(value), grad, data
 
     def element_hessians(self, positions: ArrayLike, *, project: bool = True) -> NDArray:
         """Per-tet Hessians [N/m], shape (tet_count, 12, 12), DOFs (local node, coordinate)."""

@@ -47,7 +47,7 @@ if ipctk.__version__ != PINNED_IPCTK:  # the API and several defaults move betwe
                       f"{ipctk.__version__}; install ipctk=={PINNED_IPCTK}")
 
 __all__ = ["PINNED_IPCTK", "ContactEnergy", "ContactModel", "ContactReport", "get_threads",
-           "ipctk_version", "make_plane", "plane_distances", "set_threads"]
+           "ipctk_version", "make_plane", "plane_distances", "set_threads", "summed_hessian"]
 
 _PSD = ipctk.PSDProjectionMethod.CLAMP
 CCD_SKIP_FRACTION = 0.5
@@ -128,19 +128,52 @@ class ContactReport:
     min_distance: float
 
 
-class _Layer:
-    """One collision mesh (build-time; its collision sets are built per call, never stored)."""
+PLANE_CANDIDATE_MARGIN = 1e-6
+"""Relative margin on d^ with which :meth:`_Layer.candidates` picks plane-vertex candidates: a
+superset of ipctk's (its collision sets keep only pairs within d^), so they build the same sets."""
 
-    def __init__(self, mesh: ipctk.CollisionMesh, dhat: float, rows: slice):
+
+class _Layer:
+    """One collision mesh (build-time; its collision sets are built per call, never stored).
+
+    A layer with a ``plane`` holds only plane-vertex pairs (the platform layer: every other pair
+    is filtered out), and its candidates are the vertices near the plane, found with NumPy: the
+    same candidates, in the same (vertex) order, as ipctk's broad phase keeps, which spends its
+    time on the object's own primitive pairs only to filter them all out.
+    """
+
+    def __init__(self, mesh: ipctk.CollisionMesh, dhat: float, rows: slice,
+                 plane: ipctk.Hyperplane | None = None):
         self.mesh = mesh
         self.dhat = dhat
         self.rows = rows  # the collision vertices this mesh holds
+        self.plane = plane
+        if plane is not None:
+            self._normal = np.asarray(plane.normal(), dtype=float).ravel()
+            self._offset = float(self._normal @ np.asarray(plane.origin(), dtype=float).ravel())
+
+    def candidates(self, positions: NDArray, end: NDArray | None = None) -> ipctk.Candidates:
+        """Candidates (inflation d^) at ``positions``, or of the linear sweep to ``end``."""
+        candidates = ipctk.Candidates()
+        if self.plane is None:
+            if end is None:
+                candidates.build(self.mesh, positions, self.dhat)  # inflation_radius = dhat
+            else:
+                candidates.build(self.mesh, positions, end, inflation_radius=self.dhat)
+            return candidates
+        # The signed distance is affine along a linear sweep: its minimum is at an end.
+        distance = positions @ self._normal - self._offset
+        if end is not None:
+            distance = np.minimum(distance, end @ self._normal - self._offset)
+        near = np.flatnonzero(distance < self.dhat * (1.0 + PLANE_CANDIDATE_MARGIN))
+        plane = self.plane
+        candidates.pv_candidates = [ipctk.PlaneVertexCandidate(plane, int(i)) for i in near]
+        return candidates
 
     def build(self, positions: NDArray, candidates: ipctk.Candidates | None = None
               ) -> ipctk.NormalCollisions:
         if candidates is None:
-            candidates = ipctk.Candidates()
-            candidates.build(self.mesh, positions, self.dhat)  # inflation_radius = dhat
+            candidates = self.candidates(positions)
         collisions = _new_collisions()
         collisions.build(candidates, self.mesh, positions, self.dhat)
         return collisions
@@ -162,14 +195,21 @@ class _Friction:
                  or np.array_equal(lag_positions, self.lag_positions))
                 and (reference is self.reference or np.array_equal(reference, self.reference)))
 
-    def tangential(self, layer: _Layer) -> ipctk.TangentialCollisions:
+    def has_tangential(self, layer: _Layer) -> bool:
+        return id(layer) in self._tangential
+
+    def tangential(self, layer: _Layer, collisions: ipctk.NormalCollisions | None = None
+                   ) -> ipctk.TangentialCollisions:
+        """The layer's tangential set; ``collisions``, if given, must be the layer's normal set
+        built from scratch at the lag positions (it saves building it again)."""
         key = id(layer)
         if key not in self._tangential:
             tangential = ipctk.TangentialCollisions()
             model = self.model
             if model.friction > 0:
                 v = np.asfortranarray(self.lag_positions[layer.rows])
-                tangential.build(layer.mesh, v, layer.build(v), model.barrier, model.friction)
+                normal = layer.build(v) if collisions is None else collisions
+                tangential.build(layer.mesh, v, normal, model.barrier, model.friction)
             self._tangential[key] = tangential
         return self._tangential[key]
 
@@ -240,7 +280,8 @@ class ContactModel:
             ground.can_collide = ipctk.make_vertex_patches_filter(
                 np.zeros(self.surface_count, dtype=np.int32))
             ground.planes = [self.plane]
-            self._ground = _Layer(ground, self.dhat, slice(0, self.surface_count))
+            self._ground = _Layer(ground, self.dhat, slice(0, self.surface_count),
+                                  plane=self.plane)
         # Per-finger meshes (object <-> finger k only) for the contact report.
         self._finger_layers = []
         for k in range(len(self.finger_slices)):
@@ -376,13 +417,25 @@ class ContactModel:
                              min_distance)
 
 
+def summed_hessian(hessians: Sequence[sp.csc_matrix], size: int) -> sp.csc_matrix:
+    """The sum (size, size) CSC of the potentials' Hessians of
+    :meth:`ContactEnergy.derivatives`, each padded from the first collision DOFs, in order."""
+    hess = sp.csc_matrix((size, size))
+    for h in hessians:
+        if h.shape[0] != size:
+            h = sp.block_diag((h, sp.csc_matrix((size - h.shape[0],) * 2)), format="csc")
+        hess = hess + h
+    return hess
+
+
 class ContactEnergy:
     """Barrier + lagged friction energy of one solve (made by :meth:`ContactModel.energy_term`).
 
     It caches the collision sets of the last positions it was evaluated at, and between
     :meth:`begin_line_search` and :meth:`end_line_search` builds them from the sweep's
     candidates (as ipctk's example solver does); both caches die with the solve, so a solve
-    never sees what an earlier one evaluated.
+    never sees what an earlier one evaluated. Sets built from scratch at the friction's lag
+    positions also give the friction its tangential sets (they are the sets it would build).
     """
 
     def __init__(self, model: ContactModel, friction: _Friction, layers: list[_Layer]):
@@ -390,7 +443,7 @@ class ContactEnergy:
         self.friction = friction
         self.layers = layers
         self._line_candidates: list[ipctk.Candidates] | None = None
-        self._cache: tuple[NDArray, list[ipctk.NormalCollisions]] | None = None
+        self._cache: tuple[NDArray, list[ipctk.NormalCollisions], bool] | None = None
 
     @property
     def platform(self) -> bool:
@@ -405,8 +458,18 @@ class ContactEnergy:
         for i, layer in enumerate(self.layers):
             cand = None if candidates is None else candidates[i]
             sets.append(layer.build(np.asfortranarray(positions[layer.rows]), cand))
-        self._cache = (positions.copy(), sets)
+        self._cache = (positions.copy(), sets, candidates is None)
         return sets
+
+    def _tangential(self, positions: NDArray) -> list[ipctk.TangentialCollisions]:
+        """Each layer's tangential set; call right after ``_sets(positions)``."""
+        friction = self.friction
+        reuse = (self._cache is not None and self._cache[2]
+                 and not all(friction.has_tangential(layer) for layer in self.layers)
+                 and np.array_equal(positions, friction.lag_positions))
+        sets = self._cache[1] if reuse and self._cache is not None else [None] * len(self.layers)
+        return [friction.tangential(layer, collisions)
+                for layer, collisions in zip(self.layers, sets, strict=True)]
 
     def collision_count(self, positions: ArrayLike) -> int:
         """Number of active normal collisions at positions (vertex_count, 3)."""
@@ -417,14 +480,45 @@ class ContactEnergy:
         v = np.asarray(positions, dtype=float)
         model, friction = self.model, self.friction
         value = 0.0
-        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
+        sets = self._sets(v)
+        for layer, collisions, tangential in zip(self.layers, sets, self._tangential(v),
+                                                 strict=True):
             vr = np.asfortranarray(v[layer.rows])
             value += model.barrier(collisions, layer.mesh, vr)
-            tangential = friction.tangential(layer)
             if model.friction > 0 and len(tangential):
                 value += model.friction_potential(tangential, layer.mesh,
                                                   friction.slip(vr, layer))
         return float(value)
+
+    def derivatives(self, positions: ArrayLike, *, hessians: bool = True
+                    ) -> tuple[float, NDArray[np.float64], list[sp.csc_matrix]]:
+        """Energy [J], gradient [N] (3 vertex_count,) and the PSD-projected Hessian [N/m] of
+        each potential (barrier, then friction, per layer) in the order they are summed, or no
+        Hessians with ``hessians=False``.
+
+        Each Hessian is (3 k, 3 k) CSC over the layer's k collision vertices, which are the
+        first k (every layer's ``rows`` starts at 0).
+        """
+        v = np.asarray(positions, dtype=float)
+        model, friction = self.model, self.friction
+        value = 0.0
+        grad = np.zeros(3 * model.vertex_count)
+        parts_hessians = []
+        sets = self._sets(v)
+        for layer, collisions, tangential in zip(self.layers, sets, self._tangential(v),
+                                                 strict=True):
+            rows = layer.rows
+            vr = np.asfortranarray(v[rows])
+            dof = slice(3 * rows.start, 3 * rows.stop)
+            parts = [(model.barrier, collisions, vr)]
+            if model.friction > 0 and len(tangential):
+                parts.append((model.friction_potential, tangential, friction.slip(vr, layer)))
+            for potential, cset, x in parts:
+                value += potential(cset, layer.mesh, x)
+                grad[dof] += potential.gradient(cset, layer.mesh, x)
+                if hessians:
+                    parts_hessians.append(potential.hessian(cset, layer.mesh, x, _PSD))
+        return float(value), grad, parts_hessians
 
     def energy_gradient_hessian(self, positions: ArrayLike, *, hessian: bool = True
                                 ) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:
@@ -432,30 +526,10 @@ class ContactEnergy:
 
         The Hessian (3 vertex_count, 3 vertex_count) CSC is None when ``hessian`` is False.
         """
-        v = np.asarray(positions, dtype=float)
-        model, friction = self.model, self.friction
-        n = 3 * model.vertex_count
-        value = 0.0
-        grad = np.zeros(n)
-        hess = sp.csc_matrix((n, n)) if hessian else None
-        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
-            rows = layer.rows
-            vr = np.asfortranarray(v[rows])
-            dof = slice(3 * rows.start, 3 * rows.stop)
-            parts = [(model.barrier, collisions, vr)]
-            tangential = friction.tangential(layer)
-            if model.friction > 0 and len(tangential):
-                parts.append((model.friction_potential, tangential, friction.slip(vr, layer)))
-            for potential, cset, x in parts:
-                value += potential(cset, layer.mesh, x)
-                grad[dof] += potential.gradient(cset, layer.mesh, x)
-                if hessian:
-                    h = potential.hessian(cset, layer.mesh, x, _PSD)
-                    if dof.stop - dof.start != n:
-                        h = sp.block_diag((h, sp.csc_matrix((n - h.shape[0],) * 2)),
-                                          format="csc")
-                    hess = hess + h
-        return float(value), grad, hess
+        value, grad, parts = self.derivatives(positions, hessians=hessian)
+        if not hessian:
+            return value, grad, None
+        return value, grad, summed_hessian(parts, len(grad))
 
     # ------------------------------------------------------------------ CCD
     def begin_line_search(self, start: ArrayLike, end: ArrayLike) -> float:
@@ -476,8 +550,7 @@ class ContactEnergy:
         for layer in self.layers:
             a = np.asfortranarray(v0[layer.rows])
             b = np.asfortranarray(v1[layer.rows])
-            cand = ipctk.Candidates()
-            cand.build(layer.mesh, a, b, inflation_radius=self.model.dhat)
+            cand = layer.candidates(a, b)
             if exact:
                 step = min(step, cand.compute_collision_free_stepsize(layer.mesh, a, b))
             candidates.append(cand)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -38,6 +39,7 @@ from softgrasp.fem.inertia import lumped_masses
 from softgrasp.fem.linear_solver import BorderedSolver, LinearSolver, make_linear_solver
 from softgrasp.fem.neohookean import ElasticModel
 from softgrasp.sim import _ipc
+from softgrasp.sim._assembly import NewtonAssembly
 from softgrasp.sim.scene import Scene, points_in_boxes
 from softgrasp.sim.settings import ModelSettings
 
@@ -290,6 +292,11 @@ class SimModel:
         j = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=shape)
         return j, j.T.tocsr()
+
+    @cached_property
+    def assembly(self) -> NewtonAssembly:
+        """The Newton matrix's fixed-pattern assembly (built on first use)."""
+        return NewtonAssembly(self.elastic, self._j)
 
     @property
     def kinematic_map(self) -> sp.csr_matrix:

@@ -22,11 +22,10 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from softgrasp.errors import SolverDivergedError
-from softgrasp.fem.linear_solver import LinearSolveError, LinearSolver
+from softgrasp.fem.linear_solver import LinearSolveError, LinearSolver, SolverMatrix
 from softgrasp.sim.settings import SolveOptions
 
 __all__ = ["NewtonProblem", "NewtonReport", "minimize"]
@@ -46,8 +45,9 @@ class NewtonProblem(Protocol):
         ...
 
     def energy_gradient_hessian(self, q: NDArray[np.float64]
-                                ) -> tuple[float, NDArray[np.float64], sp.spmatrix]:
-        """Energy [J], gradient (dof,) and symmetric positive-definite Hessian (dof, dof)."""
+                                ) -> tuple[float, NDArray[np.float64], SolverMatrix]:
+        """Energy [J], gradient (dof,) and symmetric positive-definite Hessian (dof, dof), in a
+        form the solver takes."""
         ...
 
     def begin_line_search(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> float:

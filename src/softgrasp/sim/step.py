@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from softgrasp.errors import InvalidConfigError
 from softgrasp.fem.inertia import EnergyInertia, gravity_energy, gravity_gradient
+from softgrasp.fem.linear_solver import SolverMatrix
 from softgrasp.sim import _ipc
 from softgrasp.sim.model import (
     Control,
@@ -113,37 +114,32 @@ class _StepProblem:
         self.timings["contact"] += time.perf_counter() - t1
         return float(value + self._drive(q[-1])[0])
 
-    def energy_gradient_hessian(self, q: NDArray) -> tuple[float, NDArray, sp.csr_matrix]:
+    def energy_gradient_hessian(self, q: NDArray) -> tuple[float, NDArray, SolverMatrix]:
         model = self.model
         x = model.object_positions(q)
         t0 = time.perf_counter()
-        e_el, g_el, h_el = model.elastic.energy_gradient_hessian(x, project=True)
+        e_el, g_el, h_data = model.elastic.energy_gradient_hessian_data(x, project=True)
         value = e_el + gravity_energy(x, model.masses, self.acceleration)
         g_u = g_el.ravel() + self.gravity_gradient
         if self.inertia is not None:
             value += self.inertia.value(x)
             g_u = g_u + self.inertia.gradient(x).ravel()
         t1 = time.perf_counter()
-        e_c, g_c, h_c = self.contact.energy_gradient_hessian(self.collision_positions(q))
+        e_c, g_c, h_c = self.contact.derivatives(self.collision_positions(q))
         t2 = time.perf_counter()
         e_d, g_d, h_d = self._drive(q[-1])
-        jt, j = model.kinematic_map_transpose, model.kinematic_map
-        grad = np.concatenate([g_u, [g_d]]) + jt @ g_c
-        n = h_el.shape[0]
+        grad = np.concatenate([g_u, [g_d]]) + model.kinematic_map_transpose @ g_c
         shift = model.hessian_shift.copy()
         shift[-1] += h_d
         if self.inertia is not None:
             shift[:-1] += np.repeat(self.inertia.masses, 3) / self.inertia.time_step ** 2
-        # The shift goes into the elastic matrix's diagonal entries (a fixed pattern) and the
-        # closing DOF's diagonal is one appended entry, so one large sparse sum remains; the
-        # small contact part is sorted first, so the sum stays canonical (sorted indices).
-        data = h_el.data
-        data[model.elastic.diagonal_positions] += shift[:-1]
-        h = sp.csr_matrix((np.append(data, shift[-1]), np.append(h_el.indices, n),
-                           np.append(h_el.indptr, h_el.indptr[-1] + 1)), shape=(n + 1, n + 1))
-        contact = (jt @ h_c @ j).tocsr()
-        contact.sort_indices()
-        h = h + contact
+        # The shift goes into the elastic matrix's diagonal entries (a fixed pattern); the
+        # contact Hessians are scattered through J into the same pattern and the closing DOF's
+        # border (docs/engine.md#newton-cost).
+        h_data[model.elastic.diagonal_positions] += shift[:-1]
+        h: SolverMatrix | None = model.assembly.assemble(h_data, float(shift[-1]), h_c)
+        if h is None:
+            h = _general_matrix(model, h_data, float(shift[-1]), h_c)
         t3 = time.perf_counter()
         self.timings["elastic"] += (t1 - t0) + (t3 - t2)
         self.timings["contact"] += t2 - t1
@@ -161,6 +157,21 @@ class _StepProblem:
 
     def motion(self, q0: NDArray, q: NDArray) -> float:
         return float(np.abs(q[:-1] - q0[:-1]).max(initial=0.0))
+
+
+def _general_matrix(model: SimModel, elastic_data: NDArray, closing_diagonal: float,
+                    contact_hessians: list[sp.csc_matrix]) -> sp.csr_matrix:
+    """The whole Newton matrix by sparse sums and the product J^T H J, for what the fixed
+    pattern cannot hold (object self-contact, exact zeros); canonical CSR."""
+    indptr, indices = model.elastic.hessian_pattern
+    n = len(indptr) - 1
+    h = sp.csr_matrix((np.append(elastic_data, closing_diagonal), np.append(indices, n),
+                       np.append(indptr, indptr[-1] + 1)), shape=(n + 1, n + 1))
+    hc = _ipc.summed_hessian(contact_hessians, 3 * model.contact.vertex_count)
+    # The small contact part is sorted before the one large sparse sum: the sum stays canonical.
+    contact = (model.kinematic_map_transpose @ hc @ model.kinematic_map).tocsr()
+    contact.sort_indices()
+    return h + contact
 
 
 def _predict(problem: _StepProblem, q: NDArray, force: float, history: ForceHistory | None,
