@@ -168,3 +168,49 @@ def test_friction_reuses_the_normal_sets_of_its_lag_positions(small_box, rng):
     for v, gradient in zip((v0, v1), gradients, strict=True):
         np.testing.assert_array_equal(fresh.energy_gradient_hessian(v)[1], gradient)
     assert values[1] > values[0] > 0
+
+
+def _whole_mesh_distance(model, positions, finger, search):
+    """The finger-object distance from a broad phase over the whole finger layer."""
+    layer = model._finger_layers[finger]
+    v = np.asfortranarray(positions)
+    candidates = ipctk.Candidates()
+    candidates.build(layer.mesh, v, search)
+    collisions = _ipc._new_collisions()
+    collisions.build(candidates, layer.mesh, v, search)
+    if len(collisions) == 0:
+        return float("inf")
+    return float(np.sqrt(collisions.compute_minimum_distance(layer.mesh, v)))
+
+
+def test_finger_distance_on_the_near_triangles_is_the_whole_mesh_distance(small_box):
+    from .conftest import make_sim
+
+    sim = make_sim(small_box)
+    model = sim.model
+    contact = model.contact
+    base = model.collision_positions(model.initial_state())
+    axis = model.closing_axis
+    found = 0
+    for k, block in enumerate(contact.finger_slices):
+        sign = 1.0 if k == 0 else -1.0
+        for moved in (0.0, 0.03, 0.034, 0.0349, 0.035, 0.036):
+            trial = base.copy()
+            trial[block] += sign * moved * axis
+            for search in (1.6e-3, 4e-3):
+                expected = _whole_mesh_distance(contact, trial, k, search)
+                assert contact.finger_distance(trial, k, search=search) == expected
+                found += np.isfinite(expected)
+    assert found >= 6  # finite distances were compared, not only misses
+
+
+def test_layer_cache_returns_the_set_built_at_the_same_positions(small_box, rng):
+    model, v0 = _box_on_plane(small_box, rng)
+    layer = model._main
+    v = np.asfortranarray(v0)
+    first = layer.collisions(v)
+    assert layer.collisions(v.copy()) is first
+    moved = v0.copy()
+    moved[:, 2] += 1e-5
+    other = layer.collisions(np.asfortranarray(moved))
+    assert other is not first and layer.collisions(v) is first  # two positions kept

@@ -133,8 +133,16 @@ PLANE_CANDIDATE_MARGIN = 1e-6
 superset of ipctk's (its collision sets keep only pairs within d^), so they build the same sets."""
 
 
+LAYER_CACHE_SIZE = 2
+"""Collision sets each layer keeps (the report needs those at a step's result and at its
+friction lag, which the previous step's report built)."""
+
+
 class _Layer:
-    """One collision mesh (build-time; its collision sets are built per call, never stored).
+    """One collision mesh (build-time). It keeps the collision sets of the last positions it
+    built them for from scratch (:meth:`collisions`): a cache, a function of its keys, which
+    lets the friction's tangential sets and the next step's report reuse the set a solve or a
+    report built at the same positions.
 
     A layer with a ``plane`` holds only plane-vertex pairs (the platform layer: every other pair
     is filtered out), and its candidates are the vertices near the plane, found with NumPy: the
@@ -148,6 +156,7 @@ class _Layer:
         self.dhat = dhat
         self.rows = rows  # the collision vertices this mesh holds
         self.plane = plane
+        self._last: list[tuple[NDArray, ipctk.NormalCollisions]] = []  # most recent last
         if plane is not None:
             self._normal = np.asarray(plane.normal(), dtype=float).ravel()
             self._offset = float(self._normal @ np.asarray(plane.origin(), dtype=float).ravel())
@@ -172,10 +181,21 @@ class _Layer:
 
     def build(self, positions: NDArray, candidates: ipctk.Candidates | None = None
               ) -> ipctk.NormalCollisions:
+        """The collision set at ``positions`` from ``candidates`` (default: built here)."""
         if candidates is None:
             candidates = self.candidates(positions)
         collisions = _new_collisions()
         collisions.build(candidates, self.mesh, positions, self.dhat)
+        return collisions
+
+    def collisions(self, positions: NDArray) -> ipctk.NormalCollisions:
+        """``build(positions)``, reused for the same positions (read-only use)."""
+        for i, (key, collisions) in enumerate(self._last):
+            if np.array_equal(key, positions):
+                self._last.append(self._last.pop(i))
+                return collisions
+        collisions = self.build(positions)
+        self._last = [*self._last[1 - LAYER_CACHE_SIZE:], (np.array(positions), collisions)]
         return collisions
 
 
@@ -195,21 +215,15 @@ class _Friction:
                  or np.array_equal(lag_positions, self.lag_positions))
                 and (reference is self.reference or np.array_equal(reference, self.reference)))
 
-    def has_tangential(self, layer: _Layer) -> bool:
-        return id(layer) in self._tangential
-
-    def tangential(self, layer: _Layer, collisions: ipctk.NormalCollisions | None = None
-                   ) -> ipctk.TangentialCollisions:
-        """The layer's tangential set; ``collisions``, if given, must be the layer's normal set
-        built from scratch at the lag positions (it saves building it again)."""
+    def tangential(self, layer: _Layer) -> ipctk.TangentialCollisions:
         key = id(layer)
         if key not in self._tangential:
             tangential = ipctk.TangentialCollisions()
             model = self.model
             if model.friction > 0:
                 v = np.asfortranarray(self.lag_positions[layer.rows])
-                normal = layer.build(v) if collisions is None else collisions
-                tangential.build(layer.mesh, v, normal, model.barrier, model.friction)
+                tangential.build(layer.mesh, v, layer.collisions(v), model.barrier,
+                                 model.friction)
             self._tangential[key] = tangential
         return self._tangential[key]
 
@@ -256,6 +270,8 @@ class ContactModel:
         self.rest_positions.flags.writeable = False
         self.vertex_count = offset
         self.faces = np.ascontiguousarray(np.vstack(faces), dtype=np.int32)
+        self._object_faces = faces[0]
+        self._finger_faces = faces[1:]
         self.edges = ipctk.edges(self.faces)
         self.dhat = float(dhat)
         self.barrier_stiffness = float(barrier_stiffness)
@@ -343,7 +359,7 @@ class ContactModel:
     def collision_count(self, positions: ArrayLike, *, platform: bool) -> int:
         """Number of active normal collisions (selected layers) at positions (vertex_count, 3)."""
         v = np.asarray(positions, dtype=float)
-        return sum(len(layer.build(np.asfortranarray(v[layer.rows])))
+        return sum(len(layer.collisions(np.asfortranarray(v[layer.rows])))
                    for layer in self._layers(platform))
 
     def has_intersections(self, positions: ArrayLike) -> bool:
@@ -352,16 +368,44 @@ class ContactModel:
                                             np.asfortranarray(positions, dtype=float)))
 
     def finger_distance(self, positions: ArrayLike, finger: int, *, search: float) -> float:
-        """Smallest distance [m] between the object and finger k, inf if above ``search``."""
-        layer = self._finger_layers[finger]
-        v = np.asfortranarray(positions, dtype=float)
+        """Smallest distance [m] between the object and finger k, inf if above ``search``.
+
+        Measured on a mesh of finger k and the object triangles whose boxes come within
+        ``search`` of the finger's box, built per query: a large search radius makes a broad
+        phase over the whole object enumerate (and filter out) every pair of nearby object
+        primitives. Every object primitive within ``search`` of the finger belongs to one of
+        those triangles, and each pair's distance is the same computation on either mesh, so
+        the minimum is the one over the whole object.
+        """
+        v = np.asarray(positions, dtype=float)
+        finger_vertices = v[self.finger_slices[finger]]
+        low = finger_vertices.min(axis=0) - search
+        high = finger_vertices.max(axis=0) + search
+        triangles = v[self._object_faces]                             # (f, 3, 3)
+        near = ((triangles.min(axis=1) <= high) & (triangles.max(axis=1) >= low)).all(axis=1)
+        if not near.any():
+            return float("inf")
+        object_faces = self._object_faces[near]
+        object_ids = np.unique(object_faces)
+        finger_ids = np.arange(self.finger_slices[finger].start, self.finger_slices[finger].stop)
+        ids = np.concatenate([object_ids, finger_ids])
+        local = np.full(self.vertex_count, -1, dtype=np.int64)
+        local[ids] = np.arange(len(ids))
+        faces = np.ascontiguousarray(
+            local[np.vstack([object_faces, self._finger_faces[finger]])], dtype=np.int32)
+        mesh = ipctk.CollisionMesh(np.asarray(self.rest_positions[ids]), ipctk.edges(faces),
+                                   faces)
+        patches = np.zeros(len(ids), dtype=np.int32)
+        patches[len(object_ids):] = 1  # object-finger pairs only
+        mesh.can_collide = ipctk.make_vertex_patches_filter(patches)
+        sub = np.asfortranarray(v[ids])
         candidates = ipctk.Candidates()
-        candidates.build(layer.mesh, v, search)
+        candidates.build(mesh, sub, search)
         collisions = _new_collisions()
-        collisions.build(candidates, layer.mesh, v, search)
+        collisions.build(candidates, mesh, sub, search)
         if len(collisions) == 0:
             return float("inf")
-        return float(np.sqrt(collisions.compute_minimum_distance(layer.mesh, v)))
+        return float(np.sqrt(collisions.compute_minimum_distance(mesh, sub)))
 
     # ------------------------------------------------------------------ contact report
     def report(self, positions: ArrayLike, *, lag_positions: ArrayLike | None = None,
@@ -389,13 +433,16 @@ class ContactModel:
         total = np.zeros((fingers, 3))
         min_distance = float("inf")
         for k, layer in enumerate(self._finger_layers):
-            collisions = layer.build(vf)
+            # The lag's sets first: the previous step's report built them (its positions are
+            # this step's lag), and the layer's cache keeps them until this build.
+            tangential = None if friction is None else friction.tangential(layer)
+            collisions = layer.collisions(vf)
             g_n = np.asarray(self.barrier.gradient(collisions, layer.mesh, vf)).reshape(-1, 3)
             g_f = np.zeros_like(g_n)
-            if friction is not None and self.friction > 0 and len(friction.tangential(layer)):
+            if friction is not None and tangential is not None and self.friction > 0 \
+                    and len(tangential):
                 g_f = np.asarray(self.friction_potential.gradient(
-                    friction.tangential(layer), layer.mesh, friction.slip(v, layer))
-                ).reshape(-1, 3)
+                    tangential, layer.mesh, friction.slip(v, layer))).reshape(-1, 3)
             normal[k] = -g_n[:ns]
             frictions[k] = -g_f[:ns]
             total[k] = -(g_n + g_f)[self.finger_slices[k]].sum(axis=0)
@@ -406,7 +453,7 @@ class ContactModel:
         ground_friction = np.zeros((ns, 3))
         if ground is not None:
             vs = np.asfortranarray(v[:ns])
-            collisions = ground.build(vs)
+            collisions = ground.collisions(vs)
             ground_normal = -np.asarray(self.barrier.gradient(collisions, ground.mesh, vs)
                                         ).reshape(-1, 3)
             if friction is not None and self.friction > 0 and len(friction.tangential(ground)):
@@ -434,8 +481,8 @@ class ContactEnergy:
     It caches the collision sets of the last positions it was evaluated at, and between
     :meth:`begin_line_search` and :meth:`end_line_search` builds them from the sweep's
     candidates (as ipctk's example solver does); both caches die with the solve, so a solve
-    never sees what an earlier one evaluated. Sets built from scratch at the friction's lag
-    positions also give the friction its tangential sets (they are the sets it would build).
+    never sees what an earlier one evaluated (the layers' own cache holds sets built from
+    scratch, which are the same whoever builds them).
     """
 
     def __init__(self, model: ContactModel, friction: _Friction, layers: list[_Layer]):
@@ -443,7 +490,7 @@ class ContactEnergy:
         self.friction = friction
         self.layers = layers
         self._line_candidates: list[ipctk.Candidates] | None = None
-        self._cache: tuple[NDArray, list[ipctk.NormalCollisions], bool] | None = None
+        self._cache: tuple[NDArray, list[ipctk.NormalCollisions]] | None = None
 
     @property
     def platform(self) -> bool:
@@ -456,20 +503,11 @@ class ContactEnergy:
         candidates = self._line_candidates
         sets = []
         for i, layer in enumerate(self.layers):
-            cand = None if candidates is None else candidates[i]
-            sets.append(layer.build(np.asfortranarray(positions[layer.rows]), cand))
-        self._cache = (positions.copy(), sets, candidates is None)
+            v = np.asfortranarray(positions[layer.rows])
+            sets.append(layer.collisions(v) if candidates is None
+                        else layer.build(v, candidates[i]))
+        self._cache = (positions.copy(), sets)
         return sets
-
-    def _tangential(self, positions: NDArray) -> list[ipctk.TangentialCollisions]:
-        """Each layer's tangential set; call right after ``_sets(positions)``."""
-        friction = self.friction
-        reuse = (self._cache is not None and self._cache[2]
-                 and not all(friction.has_tangential(layer) for layer in self.layers)
-                 and np.array_equal(positions, friction.lag_positions))
-        sets = self._cache[1] if reuse and self._cache is not None else [None] * len(self.layers)
-        return [friction.tangential(layer, collisions)
-                for layer, collisions in zip(self.layers, sets, strict=True)]
 
     def collision_count(self, positions: ArrayLike) -> int:
         """Number of active normal collisions at positions (vertex_count, 3)."""
@@ -480,11 +518,10 @@ class ContactEnergy:
         v = np.asarray(positions, dtype=float)
         model, friction = self.model, self.friction
         value = 0.0
-        sets = self._sets(v)
-        for layer, collisions, tangential in zip(self.layers, sets, self._tangential(v),
-                                                 strict=True):
+        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
             vr = np.asfortranarray(v[layer.rows])
             value += model.barrier(collisions, layer.mesh, vr)
+            tangential = friction.tangential(layer)
             if model.friction > 0 and len(tangential):
                 value += model.friction_potential(tangential, layer.mesh,
                                                   friction.slip(vr, layer))
@@ -504,13 +541,12 @@ class ContactEnergy:
         value = 0.0
         grad = np.zeros(3 * model.vertex_count)
         parts_hessians = []
-        sets = self._sets(v)
-        for layer, collisions, tangential in zip(self.layers, sets, self._tangential(v),
-                                                 strict=True):
+        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
             rows = layer.rows
             vr = np.asfortranarray(v[rows])
             dof = slice(3 * rows.start, 3 * rows.stop)
             parts = [(model.barrier, collisions, vr)]
+            tangential = friction.tangential(layer)
             if model.friction > 0 and len(tangential):
                 parts.append((model.friction_potential, tangential, friction.slip(vr, layer)))
             for potential, cset, x in parts:
