@@ -145,3 +145,13 @@ def test_steps_are_the_same_with_and_without_the_fixed_pattern(small_box, monkey
     np.testing.assert_array_equal(fast.grip_force, general.grip_force)
     assert fast_step.iterations == general_step.iterations
     np.testing.assert_array_equal(fast_step.state.positions, general_step.state.positions)
+
+
+def test_collision_displacements_are_the_sparse_product(squeezed, rng):
+    model = squeezed.model
+    q = rng.standard_normal(model.elastic.dof_count + 1) * 1e-3
+    q[::7] = 0.0
+    q[1::11] = -0.0
+    np.testing.assert_array_equal(model.collision_displacements(q),
+                                  (model.kinematic_map @ q).reshape(-1, 3))
+    assert model.collision_displacements(q).shape == (model.contact.vertex_count, 3)

@@ -119,6 +119,20 @@ def _closing_row(finger_rows, finger_cols, finger_values, weight, object_dof, co
     return corner
 
 
+@njit(cache=True)
+def _add_contact(elastic, k_contact, upper_positions, data, upper_data):
+    """data = elastic + k_contact and its upper triangle into ``upper_data``; False if an
+    entry is exactly zero."""
+    nonzero = True
+    for i in range(len(data)):
+        data[i] = elastic[i] + k_contact[i]
+        if data[i] == 0.0:
+            nonzero = False
+    for i in range(len(upper_positions)):
+        upper_data[i] = data[upper_positions[i]]
+    return nonzero
+
+
 class NewtonAssembly:
     """Assembles the bordered Newton matrix of one model into a fixed pattern.
 
@@ -185,8 +199,9 @@ class NewtonAssembly:
             if count < 0:
                 return None
             finger_parts.append((rows[:count], cols[:count], values[:count]))
-        data = elastic_data + k_contact
-        if not data.all():
+        data = np.empty(len(self.indices))
+        upper_data = np.empty(len(self.upper_positions))
+        if not _add_contact(elastic_data, k_contact, self.upper_positions, data, upper_data):
             return None
         border = np.zeros(self.size)
         contact_corner = 0.0
@@ -200,8 +215,7 @@ class NewtonAssembly:
         block = sp.csr_matrix((data, self.indices, self.indptr), shape=(m, m))
         block.has_sorted_indices = True
         block.has_canonical_format = True
-        upper = sp.csr_matrix((data[self.upper_positions], self.upper_indices,
-                               self.upper_indptr), shape=(m, m))
+        upper = sp.csr_matrix((upper_data, self.upper_indices, self.upper_indptr), shape=(m, m))
         upper.has_sorted_indices = True
         upper.has_canonical_format = True
         return BorderedMatrix(block, border, closing_diagonal + contact_corner, upper)

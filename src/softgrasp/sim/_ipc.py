@@ -133,6 +133,9 @@ PLANE_CANDIDATE_MARGIN = 1e-6
 superset of ipctk's (its collision sets keep only pairs within d^), so they build the same sets."""
 
 
+FIRST_SEARCH_DHATS = 2.0
+"""Radius of :meth:`ContactModel.finger_distance`'s first query, in d^."""
+
 LAYER_CACHE_SIZE = 2
 """Collision sets each layer keeps (the report needs those at a step's result and at its
 friction lag, which the previous step's report built)."""
@@ -370,14 +373,25 @@ class ContactModel:
     def finger_distance(self, positions: ArrayLike, finger: int, *, search: float) -> float:
         """Smallest distance [m] between the object and finger k, inf if above ``search``.
 
-        Measured on a mesh of finger k and the object triangles whose boxes come within
-        ``search`` of the finger's box, built per query: a large search radius makes a broad
-        phase over the whole object enumerate (and filter out) every pair of nearby object
-        primitives. Every object primitive within ``search`` of the finger belongs to one of
+        Measured on a mesh of finger k and the object triangles whose boxes come within the
+        search radius of the finger's box, built per query: a large radius makes a broad phase
+        over the whole object enumerate (and filter out) every pair of nearby object
+        primitives. Every object primitive within the radius of the finger belongs to one of
         those triangles, and each pair's distance is the same computation on either mesh, so
-        the minimum is the one over the whole object.
+        the minimum is the one over the whole object. A first query within
+        ``FIRST_SEARCH_DHATS`` d^ finds the distance of a finger that is about to touch (the
+        approach's last queries) among far fewer pairs; the minimum is the same whichever
+        radius finds it.
         """
         v = np.asarray(positions, dtype=float)
+        first = FIRST_SEARCH_DHATS * self.dhat
+        if first < search:
+            distance = self._finger_distance(v, finger, first)
+            if np.isfinite(distance):
+                return distance
+        return self._finger_distance(v, finger, search)
+
+    def _finger_distance(self, v: NDArray, finger: int, search: float) -> float:
         finger_vertices = v[self.finger_slices[finger]]
         low = finger_vertices.min(axis=0) - search
         high = finger_vertices.max(axis=0) + search

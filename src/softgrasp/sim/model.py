@@ -271,6 +271,10 @@ class SimModel:
             else linear_solver
         self.solver = BorderedSolver(inner)
         self._j, self._jt = self._kinematic_map()
+        # J row by row (one entry each): the DOF it reads and its weight, for J q without the
+        # sparse product (docs/engine.md#newton-cost).
+        self._j_columns = self._j.indices.astype(np.int64)
+        self._j_weights = self._j.data.copy()
         shift = np.concatenate([np.repeat(self.masses, 3), [self.object_mass]])
         self.hessian_shift = shift * self.settings.hessian_shift
         self.hessian_shift.flags.writeable = False
@@ -333,10 +337,16 @@ class SimModel:
         """Object vertex positions [m] (vertex_count, 3) of DOFs q."""
         return self.mesh.rest_positions + q[:-1].reshape(-1, 3)
 
+    def collision_displacements(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """reshape(J q) [m], (collision vertex count, 3): the motion of the collision vertices
+        for DOFs q, the same numbers as the sparse product (which adds each row's one term to
+        zero)."""
+        return (self._j_weights * q[self._j_columns] + 0.0).reshape(-1, 3)
+
     def collision_positions(self, state: SimState) -> NDArray[np.float64]:
         """Collision-vertex positions [m] (object surface, finger 0, finger 1), (k, 3)."""
-        return self.collision_rest(state.finger_offsets) + (self._j @ self.dofs(state)
-                                                             ).reshape(-1, 3)
+        return self.collision_rest(state.finger_offsets) + self.collision_displacements(
+            self.dofs(state))
 
     def finger_positions(self, state: SimState) -> list[NDArray[np.float64]]:
         """Vertices of the two finger surfaces at a state [m], object frame."""

@@ -92,7 +92,7 @@ class _StepProblem:
         return cls(model, state, control, None, contact)
 
     def collision_positions(self, q: NDArray) -> NDArray:
-        return self.collision_rest + (self.model.kinematic_map @ q).reshape(-1, 3)
+        return self.collision_rest + self.model.collision_displacements(q)
 
     def _drive(self, s: float) -> tuple[float, float, float]:
         if isinstance(self.drive, ForceDrive):
@@ -226,7 +226,7 @@ def step(model: SimModel, state: SimState, control: Control,
                                            state.velocities)
     q = model.dofs(state)
     rest = model.collision_rest(state.finger_offsets)
-    start = rest + (model.kinematic_map @ q).reshape(-1, 3)
+    start = rest + model.collision_displacements(q)
     anchor = control.friction_anchor
     reference = start if anchor is None else model.collision_positions(anchor)
     lag = FrictionLag(start, reference)
