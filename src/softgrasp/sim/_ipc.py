@@ -503,6 +503,7 @@ class ContactEnergy:
         self.model = model
         self.friction = friction
         self.layers = layers
+        self._sweep: tuple[NDArray, NDArray] | None = None
         self._line_candidates: list[ipctk.Candidates] | None = None
         self._cache: tuple[NDArray, list[ipctk.NormalCollisions]] | None = None
 
@@ -514,7 +515,7 @@ class ContactEnergy:
     def _sets(self, positions: NDArray) -> list[ipctk.NormalCollisions]:
         if self._cache is not None and np.array_equal(positions, self._cache[0]):
             return self._cache[1]
-        candidates = self._line_candidates
+        candidates = None if self._sweep is None else self._sweep_candidates()
         sets = []
         for i, layer in enumerate(self.layers):
             v = np.asfortranarray(positions[layer.rows])
@@ -585,8 +586,9 @@ class ContactEnergy:
     def begin_line_search(self, start: ArrayLike, end: ArrayLike) -> float:
         """Largest collision-free fraction of the linear motion start -> end, in [0, 1].
 
-        Builds sweep candidates (inflation d^) that the following :meth:`energy` calls reuse
-        until :meth:`end_line_search`.
+        The sweep candidates (inflation d^), which the following :meth:`energy` calls reuse
+        until :meth:`end_line_search`, are built when the exact CCD or the first energy needs
+        them: a converged solve's last step, whose CCD the bound below settles, needs none.
         """
         v0 = np.asarray(start, dtype=float)
         v1 = np.asarray(end, dtype=float)
@@ -595,18 +597,25 @@ class ContactEnergy:
         # largest vertex motion), so the narrow phase, most of the CCD's cost, is skipped then.
         motion = float(np.sqrt((np.square(v1 - v0).sum(axis=1)).max(initial=0.0)))
         exact = 2.0 * motion >= CCD_SKIP_FRACTION * self.clearance(v0)
-        step = 1.0
-        candidates = []
-        for layer in self.layers:
-            a = np.asfortranarray(v0[layer.rows])
-            b = np.asfortranarray(v1[layer.rows])
-            cand = layer.candidates(a, b)
-            if exact:
-                step = min(step, cand.compute_collision_free_stepsize(layer.mesh, a, b))
-            candidates.append(cand)
-        self._line_candidates = candidates
+        self._sweep = (v0, v1)
+        self._line_candidates = None
         self._cache = None
+        step = 1.0
+        if exact:
+            for layer, cand in zip(self.layers, self._sweep_candidates(), strict=True):
+                step = min(step, cand.compute_collision_free_stepsize(
+                    layer.mesh, np.asfortranarray(v0[layer.rows]),
+                    np.asfortranarray(v1[layer.rows])))
         return float(step)
+
+    def _sweep_candidates(self) -> list[ipctk.Candidates]:
+        if self._line_candidates is None:
+            assert self._sweep is not None  # only between begin and end of a line search
+            v0, v1 = self._sweep
+            self._line_candidates = [
+                layer.candidates(np.asfortranarray(v0[layer.rows]),
+                                 np.asfortranarray(v1[layer.rows])) for layer in self.layers]
+        return self._line_candidates
 
     def clearance(self, positions: ArrayLike) -> float:
         """Smallest distance [m] between any two primitives that may collide, capped at d^.
@@ -624,4 +633,5 @@ class ContactEnergy:
 
     def end_line_search(self) -> None:
         """Forget the sweep candidates of :meth:`begin_line_search`."""
+        self._sweep = None
         self._line_candidates = None
