@@ -444,3 +444,86 @@ def jacobians(positions, tets, dm_inv):
         _deformation_gradient(positions, tets, dm_inv, e, f)
         out[e] = _det3(f)
     return out
+
+
+@njit(cache=True)
+def hessian_pattern(tets, vertex_count):
+    """CSR (indptr, indices) of the 3n x 3n Hessian of a tet mesh and the (m, 144) scatter map.
+
+    The vertex adjacency (vertices sharing a tet, each row sorted) expanded to 3x3 blocks:
+    row 3a + r holds columns 3b + c for every neighbour b of a and c = 0, 1, 2. Entry
+    (i, k) = (3 a_l + r, 3 b_l + c) of tet e (local nodes a_l, b_l) sits in row 3a + r at
+    3 rank(b in a's neighbours) + c.
+    """
+    n = vertex_count
+    m = tets.shape[0]
+    # Tets of each vertex (CSR by counting).
+    count = np.zeros(n + 1, dtype=np.int64)
+    for e in range(m):
+        for a in range(4):
+            count[tets[e, a] + 1] += 1
+    for v in range(n):
+        count[v + 1] += count[v]
+    incident = np.empty(4 * m, dtype=np.int64)
+    fill = count[:-1].copy()
+    for e in range(m):
+        for a in range(4):
+            v = tets[e, a]
+            incident[fill[v]] = e
+            fill[v] += 1
+    # Sorted neighbours of each vertex (itself included).
+    mark = np.full(n, -1, dtype=np.int64)
+    degree = np.zeros(n, dtype=np.int64)
+    neighbours = np.empty(16 * m, dtype=np.int64)  # at most 4 per incidence
+    vptr = np.zeros(n + 1, dtype=np.int64)
+    for v in range(n):
+        start = vptr[v]
+        size = 0
+        for t in range(count[v], count[v + 1]):
+            e = incident[t]
+            for b in range(4):
+                w = tets[e, b]
+                if mark[w] != v:
+                    mark[w] = v
+                    # insertion into the sorted run neighbours[start:start + size]
+                    j = start + size
+                    while j > start and neighbours[j - 1] > w:
+                        neighbours[j] = neighbours[j - 1]
+                        j -= 1
+                    neighbours[j] = w
+                    size += 1
+        degree[v] = size
+        vptr[v + 1] = start + size
+    pairs = vptr[n]
+    indptr = np.empty(3 * n + 1, dtype=np.int32)
+    for v in range(n):
+        for r in range(3):
+            indptr[3 * v + r] = 9 * vptr[v] + 3 * r * degree[v]
+    indptr[3 * n] = 9 * pairs
+    indices = np.empty(9 * pairs, dtype=np.int32)
+    for v in range(n):
+        for r in range(3):
+            row = indptr[3 * v + r]
+            for p in range(degree[v]):
+                for c in range(3):
+                    indices[row + 3 * p + c] = 3 * neighbours[vptr[v] + p] + c
+    scatter = np.empty((m, 144), dtype=np.int64)
+    for e in range(m):
+        for al in range(4):
+            a = tets[e, al]
+            for bl in range(4):
+                b = tets[e, bl]
+                lo = vptr[a]
+                hi = vptr[a + 1]
+                while lo < hi:  # rank of b among a's sorted neighbours
+                    mid = (lo + hi) // 2
+                    if neighbours[mid] < b:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                rank = lo - vptr[a]
+                for r in range(3):
+                    base = indptr[3 * a + r] + 3 * rank
+                    for c in range(3):
+                        scatter[e, 12 * (3 * al + r) + 3 * bl + c] = base + c
+    return indptr, indices, scatter

@@ -86,40 +86,11 @@ class ElasticModel:
     def _pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int64]]:
         """CSR (indptr, indices) of the 3n x 3n Hessian and the (m, 144) scatter map.
 
-        Built from the vertex adjacency (16 vertex pairs per tet instead of 144 DOF pairs): the
-        DOF pattern is its 3x3 expansion, row 3a + r holding columns 3b + c for every neighbour
-        b of a (sorted) and c = 0, 1, 2, so the result is the sorted row-major CSR of all DOF
-        pairs that share a tet.
+        The sorted row-major CSR of all DOF pairs that share a tet, built from the vertex
+        adjacency (16 vertex pairs per tet instead of 144 DOF pairs, no global sort) by
+        :func:`~softgrasp.fem._snh_kernels.hessian_pattern`.
         """
-        n = self.mesh.vertex_count
-        tets = self._tets
-        m = len(tets)
-        pairs = (np.repeat(tets, 4, axis=1) * n + np.tile(tets, (1, 4))).ravel()  # 4 a + b
-        unique, inverse = np.unique(pairs, return_inverse=True)  # sorted: row-major order
-        degree = np.bincount(unique // n, minlength=n)
-        vptr = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(degree, out=vptr[1:])
-        # Row 3a + r starts after the 9 vptr[a] entries of earlier vertices and r rows of 3 deg(a).
-        row_start = (9 * vptr[:-1, None] + 3 * np.arange(3) * degree[:, None]).ravel()
-        indptr = np.append(row_start, 9 * vptr[-1]).astype(np.int32)
-        neighbour_dofs = (3 * (unique % n)[:, None] + np.arange(3)).ravel()  # per vertex row
-        indices = np.empty(9 * len(unique), dtype=np.int32)
-        # Entry 3 (p - vptr[a]) + c of row 3a + r is column 3 b + c for vertex pair p = (a, b).
-        a_of_pair = np.repeat(np.arange(n), degree)
-        rank = np.arange(len(unique)) - vptr[a_of_pair]
-        for r in range(3):
-            slots = (row_start.reshape(n, 3)[a_of_pair, r] + 3 * rank)[:, None] + np.arange(3)
-            indices[slots.ravel()] = neighbour_dofs
-        # Entry (i, k) = (3 a_l + r, 3 b_l + c) of tet e (local nodes a_l, b_l) sits in row
-        # 3 a + r at 3 rank(b in a's neighbours) + c.
-        pair = inverse.reshape(m, 4, 4)
-        a = tets[:, :, None]
-        base = row_start.reshape(n, 3)[np.broadcast_to(a, pair.shape)]  # (m, 4, 4, 3): r
-        offset = 3 * (pair - vptr[np.broadcast_to(a, pair.shape)])      # (m, 4, 4)
-        # (m, a_l, r, b_l, c) -> flat 12 i + k with i = 3 a_l + r, k = 3 b_l + c.
-        scatter = (np.transpose(base, (0, 1, 3, 2))[:, :, :, :, None]
-                   + offset[:, :, None, :, None] + np.arange(3))
-        scatter = np.ascontiguousarray(scatter.reshape(m, 144), dtype=np.int64)
+        indptr, indices, scatter = _k.hessian_pattern(self._tets, self.mesh.vertex_count)
         return _readonly(indptr), _readonly(indices), _readonly(scatter)
 
     @property

@@ -76,6 +76,22 @@ def _scatter_hessian(indptr, indices, data, object_dof, k_indptr, k_indices, k_c
 
 
 @njit(cache=True)
+def _stable_order(values, bins, order):
+    """``order`` stably re-sorted by ``values[order]`` (integers in [0, bins)): counting sort."""
+    start = np.zeros(bins + 1, dtype=np.int64)
+    for i in range(len(order)):
+        start[values[order[i]] + 1] += 1
+    for b in range(bins):
+        start[b + 1] += start[b]
+    out = np.empty(len(order), dtype=np.int64)
+    for i in range(len(order)):
+        v = values[order[i]]
+        out[start[v]] = order[i]
+        start[v] += 1
+    return out
+
+
+@njit(cache=True)
 def _closing_row(finger_rows, finger_cols, finger_values, weight, object_dof, columns,
                  border):
     """The closing DOF's row of J^T H J from the finger rows of H (in potential order).
@@ -84,7 +100,9 @@ def _closing_row(finger_rows, finger_cols, finger_values, weight, object_dof, co
     """
     count = len(finger_rows)
     keys = finger_rows.astype(np.int64) * columns + finger_cols
-    order = np.argsort(keys, kind="mergesort")  # stable: the potentials' order per entry
+    # Sorted by (row, column), stably: each entry's potentials stay in their order.
+    order = _stable_order(finger_cols, columns, np.arange(count))
+    order = _stable_order(finger_rows, columns, order)
     row_s = np.zeros(columns)
     seen = np.zeros(columns, dtype=np.bool_)
     encounter = np.empty(columns, dtype=np.int64)
