@@ -11,9 +11,11 @@ Implementations:
   CHOLMOD; pip only). It re-analyses and re-factorises on every call (its API has no separate
   numeric refactorisation).
 - :class:`PardisoSolver`: MKL PARDISO via ``pypardiso`` (pip; pulls the ``mkl`` wheels), as a
-  real SPD matrix (mtype 2, upper triangle), reusing its symbolic analysis. Optional.
+  real SPD matrix (mtype 2, upper triangle), reusing its symbolic analysis. Its
+  :meth:`~PardisoSolver.solve_upper` takes the upper triangle alone. Optional.
 - :class:`BorderedSolver`: wraps any of them for a matrix with a dense last row and column (the
-  simulator's closing DOF) by block elimination, so the factorised block keeps its pattern.
+  simulator's closing DOF) by block elimination, so the factorised block keeps its pattern. It
+  takes a full matrix or a :class:`BorderedMatrix` (the parts, as the simulator assembles them).
 - :class:`ScipySolver`: SciPy's SuperLU (``splu`` in symmetric mode, minimum degree on A^T + A);
   always available, the fallback. Positive definiteness is checked from the pivots.
 
