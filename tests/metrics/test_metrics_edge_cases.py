@@ -212,9 +212,12 @@ def test_duplicate_contacts_are_fine():
     a = frame_metrics(base, torque_scale=L, reference="com")
     b = frame_metrics(doubled, torque_scale=L, reference="com")
     assert b.force_closure and b.hull_status is HullStatus.FORCE_CLOSURE
-    # Duplicates add the same wrench rows: the L1 hull (and everything from it) is unchanged.
-    for name in ("epsilon", "volume", "q_sec_uncapped", "q_dir_uncapped"):
+    # Duplicates add the same wrench rows: the B1 hull (and everything from it) is unchanged.
+    for name in ("epsilon_b1", "volume_b1", "q_sec_b1_uncapped", "q_dir_b1_uncapped"):
         assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-9)
+    # BN counts the contacts as given (docs/metrics.md §2.2): 13 instead of 10.
+    assert (a.contact_count, b.contact_count) == (10, 13)
+    assert b.q_sec_uncapped == pytest.approx(13 / 10 * a.q_sec_uncapped, rel=1e-9)
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf])
@@ -267,3 +270,40 @@ def test_zero_force_contacts_appended_give_identical_results():
         b = frame_metrics(padded, torque_scale=L, include_b3=True)
     assert b.dropped_contact_count == extra
     assert a.as_dict() | {"dropped_contact_count": 0} == b.as_dict() | {"dropped_contact_count": 0}
+
+
+def test_volume_past_the_float_range_is_inf_not_an_overflow_error():
+    """sigma**6 overflowed a Python float above |W| ~ 2.4e51 N (issue 12)."""
+    base = np.vstack([np.eye(6), -np.eye(6)]) * 2.0                   # T1 cross-polytope
+    finite = hull_metrics(base * 1e51)
+    assert finite.volume == pytest.approx(5.688888888888889e306, rel=1e-12)
+    for scale in (1e52, 1e300):
+        hull = hull_metrics(base * scale)
+        assert hull.status is HullStatus.FORCE_CLOSURE
+        assert hull.epsilon == pytest.approx(scale * 2.0 / math.sqrt(6), rel=1e-12)
+        assert hull.volume == math.inf
+    assert finite.scaled(10.0).volume == math.inf
+
+
+def test_an_overflowing_gravity_map_is_a_clear_error_not_a_scipy_value_error():
+    """A = [I; [c - p]x / L] with inf entries reached linprog as a bare ValueError (issue 12)."""
+    space = antipodal_space(1.0)                                     # rank 5: the LP path
+    for com in ([1e308, 0.0, 0.0], [0.0, 1e10, 0.0]):
+        with pytest.raises(InvalidInputError, match="torque scales"):
+            gravity_quality(space, com=np.array(com), mass=1.0)
+    frame = patch_frame(8, seed=2, object_com=np.array([0.0, 0.0, 1e305]))
+    with pytest.raises(InvalidInputError, match="torque scales"):
+        frame_metrics(frame, torque_scale=1e-5)
+
+
+def test_lp_round_off_below_zero_is_clipped(monkeypatch):
+    """An LP that answers -2.9e-17 for a load that cannot be held gives Q = 0 (issue 12)."""
+    real = gravity_module.SectionLP.radial
+
+    def noisy(self, directions):
+        return real(self, directions) - 2.9e-17
+
+    monkeypatch.setattr(gravity_module.SectionLP, "radial", noisy)
+    q = gravity_quality(antipodal_space(1.0), com=np.array([0.0, 0.0, -0.01]), mass=1.0)
+    assert q.q_dir == 0.0 and q.q_dir_uncapped == 0.0 and q.q_sec == 0.0
+    assert (q.radial_loads >= 0).all() and not np.signbit(q.radial_loads).any()

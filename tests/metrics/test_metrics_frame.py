@@ -15,6 +15,7 @@ from _metric_cases import as_b3, patch_frame
 from softgrasp.contacts import ContactFrame, Trajectory
 from softgrasp.errors import ContactDataWarning, InvalidInputError
 from softgrasp.metrics import (
+    B1_FIELDS,
     INCLUDE_B3_DEFAULT,
     FrameMetrics,
     HullStatus,
@@ -24,7 +25,7 @@ from softgrasp.metrics import (
     metrics_at_force,
     trajectory_metrics,
 )
-from softgrasp.wrench import frame_wrench_space
+from softgrasp.wrench import DEFAULT_BUDGET, frame_wrench_space
 
 L = 0.05
 
@@ -32,20 +33,48 @@ L = 0.05
 def test_frame_metrics_matches_the_building_blocks():
     frame = patch_frame(14, seed=7)
     metrics = frame_metrics(frame, torque_scale=L, include_b3=True)
-    space, _ = frame_wrench_space(frame, torque_scale=L)
+    space, _ = frame_wrench_space(frame, torque_scale=L, budget="B1")
     hull = hull_metrics(space.wrenches)
     q = gravity_quality(space, com=frame.object_com, mass=frame.object_mass)
     b3 = gravity_quality(as_b3(space), com=frame.object_com, mass=frame.object_mass)
-    assert isinstance(metrics, FrameMetrics)
+    assert isinstance(metrics, FrameMetrics) and metrics.budget == DEFAULT_BUDGET == "BN"
     assert metrics.hull_status is HullStatus.FORCE_CLOSURE and metrics.force_closure
-    assert metrics.epsilon == hull.epsilon and metrics.volume == hull.volume
-    assert (metrics.q_sec, metrics.q_dir) == (q.q_sec, q.q_dir)
-    assert (metrics.q_sec_uncapped, metrics.q_dir_uncapped) == (q.q_sec_uncapped,
-                                                                q.q_dir_uncapped)
+    assert metrics.epsilon_b1 == hull.epsilon and metrics.volume_b1 == hull.volume
+    assert (metrics.q_sec_b1, metrics.q_dir_b1) == (q.q_sec, q.q_dir)
+    assert (metrics.q_sec_b1_uncapped, metrics.q_dir_b1_uncapped) == (q.q_sec_uncapped,
+                                                                      q.q_dir_uncapped)
     assert metrics.q_sec_b3 == b3.q_sec and metrics.q_dir_b3_uncapped == b3.q_dir_uncapped
     assert metrics.contact_count == 14 and metrics.finger_count == 2
     assert metrics.gravity_method == "hull" and metrics.flags == ()
     assert metrics.q_sec_uncapped <= metrics.q_proj_uncapped
+
+
+def test_default_budget_reused_from_b1_equals_its_own_hull():
+    """BN's values come from B1's hull times n; building BN's own GWS gives the same."""
+    for seed, count in ((7, 14), (2, 9), (4, 40)):
+        frame = patch_frame(count, seed=seed)
+        metrics = frame_metrics(frame, torque_scale=L)
+        space, prepared = frame_wrench_space(frame, torque_scale=L, budget="BN")
+        hull = hull_metrics(space.wrenches)
+        q = gravity_quality(space, com=frame.object_com, mass=frame.object_mass)
+        assert metrics.epsilon == pytest.approx(hull.epsilon, rel=1e-12)
+        assert metrics.volume == pytest.approx(hull.volume, rel=1e-12)
+        for name in ("q_sec", "q_dir", "q_sec_uncapped", "q_dir_uncapped"):
+            assert getattr(metrics, name) == pytest.approx(getattr(q, name), rel=1e-12)
+        np.testing.assert_allclose(metrics.radial_loads, q.radial_loads, rtol=1e-12)
+        n = prepared.contact_count
+        assert metrics.q_sec_uncapped == pytest.approx(n * metrics.q_sec_b1_uncapped, rel=1e-15)
+        assert metrics.epsilon == pytest.approx(n * metrics.epsilon_b1, rel=1e-15)
+        assert metrics.volume == pytest.approx(n**6 * metrics.volume_b1, rel=1e-14)
+
+
+def test_budget_b1_reproduces_the_paper_fields():
+    frame = patch_frame(12, seed=3)
+    b1 = frame_metrics(frame, torque_scale=L, budget="B1")
+    default = frame_metrics(frame, torque_scale=L)
+    assert b1.budget == "B1"
+    for name, b1_name in B1_FIELDS.items():
+        assert getattr(b1, name) == getattr(b1, b1_name) == getattr(default, b1_name)
 
 
 def test_b3_is_opt_in_and_nan_when_skipped():
@@ -57,10 +86,15 @@ def test_b3_is_opt_in_and_nan_when_skipped():
 
 def test_b3_for_other_budgets_uses_measured_forces():
     frame = patch_frame(10, seed=8)
-    b1 = frame_metrics(frame, torque_scale=L, include_b3=True)
+    b1 = frame_metrics(frame, torque_scale=L, budget="B1", include_b3=True)
     b2 = frame_metrics(frame, torque_scale=L, budget="B2", include_b3=True)
+    bn = frame_metrics(frame, torque_scale=L, include_b3=True)
     assert b2.q_sec_b3_uncapped == pytest.approx(b1.q_sec_b3_uncapped, rel=1e-12)
+    assert bn.q_sec_b3_uncapped == pytest.approx(b1.q_sec_b3_uncapped, rel=1e-12)
+    # nesting (docs/metrics.md §2.2): B1 within B3 within B2 and within BN
     assert b1.q_sec_uncapped < b1.q_sec_b3_uncapped < b2.q_sec_uncapped
+    assert b1.q_sec_b3_uncapped < bn.q_sec_uncapped
+    assert b2.q_sec_b1_uncapped == b1.q_sec_uncapped
 
 
 def test_budget_b3_alone_is_rejected():

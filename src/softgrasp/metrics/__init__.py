@@ -1,11 +1,13 @@
 """Grasp quality metrics: epsilon, hull volume, gravity resistance Q, monotonicity.
 
-Implements ``metrics-spec.md``. Imports only numpy/scipy and the lower layers (wrench, geometry,
-contacts, errors, tolerances); never the simulator.
+Definitions, budgets, algorithms and known answers: ``docs/metrics.md``. Imports only
+numpy/scipy and the lower layers (wrench, geometry, contacts, errors, tolerances); never the
+simulator.
 """
 
 from softgrasp.metrics.epsilon import HullResult, HullStatus, affine_rank, hull_metrics
 from softgrasp.metrics.frame import (
+    B1_FIELDS,
     INCLUDE_B3_DEFAULT,
     FrameMetrics,
     MetricSeries,
@@ -21,6 +23,7 @@ from softgrasp.metrics.gravity import (
     gravity_quality,
     polytope_inradius,
     projected_quality,
+    rescaled_quality,
 )
 from softgrasp.metrics.monotonicity import (
     ProtocolP1Result,
@@ -34,6 +37,7 @@ from softgrasp.metrics.monotonicity import (
 )
 
 __all__ = [
+    "B1_FIELDS",
     "INCLUDE_B3_DEFAULT",
     "STANDARD_GRAVITY",
     "FrameMetrics",
@@ -58,5 +62,6 @@ __all__ = [
     "protocol_p1",
     "protocol_p2",
     "rank_correlations",
+    "rescaled_quality",
     "trajectory_metrics",
 ]

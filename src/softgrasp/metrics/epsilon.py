@@ -1,7 +1,8 @@
-"""Ferrari–Canny epsilon, hull volume and force closure of an L1 GWS (``metrics-spec.md`` §4.1)."""
+"""Ferrari–Canny epsilon, hull volume and force closure of an L1 GWS (``docs/metrics.md`` §4)."""
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from dataclasses import dataclass
@@ -71,6 +72,24 @@ class HullResult:
     def has_facets(self) -> bool:
         """Whether a full-dimensional hull (and hence facets) exists."""
         return self.facet_normals is not None
+
+    def scaled(self, factor: float) -> HullResult:
+        """The result for the wrenches times ``factor`` > 0, exactly: the same facets, epsilon,
+        offsets and scale times ``factor``, volume times ``factor**6`` (inf past the float
+        range). This is how a budget that rescales B1 (``docs/metrics.md`` §2.2) reuses B1's
+        hull instead of building its own.
+        """
+        c = float(factor)
+        if not (math.isfinite(c) and c > 0):
+            raise InvalidInputError(f"scale factor must be finite and > 0, got {factor}")
+        offsets = None
+        if self.facet_offsets is not None:
+            offsets = c * self.facet_offsets
+            offsets.flags.writeable = False
+        with np.errstate(over="ignore"):
+            volume = float(np.float64(self.volume) * np.float64(c) ** 6)
+        return dataclasses.replace(self, epsilon=c * self.epsilon, volume=volume,
+                                   scale=c * self.scale, facet_offsets=offsets)
 
 
 def affine_rank(points: NDArray, *, rank_tol: float) -> int:
@@ -181,9 +200,12 @@ def hull_metrics(
     normals.flags.writeable = False
     physical_offsets = sigma * offsets
     physical_offsets.flags.writeable = False
+    with np.errstate(over="ignore", under="ignore"):
+        # numpy, not Python floats: sigma**6 overflows above ~2.4e51 N (inf, not OverflowError)
+        volume = float(np.float64(hull.volume) * np.float64(sigma) ** 6)
     return HullResult(
         epsilon=epsilon,
-        volume=float(hull.volume) * sigma**6,
+        volume=volume,
         force_closure=status is HullStatus.FORCE_CLOSURE,
         status=status,
         affine_rank=rank,

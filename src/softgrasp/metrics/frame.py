@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, fields
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,18 +13,42 @@ from numpy.typing import NDArray
 from softgrasp.contacts import ContactFrame, Trajectory
 from softgrasp.errors import InvalidInputError
 from softgrasp.metrics.epsilon import HullStatus, hull_metrics
-from softgrasp.metrics.gravity import STANDARD_GRAVITY, gravity_quality, projected_quality
+from softgrasp.metrics.gravity import (
+    STANDARD_GRAVITY,
+    gravity_quality,
+    projected_quality,
+    rescaled_quality,
+)
 from softgrasp.tolerances import DEFAULT_TOLERANCES, Tolerances
 from softgrasp.wrench.cones import DEFAULT_EDGE_COUNT, DEFAULT_FRICTION
-from softgrasp.wrench.gws import WrenchSpace, check_torque_scale, frame_wrench_space
+from softgrasp.wrench.gws import (
+    DEFAULT_BUDGET,
+    Budget,
+    WrenchSpace,
+    b1_multiple,
+    check_budget,
+    check_torque_scale,
+    frame_wrench_space,
+)
 
 INCLUDE_B3_DEFAULT = False
 """B3 needs ~40 LPs per frame (10–40x the cost of everything else), so it is opt-in."""
 
+B1_FIELDS = MappingProxyType({
+    "epsilon": "epsilon_b1", "volume": "volume_b1", "q_sec": "q_sec_b1", "q_dir": "q_dir_b1",
+    "q_sec_uncapped": "q_sec_b1_uncapped", "q_dir_uncapped": "q_dir_b1_uncapped"})
+"""Field of ``budget`` -> the :class:`FrameMetrics` field of the same metric with B1."""
+
 
 @dataclass(frozen=True, eq=False)
 class FrameMetrics:
-    """Every metric of one :class:`~softgrasp.contacts.ContactFrame` (``metrics-spec.md`` §4).
+    """Every metric of one :class:`~softgrasp.contacts.ContactFrame` (``docs/metrics.md``).
+
+    The plain fields (epsilon, volume, q_sec, ...) are for ``budget``, the default
+    :data:`~softgrasp.wrench.DEFAULT_BUDGET` (BN) unless another was asked for; the ``*_b1``
+    fields are the same metrics with the paper's budget B1, always computed; ``*_b3`` the
+    optional L-infinity budget. Capped values (q_sec, q_dir) stop at the object's weight (the
+    paper's definition); the ``*_uncapped`` margins keep ranking grasps above it (§5.3).
 
     Attributes:
         time: Frame time [s].
@@ -33,25 +58,34 @@ class FrameMetrics:
         flipped_normal_count: Normals reversed against the closing axis.
         finger_count: Fingers with at least one kept contact (0, 1, 2).
         epsilon: Ferrari–Canny epsilon [N] (0 unless force closure; NaN if qhull failed).
-        volume: 6D hull volume [N^6] (0 without a full-dimensional hull; NaN if qhull failed).
+        volume: 6D hull volume [N^6] (0 without a full-dimensional hull; NaN if qhull failed;
+            inf past the float range).
         force_closure: Origin strictly inside the GWS.
         hull_status: Why epsilon is what it is.
         q_sec: min(rho_in(F_sec), m g r_K) [N] for ``budget``.
         q_dir: min_j min(s*(d_j), m g) [N] for ``budget``.
-        q_sec_uncapped: rho_in(F_sec) [N].
-        q_dir_uncapped: min_j s*(d_j) [N].
+        q_sec_uncapped: rho_in(F_sec) [N] for ``budget``.
+        q_dir_uncapped: min_j s*(d_j) [N] for ``budget``.
+        epsilon_b1: epsilon [N] with budget B1.
+        volume_b1: volume [N^6] with budget B1.
+        q_sec_b1: Q_sec [N] with budget B1 (the paper's Q).
+        q_dir_b1: Q_dir [N] with budget B1.
+        q_sec_b1_uncapped: rho_in(F_sec) [N] with budget B1.
+        q_dir_b1_uncapped: min_j s*(d_j) [N] with budget B1.
         q_sec_b3: Q_sec of the L-infinity budget B3 [N]; NaN when not computed.
         q_dir_b3: Q_dir of B3 [N]; NaN when not computed.
         q_sec_b3_uncapped: rho_in(F_sec) of B3 [N]; NaN when not computed.
         q_dir_b3_uncapped: min_j s*(d_j) of B3 [N]; NaN when not computed.
-        q_proj: Ablation Q_proj = min(rho_in(conv{f_ik}), m g r_K) [N] (ignores torques).
+        q_proj: Ablation Q_proj = min(rho_in(conv{f_ik}), m g r_K) [N] for ``budget``
+            (ignores torques).
         q_proj_uncapped: rho_in(conv{f_ik}) [N].
         radial_loads: s*(d_j) [N] for ``budget``, shape (16,).
         gravity_method: ``"hull"``, ``"lp"`` or ``"none"``.
-        budget: Budget of the hull metrics and of q_sec / q_dir.
+        budget: Budget of the plain fields (a :class:`~softgrasp.wrench.Budget` value).
         reference: Torque reference point choice.
         flags: Notes: ``"joggled"``, ``"single_finger"``, ``"no_contacts"``, gravity flags
-            (``"origin_outside"``, ...), B3 flags prefixed ``"b3:"``.
+            (``"origin_outside"``, ...), B1 flags prefixed ``"b1:"`` (only when ``budget`` does
+            not rescale B1), B3 flags prefixed ``"b3:"``.
     """
 
     time: float
@@ -68,6 +102,12 @@ class FrameMetrics:
     q_dir: float
     q_sec_uncapped: float
     q_dir_uncapped: float
+    epsilon_b1: float
+    volume_b1: float
+    q_sec_b1: float
+    q_dir_b1: float
+    q_sec_b1_uncapped: float
+    q_dir_b1_uncapped: float
     q_sec_b3: float
     q_dir_b3: float
     q_sec_b3_uncapped: float
@@ -94,8 +134,10 @@ class FrameMetrics:
                 out["flags"] = ";".join(value)
             elif isinstance(value, HullStatus):
                 out[item.name] = value.value
-            elif isinstance(value, bool | str):
+            elif isinstance(value, bool):
                 out[item.name] = value
+            elif isinstance(value, str):
+                out[item.name] = str(value)          # a Budget becomes its plain value
             elif isinstance(value, int | np.integer):
                 out[item.name] = int(value)
             else:
@@ -107,11 +149,17 @@ def _b3_values(space: WrenchSpace, frame: ContactFrame, gravity: float,
                tolerances: Tolerances) -> tuple[tuple[float, float, float, float], tuple[str, ...]]:
     """B3 metrics from a B1 wrench space: same rows, per-contact budgets."""
     b3 = WrenchSpace(space.wrenches, space.owner, space.reference_point, space.torque_scale,
-                     "B3", space.contact_count)
+                     Budget.B3, space.contact_count)
     result = gravity_quality(b3, com=frame.object_com, mass=frame.object_mass, gravity=gravity,
                              tolerances=tolerances)
     return ((result.q_sec, result.q_dir, result.q_sec_uncapped, result.q_dir_uncapped),
             tuple(f"b3:{flag}" for flag in result.flags))
+
+
+def _rescaled_space(space: WrenchSpace, factor: float, budget: Budget) -> WrenchSpace:
+    """``space`` with every wrench times ``factor`` (a budget that rescales B1)."""
+    return WrenchSpace(factor * space.wrenches, space.owner, space.reference_point,
+                       space.torque_scale, budget, space.contact_count)
 
 
 def frame_metrics(
@@ -120,7 +168,7 @@ def frame_metrics(
     torque_scale: float,
     friction: float = DEFAULT_FRICTION,
     edge_count: int = DEFAULT_EDGE_COUNT,
-    budget: str = "B1",
+    budget: str = DEFAULT_BUDGET,
     reference: str = "contacts",
     include_b3: bool = INCLUDE_B3_DEFAULT,
     circumscribed: bool = False,
@@ -128,17 +176,20 @@ def frame_metrics(
     gravity: float = STANDARD_GRAVITY,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> FrameMetrics:
-    """Compute epsilon, volume, force closure, Q_sec and Q_dir (capped/uncapped), optionally B3.
+    """Epsilon, volume, force closure, Q_sec and Q_dir (capped and uncapped) for ``budget`` and
+    for B1, optionally Q for B3 (``docs/metrics.md`` §4–§5).
 
-    One 6D hull gives epsilon, V, force closure, Q_sec and Q_dir (spec §4.5); LPs run only when
-    the affine rank is < 6, qhull failed, or for B3.
+    One 6D hull (B1's) gives every value of B1 and of the budgets that rescale it (BN, the
+    default: exactly n times B1, §2.2); B0 and B2 build a second hull. LPs run only when the
+    affine rank is < 6, qhull failed, or for B3.
 
     Args:
         frame: The contacts (object frame, z up).
-        torque_scale: L [m], fixed per object (spec D4).
+        torque_scale: L [m], fixed per object (§3).
         friction: mu.
         edge_count: Cone edges K.
-        budget: ``"B0"``, ``"B1"`` (default, paper) or ``"B2"`` for epsilon, V and Q.
+        budget: ``"BN"`` (default), ``"B1"`` (the paper), ``"B0"`` or ``"B2"`` for the plain
+            fields (epsilon, V and Q); B1 is always computed too (the ``*_b1`` fields).
         reference: ``"contacts"`` (default, paper), ``"com"`` or ``"pressure"``.
         include_b3: Also compute Q_sec / Q_dir for the L-infinity budget B3 (LPs; slow).
         circumscribed: Circumscribed friction cones.
@@ -150,22 +201,34 @@ def frame_metrics(
         InvalidInputError: for L <= 0, budget ``"B3"`` (use ``include_b3``) or other bad options.
     """
     length = check_torque_scale(torque_scale)
-    if budget == "B3":
-        raise InvalidInputError("budget='B3' has no hull; use budget='B1' with include_b3=True")
+    budget = check_budget(budget)
+    if budget is Budget.B3:
+        raise InvalidInputError("budget='B3' has no hull; use another budget with include_b3=True")
     options = {"torque_scale": length, "friction": friction, "edge_count": edge_count,
                "reference": reference, "circumscribed": circumscribed,
                "torsion_length": torsion_length, "tolerances": tolerances}
-    space, prepared = frame_wrench_space(frame, budget=budget, **options)
+    measured, prepared = frame_wrench_space(frame, budget=Budget.B1, **options)
     flags: list[str] = []
     if prepared.contact_count == 0:
         flags.append("no_contacts")
     elif prepared.finger_count == 1:
         flags.append("single_finger")
-    hull = hull_metrics(space.wrenches, tolerances=tolerances)
+    gravity_options = {"com": frame.object_com, "mass": frame.object_mass, "gravity": gravity,
+                       "tolerances": tolerances}
+    hull_b1 = hull_metrics(measured.wrenches, tolerances=tolerances)
+    result_b1 = gravity_quality(measured, hull=hull_b1, **gravity_options)
+    factor = b1_multiple(budget, prepared.contact_count)
+    if factor is None:                      # B0, B2: a GWS of its own
+        space = frame_wrench_space(frame, budget=budget, **options)[0]
+        hull = hull_metrics(space.wrenches, tolerances=tolerances)
+        result = gravity_quality(space, hull=hull, **gravity_options)
+        flags.extend(f"b1:{flag}" for flag in result_b1.flags)
+    else:                                   # exactly factor x B1 (§2.2): no second hull or LP
+        space = _rescaled_space(measured, factor, budget)
+        hull = hull_b1.scaled(factor)
+        result = rescaled_quality(result_b1, factor, mass=frame.object_mass, gravity=gravity)
     if hull.joggled:
         flags.append("joggled")
-    result = gravity_quality(space, com=frame.object_com, mass=frame.object_mass, hull=hull,
-                             gravity=gravity, tolerances=tolerances)
     flags.extend(result.flags)
     q_proj = projected_quality(space, mass=frame.object_mass, gravity=gravity,
                                tolerances=tolerances)
@@ -174,8 +237,6 @@ def frame_metrics(
         if prepared.contact_count == 0:
             b3 = (0.0,) * 4
         else:
-            measured = space if budget == "B1" else frame_wrench_space(
-                frame, budget="B1", **options)[0]
             b3, b3_flags = _b3_values(measured, frame, gravity, tolerances)
             flags.extend(b3_flags)
     return FrameMetrics(
@@ -193,6 +254,12 @@ def frame_metrics(
         q_dir=result.q_dir,
         q_sec_uncapped=result.q_sec_uncapped,
         q_dir_uncapped=result.q_dir_uncapped,
+        epsilon_b1=hull_b1.epsilon,
+        volume_b1=hull_b1.volume,
+        q_sec_b1=result_b1.q_sec,
+        q_dir_b1=result_b1.q_dir,
+        q_sec_b1_uncapped=result_b1.q_sec_uncapped,
+        q_dir_b1_uncapped=result_b1.q_dir_uncapped,
         q_sec_b3=b3[0],
         q_dir_b3=b3[1],
         q_sec_b3_uncapped=b3[2],

@@ -35,6 +35,10 @@ STANDARD_GRAVITY = 9.81
 LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 """HiGHS tolerances: tighter than the defaults (1e-7) so LP values agree with the hull to ~1e-9."""
 
+MAX_LEVER_RATIO = 1e6
+"""Largest |c - p| / L accepted: L is the object's radius, so a COM a million radii from the
+contacts means mixed units (and the facet formulas would overflow)."""
+
 ZHENG_MAX_ITERATIONS = 200
 ZHENG_GAP_REL = 1e-9
 """Bracket closure of the rho_in iteration, relative, in scaled units (spec §4.6 step 2d)."""
@@ -71,7 +75,8 @@ class GravityResult:
 
 def gravity_map(com: ArrayLike, reference_point: ArrayLike, torque_scale: float) -> NDArray:
     """A = [I_3 ; [c - p]_x / L], shape (6, 3): w_g(d) = m g A d (spec §4.3)."""
-    r = (np.asarray(com, dtype=float) - np.asarray(reference_point, dtype=float)) / torque_scale
+    with np.errstate(over="ignore", invalid="ignore"):  # callers check that A is finite
+        r = (np.asarray(com, dtype=float) - np.asarray(reference_point, dtype=float)) / torque_scale
     skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
     return np.vstack([np.eye(3), skew])
 
@@ -89,9 +94,13 @@ def _check_mass(mass: float) -> float:
     return value
 
 
+_DESERNO_16 = gravity_directions(16)
+_DESERNO_16.flags.writeable = False  # built once: it is asked for on every frame
+
+
 def _directions_and_inradius(directions: ArrayLike | None) -> tuple[NDArray, float]:
     if directions is None:
-        return gravity_directions(16), DESERNO_16_INRADIUS
+        return _DESERNO_16, DESERNO_16_INRADIUS
     d = np.asarray(directions, dtype=float)
     if d.ndim != 2 or d.shape[1] != 3 or not np.isfinite(d).all():
         raise InvalidInputError(f"directions must be finite, shape (j, 3), got {d.shape}")
@@ -393,6 +402,12 @@ def gravity_quality(
         zeros = np.zeros(len(d))
         return GravityResult(0.0, 0.0, 0.0, 0.0, zeros, "none", space.budget, ("no_wrenches",))
     a = gravity_map(c, space.reference_point, length)
+    lever = float(np.abs(a[3:]).max())
+    if not lever <= MAX_LEVER_RATIO:  # also NaN / inf
+        raise InvalidInputError(
+            f"the COM is {lever:.3g} torque scales from the torque reference point (max |c - p| "
+            f"= {np.abs(c - space.reference_point).max():.3g} m, L = {length:.3g} m; at most "
+            f"{MAX_LEVER_RATIO:g}): give the COM, the contacts and L of one object, in metres")
     use_hull = space.budget != "B3" and method != "lp"
     if use_hull and hull is None:
         hull = hull_metrics(space.wrenches, tolerances=tolerances)
@@ -420,7 +435,9 @@ def gravity_quality(
             flags += ("lp_failed",)
         rho, radial = rho * lp.scale, radial * lp.scale
         method_used = "lp"
-    radial = np.asarray(radial, dtype=float) + 0.0  # no -0.0 from the LP
+    # LP round-off can give -3e-17 for a load that cannot be held: clip at 0 (NaN stays NaN)
+    radial = np.maximum(np.asarray(radial, dtype=float), 0.0)
+    rho = max(float(rho), 0.0) if not math.isnan(rho) else math.nan
     radial.flags.writeable = False
     q_dir_uncapped = float(radial.min())
     return GravityResult(
@@ -433,6 +450,45 @@ def gravity_quality(
         budget=space.budget,
         flags=flags,
     )
+
+
+def rescaled_quality(
+    result: GravityResult,
+    factor: float,
+    *,
+    mass: float,
+    budget: str | None = None,
+    directions: ArrayLike | None = None,
+    gravity: float = STANDARD_GRAVITY,
+) -> GravityResult:
+    """Q of the wrench space whose wrenches are ``factor`` times those of ``result``, exactly.
+
+    F_sec and every radial function are homogeneous of degree 1 in the wrenches, so the
+    uncapped values and the radial loads scale by ``factor``; only the caps (m g r_K, m g) are
+    applied again. This gives the budgets that rescale B1 (BN = n B1, ``docs/metrics.md`` §2.2)
+    without a second hull or LP.
+
+    Args:
+        result: :func:`gravity_quality` of the unscaled wrench space.
+        factor: The scale c > 0.
+        mass: Object mass m [kg].
+        budget: Budget of the scaled space (default: ``result.budget``).
+        directions: The directions ``result`` was computed for (None = Deserno 16).
+        gravity: g [m/s^2].
+    """
+    c = float(factor)
+    if not (math.isfinite(c) and c > 0):
+        raise InvalidInputError(f"scale factor must be finite and > 0, got {factor}")
+    weight = _check_mass(mass) * gravity
+    _, r_k = _directions_and_inradius(directions)
+    rho, q_dir = c * result.q_sec_uncapped, c * result.q_dir_uncapped
+    radial = c * result.radial_loads
+    radial.flags.writeable = False
+    return GravityResult(
+        q_sec=min(rho, weight * r_k) if not math.isnan(rho) else math.nan,
+        q_dir=min(q_dir, weight) if not math.isnan(q_dir) else math.nan,
+        q_sec_uncapped=rho, q_dir_uncapped=q_dir, radial_loads=radial, method=result.method,
+        budget=result.budget if budget is None else budget, flags=result.flags)
 
 
 def projected_quality(

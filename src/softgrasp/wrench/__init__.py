@@ -8,9 +8,13 @@ from softgrasp.wrench.cones import (
 )
 from softgrasp.wrench.gws import (
     BUDGETS,
+    DEFAULT_BUDGET,
     REFERENCES,
+    Budget,
     PreparedContacts,
     WrenchSpace,
+    b1_multiple,
+    check_budget,
     check_torque_scale,
     contact_wrenches,
     frame_wrench_space,
@@ -20,11 +24,15 @@ from softgrasp.wrench.gws import (
 
 __all__ = [
     "BUDGETS",
+    "DEFAULT_BUDGET",
     "DEFAULT_EDGE_COUNT",
     "DEFAULT_FRICTION",
     "REFERENCES",
+    "Budget",
     "PreparedContacts",
     "WrenchSpace",
+    "b1_multiple",
+    "check_budget",
     "check_torque_scale",
     "contact_wrenches",
     "frame_wrench_space",

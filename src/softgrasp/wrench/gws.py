@@ -1,7 +1,8 @@
-"""Contact wrenches and the grasp wrench space (``metrics-spec.md`` §1–§3)."""
+"""Contact wrenches and the grasp wrench space (``docs/metrics.md`` §1–§3)."""
 
 from __future__ import annotations
 
+import enum
 import math
 import warnings
 from dataclasses import dataclass
@@ -15,8 +16,55 @@ from softgrasp.errors import ContactDataWarning, InvalidInputError
 from softgrasp.tolerances import DEFAULT_TOLERANCES, Tolerances
 from softgrasp.wrench.cones import DEFAULT_EDGE_COUNT, DEFAULT_FRICTION, friction_cone_edges
 
-BUDGETS = ("B0", "B1", "B2", "B3")
-"""Cone scalings of spec §2.2: unit, measured (L1), total force (L1), measured (L-infinity)."""
+
+class Budget(enum.StrEnum):
+    """How far each contact's friction cone is scaled (``docs/metrics.md`` §2.2).
+
+    A string enum, so ``Budget.B1 == "B1"`` and the values go into files as they are.
+    """
+
+    B0 = "B0"
+    """s_i = 1: geometry only (L1 union)."""
+    B1 = "B1"
+    """s_i = lambda_i, the measured normal force (L1 union): the paper's budget. Scales like
+    F / n with the contact count n, so it is not mesh-converged."""
+    B2 = "B2"
+    """s_i = Lambda = sum lambda (L1 union): any redistribution of the total normal force."""
+    B3 = "B3"
+    """beta_i <= lambda_i for every contact at once (L-infinity, Minkowski sum; LPs only)."""
+    BN = "BN"
+    """s_i = n lambda_i (L1 union): the mean utilisation sum_i beta_i / lambda_i / n <= 1. The
+    default: mesh-converged, and exactly n times B1 (one hull gives both)."""
+
+
+BUDGETS = tuple(Budget)
+"""Every budget, in the order of :class:`Budget`."""
+
+DEFAULT_BUDGET = Budget.BN
+"""The budget of every metric unless one is named (``docs/metrics.md`` §7 says why)."""
+
+
+def check_budget(budget: str) -> Budget:
+    """``budget`` as a :class:`Budget`, raising :class:`InvalidInputError` for anything else."""
+    try:
+        return Budget(budget)
+    except (ValueError, TypeError):
+        raise InvalidInputError(
+            f"budget must be one of {[b.value for b in Budget]}, got {budget!r}") from None
+
+
+def b1_multiple(budget: str, contact_count: int) -> float | None:
+    """c with s_i = c lambda_i for the budgets that rescale B1 (B1: 1, BN: n), else None.
+
+    Such a GWS is exactly c times the B1 one, so every metric follows from B1's hull: epsilon and
+    Q times c, volume times c^6 (``docs/metrics.md`` §2.2).
+    """
+    budget = check_budget(budget)
+    if budget is Budget.B1:
+        return 1.0
+    if budget is Budget.BN:
+        return float(max(contact_count, 1))
+    return None
 
 REFERENCES = ("contacts", "com", "pressure")
 """Torque reference points: contact centroid (paper), centre of mass, force-weighted centroid."""
@@ -132,7 +180,8 @@ def reference_point_of(
         return np.asarray(com, dtype=float).copy()
     if reference == "contacts":
         return points.mean(axis=0)
-    return normal_forces @ points / normal_forces.sum()
+    weights = normal_forces / normal_forces.max()  # scaled, so that huge forces cannot overflow
+    return weights @ points / weights.sum()
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,8 +216,7 @@ class WrenchSpace:
             raise InvalidInputError(
                 f"WrenchSpace.owner must have one entry per wrench ({len(wrenches)}), "
                 f"got {len(owner)}")
-        if self.budget not in BUDGETS:
-            raise InvalidInputError(f"budget must be one of {BUDGETS}, got {self.budget!r}")
+        object.__setattr__(self, "budget", check_budget(self.budget))
         object.__setattr__(self, "wrenches", readonly(wrenches, np.float64))
         object.__setattr__(self, "owner", readonly(owner, np.int64))
         object.__setattr__(self, "reference_point", readonly(
@@ -196,7 +244,7 @@ def contact_wrenches(
     reference_point: ArrayLike | None = None,
     friction: float = DEFAULT_FRICTION,
     edge_count: int = DEFAULT_EDGE_COUNT,
-    budget: str = "B1",
+    budget: str = DEFAULT_BUDGET,
     lateral_axis: ArrayLike | None = None,
     circumscribed: bool = False,
     torsion_length: float | None = None,
@@ -213,8 +261,9 @@ def contact_wrenches(
         reference_point: Torque reference p [m], shape (3,); None = unweighted contact centroid.
         friction: Friction coefficient mu.
         edge_count: Cone edges K.
-        budget: ``"B0"`` (s_i = 1), ``"B1"`` (s_i = lambda_i), ``"B2"`` (s_i = sum lambda),
-            ``"B3"`` (s_i = lambda_i with per-contact budgets).
+        budget: A :class:`Budget`: ``"B0"`` (s_i = 1), ``"B1"`` (s_i = lambda_i, the paper),
+            ``"B2"`` (s_i = sum lambda), ``"B3"`` (s_i = lambda_i with per-contact budgets) or
+            ``"BN"`` (s_i = n lambda_i for the n contacts given).
         lateral_axis: Gripper lateral axis for the tangent frames, shape (3,), or None.
         circumscribed: Use the circumscribed cone (mu / cos(pi / K)).
         torsion_length: Soft-finger torsional friction length gamma [m] (spec §2.3); None = off.
@@ -234,8 +283,7 @@ def contact_wrenches(
     if (lam < 0).any():
         raise InvalidInputError(f"normal_forces must be >= 0, got {lam.min():.6g} N")
     length = check_torque_scale(torque_scale)
-    if budget not in BUDGETS:
-        raise InvalidInputError(f"budget must be one of {BUDGETS}, got {budget!r}")
+    budget = check_budget(budget)
     if reference_point is None:
         p = x.mean(axis=0) if k else np.zeros(3)
     else:
@@ -243,23 +291,32 @@ def contact_wrenches(
     if k == 0:
         return WrenchSpace(np.zeros((0, 6)), np.zeros(0, np.int64), p, length, budget, 0)
     n = n / np.linalg.norm(n, axis=1)[:, None]
-    scale = {"B0": np.ones(k), "B2": np.full(k, lam.sum())}.get(budget, lam)
-    forces = scale[:, None, None] * friction_cone_edges(
-        n, friction=friction, edge_count=edge_count, lateral_axis=lateral_axis,
-        circumscribed=circumscribed)                                   # (k, K, 3)
-    arm = x - p
-    torques = np.cross(arm[:, None, :], forces) / length
-    if torsion_length is not None:
-        if not (math.isfinite(torsion_length) and torsion_length >= 0):
-            raise InvalidInputError(
-                f"torsion_length must be finite and >= 0 m, got {torsion_length}")
-        normal_force = scale[:, None] * n                              # (k, 3)
-        base = np.cross(arm, normal_force) / length
-        spin = torsion_length * normal_force / length
-        forces = np.concatenate([forces, np.stack([normal_force, normal_force], axis=1)], axis=1)
-        torques = np.concatenate([torques, np.stack([base + spin, base - spin], axis=1)], axis=1)
+    edges = friction_cone_edges(n, friction=friction, edge_count=edge_count,
+                                lateral_axis=lateral_axis, circumscribed=circumscribed)
+    if torsion_length is not None and not (math.isfinite(torsion_length)
+                                           and torsion_length >= 0):
+        raise InvalidInputError(f"torsion_length must be finite and >= 0 m, got {torsion_length}")
+    with np.errstate(over="ignore", invalid="ignore"):  # checked below, with a clear message
+        scale = {Budget.B0: np.ones(k), Budget.B2: np.full(k, lam.sum()),
+                 Budget.BN: k * lam}.get(budget, lam)
+        forces = scale[:, None, None] * edges                          # (k, K, 3)
+        arm = x - p
+        torques = np.cross(arm[:, None, :], forces) / length
+        if torsion_length is not None:
+            normal_force = scale[:, None] * n                          # (k, 3)
+            base = np.cross(arm, normal_force) / length
+            spin = torsion_length * normal_force / length
+            forces = np.concatenate([forces, np.stack([normal_force, normal_force], axis=1)],
+                                    axis=1)
+            torques = np.concatenate([torques, np.stack([base + spin, base - spin], axis=1)],
+                                     axis=1)
     per_contact = forces.shape[1]
     wrenches = np.concatenate([forces, torques], axis=2).reshape(-1, 6)
+    if not np.isfinite(wrenches).all():
+        raise InvalidInputError(
+            f"the contact wrenches overflow the float range (normal forces up to "
+            f"{float(lam.max()):.3g} N, lever arms up to {float(np.abs(arm).max()):.3g} m, "
+            f"L = {length:.3g} m); give forces in N and lengths in m of a physical size")
     owner = np.repeat(np.arange(k, dtype=np.int64), per_contact)
     return WrenchSpace(wrenches, owner, p, length, budget, k)
 
@@ -270,7 +327,7 @@ def frame_wrench_space(
     torque_scale: float,
     friction: float = DEFAULT_FRICTION,
     edge_count: int = DEFAULT_EDGE_COUNT,
-    budget: str = "B1",
+    budget: str = DEFAULT_BUDGET,
     reference: str = "contacts",
     circumscribed: bool = False,
     torsion_length: float | None = None,
