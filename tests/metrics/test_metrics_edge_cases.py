@@ -134,12 +134,12 @@ def test_qhull_error_at_rank_six_retries_with_qj(monkeypatch):
 
     monkeypatch.setattr(epsilon_module, "ConvexHull", flaky)
     frame = patch_frame(8, seed=1)
-    metrics = frame_metrics(frame, torque_scale=L)
+    metrics = frame_metrics(frame, torque_scale=L, budget="B1")
     assert calls == ["Q0", None, "QJ"] and "joggled" in metrics.flags
     assert metrics.force_closure and metrics.epsilon > 0
     assert metrics.gravity_method == "lp"                          # joggled facets are not used
     monkeypatch.setattr(epsilon_module, "ConvexHull", real)
-    exact = frame_metrics(frame, torque_scale=L)
+    exact = frame_metrics(frame, torque_scale=L, budget="B1")
     assert metrics.epsilon == pytest.approx(exact.epsilon, rel=1e-3)
     assert metrics.q_sec == pytest.approx(exact.q_sec, rel=1e-7)
 
@@ -209,8 +209,8 @@ def test_duplicate_contacts_are_fine():
     base = patch_frame(10, seed=5)
     doubled = frame_from(base, np.concatenate([np.arange(10), [0, 3, 7]]))
     # COM-centred: duplicates would move the contact centroid (and so change epsilon).
-    a = frame_metrics(base, torque_scale=L, reference="com")
-    b = frame_metrics(doubled, torque_scale=L, reference="com")
+    a = frame_metrics(base, torque_scale=L, reference="com", budget="BN")
+    b = frame_metrics(doubled, torque_scale=L, reference="com", budget="BN")
     assert b.force_closure and b.hull_status is HullStatus.FORCE_CLOSURE
     # Duplicates add the same wrench rows: the B1 hull (and everything from it) is unchanged.
     for name in ("epsilon_b1", "volume_b1", "q_sec_b1_uncapped", "q_dir_b1_uncapped"):

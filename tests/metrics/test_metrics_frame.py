@@ -37,7 +37,7 @@ def test_frame_metrics_matches_the_building_blocks():
     hull = hull_metrics(space.wrenches)
     q = gravity_quality(space, com=frame.object_com, mass=frame.object_mass)
     b3 = gravity_quality(as_b3(space), com=frame.object_com, mass=frame.object_mass)
-    assert isinstance(metrics, FrameMetrics) and metrics.budget == DEFAULT_BUDGET == "BN"
+    assert isinstance(metrics, FrameMetrics) and metrics.budget == DEFAULT_BUDGET == "BP"
     assert metrics.hull_status is HullStatus.FORCE_CLOSURE and metrics.force_closure
     assert metrics.epsilon_b1 == hull.epsilon and metrics.volume_b1 == hull.volume
     assert (metrics.q_sec_b1, metrics.q_dir_b1) == (q.q_sec, q.q_dir)
@@ -49,11 +49,23 @@ def test_frame_metrics_matches_the_building_blocks():
     assert metrics.q_sec_uncapped <= metrics.q_proj_uncapped
 
 
-def test_default_budget_reused_from_b1_equals_its_own_hull():
+def test_default_budget_equals_its_building_blocks():
+    frame = patch_frame(14, seed=7)
+    metrics = frame_metrics(frame, torque_scale=L)
+    space, _ = frame_wrench_space(frame, torque_scale=L)
+    assert space.budget == "BP"
+    hull = hull_metrics(space.wrenches)
+    q = gravity_quality(space, com=frame.object_com, mass=frame.object_mass)
+    assert (metrics.epsilon, metrics.volume) == (hull.epsilon, hull.volume)
+    assert (metrics.q_sec_uncapped, metrics.q_dir) == (q.q_sec_uncapped, q.q_dir)
+    np.testing.assert_array_equal(metrics.radial_loads, q.radial_loads)
+
+
+def test_bn_reused_from_b1_equals_its_own_hull():
     """BN's values come from B1's hull times n; building BN's own GWS gives the same."""
     for seed, count in ((7, 14), (2, 9), (4, 40)):
         frame = patch_frame(count, seed=seed)
-        metrics = frame_metrics(frame, torque_scale=L)
+        metrics = frame_metrics(frame, torque_scale=L, budget="BN")
         space, prepared = frame_wrench_space(frame, torque_scale=L, budget="BN")
         hull = hull_metrics(space.wrenches)
         q = gravity_quality(space, com=frame.object_com, mass=frame.object_mass)
@@ -88,7 +100,7 @@ def test_b3_for_other_budgets_uses_measured_forces():
     frame = patch_frame(10, seed=8)
     b1 = frame_metrics(frame, torque_scale=L, budget="B1", include_b3=True)
     b2 = frame_metrics(frame, torque_scale=L, budget="B2", include_b3=True)
-    bn = frame_metrics(frame, torque_scale=L, include_b3=True)
+    bn = frame_metrics(frame, torque_scale=L, budget="BN", include_b3=True)
     assert b2.q_sec_b3_uncapped == pytest.approx(b1.q_sec_b3_uncapped, rel=1e-12)
     assert bn.q_sec_b3_uncapped == pytest.approx(b1.q_sec_b3_uncapped, rel=1e-12)
     # nesting (docs/metrics.md §2.2): B1 within B3 within B2 and within BN

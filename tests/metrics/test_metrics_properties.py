@@ -178,7 +178,7 @@ def test_fast_q0_hull_equals_default_qhull(seed, contact_count):
 
 def test_convexity_certificate_rejects_a_bent_boundary(monkeypatch):
     points, normals, forces, _, _ = patch_grasp(10, 0)
-    wrenches = contact_wrenches(points, normals, forces, torque_scale=L).wrenches
+    wrenches = contact_wrenches(points, normals, forces, torque_scale=L, budget="B1").wrenches
     scaled = wrenches / np.abs(wrenches).max()
     hull = ConvexHull(scaled, qhull_options="Q0")
     assert epsilon_module._locally_convex(scaled, hull)

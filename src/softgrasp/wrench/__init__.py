@@ -9,6 +9,7 @@ from softgrasp.wrench.cones import (
 from softgrasp.wrench.gws import (
     BUDGETS,
     DEFAULT_BUDGET,
+    PRESSURE_SMOOTHING,
     REFERENCES,
     Budget,
     PreparedContacts,
@@ -19,6 +20,7 @@ from softgrasp.wrench.gws import (
     contact_wrenches,
     frame_wrench_space,
     prepare_contacts,
+    pressure_scales,
     reference_point_of,
 )
 
@@ -27,6 +29,7 @@ __all__ = [
     "DEFAULT_BUDGET",
     "DEFAULT_EDGE_COUNT",
     "DEFAULT_FRICTION",
+    "PRESSURE_SMOOTHING",
     "REFERENCES",
     "Budget",
     "PreparedContacts",
@@ -38,6 +41,7 @@ __all__ = [
     "frame_wrench_space",
     "friction_cone_edges",
     "prepare_contacts",
+    "pressure_scales",
     "reference_point_of",
     "tangent_frames",
 ]

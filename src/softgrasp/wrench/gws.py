@@ -33,15 +33,24 @@ class Budget(enum.StrEnum):
     B3 = "B3"
     """beta_i <= lambda_i for every contact at once (L-infinity, Minkowski sum; LPs only)."""
     BN = "BN"
-    """s_i = n lambda_i (L1 union): the mean utilisation sum_i beta_i / lambda_i / n <= 1. The
-    default: mesh-converged, and exactly n times B1 (one hull gives both)."""
+    """s_i = n lambda_i (L1 union): exactly n times B1, the mean utilisation
+    sum_i beta_i / lambda_i <= n. Scale-free in n, but not mesh-converged (nodal areas)."""
+    BP = "BP"
+    """s_i = A_j p~(x_i) (L1 union): the force finger j's contact area would carry at the
+    smoothed pressure at x_i, estimated as n_j times the kernel-smoothed normal force
+    (:func:`pressure_scales`). The default: mesh-converged and ranks grasps better than B1."""
 
 
 BUDGETS = tuple(Budget)
 """Every budget, in the order of :class:`Budget`."""
 
-DEFAULT_BUDGET = Budget.BN
+DEFAULT_BUDGET = Budget.BP
 """The budget of every metric unless one is named (``docs/metrics.md`` §7 says why)."""
+
+PRESSURE_SMOOTHING = 0.6
+"""kappa of budget BP: the Gaussian kernel's width over the finger patch's RMS radius. Chosen by
+the study of ``docs/metrics.md`` §7.3 (0 gives BN, which is not mesh-converged; large values
+give s_i = F_j, which forgets where the pressure is)."""
 
 
 def check_budget(budget: str) -> Budget:
@@ -51,6 +60,55 @@ def check_budget(budget: str) -> Budget:
     except (ValueError, TypeError):
         raise InvalidInputError(
             f"budget must be one of {[b.value for b in Budget]}, got {budget!r}") from None
+
+
+def pressure_scales(points: ArrayLike, normal_forces: ArrayLike,
+                    finger_ids: ArrayLike | None = None, *,
+                    smoothing: float = PRESSURE_SMOOTHING) -> NDArray[np.float64]:
+    """Cone scales s_i of budget BP [N], shape (contact_count,) (``docs/metrics.md`` §2.2).
+
+    Per finger j (all contacts together if ``finger_ids`` is None): with the force-weighted
+    centre and RMS radius r_j of its contacts and the Gaussian kernel K_ik of width
+    ``smoothing * r_j``, s_i = n_j sum_k K_ik lambda_k / sum_k K_ik. On a quasi-uniform mesh a
+    nodal force is pressure times nodal area, so this is p~(x_i) A_j: the smoothed pressure
+    times the finger's contact area, with the nodal area cancelled. Contacts all at one point
+    get s_i = F_j, the finger's total force (the kernel's limit).
+
+    Args:
+        points: Contact points [m], shape (contact_count, 3).
+        normal_forces: lambda_i [N], shape (contact_count,), >= 0.
+        finger_ids: Finger of each contact, shape (contact_count,), or None.
+        smoothing: kappa > 0.
+    """
+    x = np.asarray(points, dtype=float).reshape(-1, 3)
+    lam = np.asarray(normal_forces, dtype=float).reshape(-1)
+    if not (math.isfinite(smoothing) and smoothing > 0):
+        raise InvalidInputError(f"smoothing must be finite and > 0, got {smoothing}")
+    groups = np.zeros(len(lam), np.int64) if finger_ids is None else np.asarray(finger_ids)
+    scales = np.zeros(len(lam))
+    for finger in np.unique(groups):
+        mine = np.flatnonzero(groups == finger)
+        top = float(lam[mine].max())
+        if not top > 0:
+            continue
+        weights = lam[mine] / top                # scaled: huge forces cannot overflow
+        with np.errstate(over="ignore", invalid="ignore"):  # contact_wrenches checks the rows
+            offsets = x[mine] - weights @ x[mine] / weights.sum()
+            span = float(np.abs(offsets).max())
+            if span == 0.0:
+                scales[mine] = top * weights.sum()
+                continue
+            offsets /= span
+            radius = math.sqrt(float(weights @ np.einsum("ij,ij->i", offsets, offsets))
+                               / weights.sum())
+            if radius == 0.0:  # all force at one point: a kernel of zero width
+                kernel = np.eye(len(mine))
+            else:
+                gaps = offsets[:, None, :] - offsets[None, :, :]
+                kernel = np.exp(-0.5 * np.einsum("ikd,ikd->ik", gaps, gaps)
+                                / (smoothing * radius) ** 2)
+        scales[mine] = len(mine) * top * (kernel @ weights) / kernel.sum(axis=1)
+    return scales
 
 
 def b1_multiple(budget: str, contact_count: int) -> float | None:
@@ -248,8 +306,9 @@ def contact_wrenches(
     lateral_axis: ArrayLike | None = None,
     circumscribed: bool = False,
     torsion_length: float | None = None,
+    finger_ids: ArrayLike | None = None,
 ) -> WrenchSpace:
-    """Build the primitive wrenches of a set of contacts (spec §2–§3), vectorised.
+    """Build the primitive wrenches of a set of contacts (``docs/metrics.md`` §2–§3), vectorised.
 
     No preprocessing happens here (see :func:`prepare_contacts`); every given contact is used.
 
@@ -263,11 +322,14 @@ def contact_wrenches(
         edge_count: Cone edges K.
         budget: A :class:`Budget`: ``"B0"`` (s_i = 1), ``"B1"`` (s_i = lambda_i, the paper),
             ``"B2"`` (s_i = sum lambda), ``"B3"`` (s_i = lambda_i with per-contact budgets) or
-            ``"BN"`` (s_i = n lambda_i for the n contacts given).
+            ``"BN"`` (s_i = n lambda_i for the n contacts given) or ``"BP"`` (the default,
+            s_i = :func:`pressure_scales`).
         lateral_axis: Gripper lateral axis for the tangent frames, shape (3,), or None.
         circumscribed: Use the circumscribed cone (mu / cos(pi / K)).
         torsion_length: Soft-finger torsional friction length gamma [m] (spec §2.3); None = off.
             Appends two rows per contact: force s_i n_i with extra torque +-gamma s_i n_i / L.
+        finger_ids: Finger of each contact, shape (contact_count,): the groups of budget BP
+            (None: one group). The other budgets ignore it.
 
     Returns:
         The :class:`WrenchSpace`, rows ordered contact-major (K edges, then torsion rows).
@@ -297,8 +359,14 @@ def contact_wrenches(
                                            and torsion_length >= 0):
         raise InvalidInputError(f"torsion_length must be finite and >= 0 m, got {torsion_length}")
     with np.errstate(over="ignore", invalid="ignore"):  # checked below, with a clear message
-        scale = {Budget.B0: np.ones(k), Budget.B2: np.full(k, lam.sum()),
-                 Budget.BN: k * lam}.get(budget, lam)
+        if budget is Budget.BP:
+            if finger_ids is not None and np.shape(finger_ids) != (k,):
+                raise InvalidInputError(
+                    f"finger_ids must have shape ({k},), got {np.shape(finger_ids)}")
+            scale = pressure_scales(x, lam, finger_ids)
+        else:
+            scale = {Budget.B0: np.ones(k), Budget.B2: np.full(k, lam.sum()),
+                     Budget.BN: k * lam}.get(budget, lam)
         forces = scale[:, None, None] * edges                          # (k, K, 3)
         arm = x - p
         torques = np.cross(arm[:, None, :], forces) / length
@@ -346,5 +414,5 @@ def frame_wrench_space(
         prepared.points, prepared.normals, prepared.normal_forces, torque_scale=torque_scale,
         reference_point=p, friction=friction, edge_count=edge_count, budget=budget,
         lateral_axis=frame.lateral_axis, circumscribed=circumscribed,
-        torsion_length=torsion_length)
+        torsion_length=torsion_length, finger_ids=prepared.finger_ids)
     return space, prepared
