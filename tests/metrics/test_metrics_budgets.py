@@ -1,4 +1,4 @@
-"""The budgets of ``docs/metrics.md`` §2.2: BP's scales, its mesh convergence, its known answers."""
+"""The budgets of ``docs/metrics.md`` §2.2: BF's scales, its mesh convergence, its known answers."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from _metric_cases import E_Y, R, patch_frame
 from softgrasp.contacts import ContactFrame
 from softgrasp.errors import InvalidInputError
 from softgrasp.metrics import frame_metrics, gravity_quality, hull_metrics
-from softgrasp.wrench import Budget, check_budget, contact_wrenches, pressure_scales
+from softgrasp.wrench import Budget, check_budget, contact_wrenches, finger_scales
 
 L = 0.05
 
@@ -54,48 +54,47 @@ def test_default_budget_converges_under_refinement_where_b1_scales_like_one_over
 
 def test_uniform_pressure_gives_each_contact_its_fingers_total_force():
     frame = pad_frame(7, uniform=True, jitter=0.0)
-    scales = pressure_scales(frame.points, frame.normal_forces, frame.finger_ids)
+    scales = finger_scales(frame.normal_forces, frame.finger_ids)
     np.testing.assert_allclose(scales, 5.0, rtol=1e-12)
-    # ... so with equal fingers BP is B2 (s_i = both fingers' total, 10 N) at half the scale.
-    bp = frame_metrics(frame, torque_scale=L)
+    # ... so with equal fingers BF is B2 (s_i = both fingers' total, 10 N) at half the scale.
+    bf = frame_metrics(frame, torque_scale=L)
     b2 = frame_metrics(frame, torque_scale=L, budget="B2")
-    assert bp.q_sec_uncapped == pytest.approx(b2.q_sec_uncapped / 2, rel=1e-9)
-    assert bp.epsilon == pytest.approx(b2.epsilon / 2, rel=1e-9)
-    assert bp.volume == pytest.approx(b2.volume / 64, rel=1e-9)
+    assert bf.q_sec_uncapped == pytest.approx(b2.q_sec_uncapped / 2, rel=1e-9)
+    assert bf.epsilon == pytest.approx(b2.epsilon / 2, rel=1e-9)
+    assert bf.volume == pytest.approx(b2.volume / 64, rel=1e-9)
 
 
-def test_pressure_scales_follow_the_pressure_and_their_limits():
-    points = np.array([[0.0, y, 0.0] for y in np.linspace(-0.01, 0.01, 9)])
-    forces = 1.0 + 10 * np.exp(-np.linspace(-2, 2, 9) ** 2)        # peaked in the middle
-    scales = pressure_scales(points, forces)
-    assert scales.argmax() == 4 and scales[4] > forces.sum() > scales[0]
-    # kernel width -> 0: n lambda_i (BN); -> infinity: the total force (B2 per finger)
-    np.testing.assert_allclose(pressure_scales(points, forces, smoothing=1e-6), 9 * forces)
-    np.testing.assert_allclose(pressure_scales(points, forces, smoothing=1e6), forces.sum(),
-                               rtol=1e-9)
-    # one point, or one loaded contact: the finger's total force at that contact
-    np.testing.assert_allclose(pressure_scales(np.zeros((3, 3)), [1.0, 2.0, 3.0]), 6.0)
-    np.testing.assert_allclose(pressure_scales(points[:2], [0.0, 2.0]), [0.0, 4.0])
-    # homogeneous of degree 1 in the forces, invariant to a common shift of the points
-    np.testing.assert_allclose(pressure_scales(points + 5.0, 3.7 * forces), 3.7 * scales,
-                               rtol=1e-9)
-    with pytest.raises(InvalidInputError, match="smoothing"):
-        pressure_scales(points, forces, smoothing=0.0)
+def test_finger_scales_closed_form():
+    forces = np.array([1.0, 4.0, 2.0, 9.0, 0.0, 3.0])
+    fingers = np.array([0, 0, 0, 1, 1, 1])
+    # finger 0: F = 7, n = 3; finger 1: F = 12, n = 3: s_i = sqrt(F n lambda_i)
+    expected = np.sqrt(np.array([21.0, 84.0, 42.0, 324.0, 0.0, 108.0]))
+    np.testing.assert_allclose(finger_scales(forces, fingers), expected, rtol=1e-14)
+    # homogeneous of degree 1; one contact gets its own force; one group without finger ids
+    np.testing.assert_allclose(finger_scales(3.7e200 * forces, fingers), 3.7e200 * expected,
+                               rtol=1e-13)
+    np.testing.assert_allclose(finger_scales([2.5]), [2.5])
+    np.testing.assert_allclose(finger_scales(forces), np.sqrt(19.0 * 6 * forces), rtol=1e-14)
+    # between the finger's force (B2 per finger) and n_j lambda_i (BN per finger)
+    bn = 3 * forces
+    total = np.where(fingers == 0, 7.0, 12.0)
+    scales = finger_scales(forces, fingers)
+    assert np.all(np.minimum(bn, total) <= scales + 1e-12)
+    assert np.all(scales <= np.maximum(bn, total) + 1e-12)
 
 
-def test_pressure_scales_are_per_finger():
+def test_finger_scales_are_per_finger():
     frame = patch_frame(12, seed=4)
-    together = pressure_scales(frame.points, frame.normal_forces)
-    apart = pressure_scales(frame.points, frame.normal_forces, frame.finger_ids)
+    together = finger_scales(frame.normal_forces)
+    apart = finger_scales(frame.normal_forces, frame.finger_ids)
     for finger in (0, 1):
         mine = frame.finger_ids == finger
-        np.testing.assert_allclose(apart[mine], pressure_scales(frame.points[mine],
-                                                                frame.normal_forces[mine]))
+        np.testing.assert_allclose(apart[mine], finger_scales(frame.normal_forces[mine]))
     assert not np.allclose(together, apart)
 
 
 def test_budget_names():
-    assert check_budget("BP") is Budget.BP and Budget.B1 == "B1"
+    assert check_budget("BF") is Budget.BF and Budget.B1 == "B1"
     with pytest.raises(InvalidInputError, match="budget must be one of"):
         check_budget("B9")
     with pytest.raises(InvalidInputError, match="finger_ids"):
@@ -111,7 +110,7 @@ def test_nesting_of_the_budgets_on_random_grasps(seed):
     assert metrics.q_dir_b1_uncapped <= metrics.q_dir_b3_uncapped <= metrics.q_dir_uncapped
 
 
-def test_bp_hull_and_lp_paths_agree():
+def test_bf_hull_and_lp_paths_agree():
     frame = patch_frame(9, seed=2)
     space = contact_wrenches(frame.points, frame.normals, frame.normal_forces, torque_scale=L,
                              finger_ids=frame.finger_ids)

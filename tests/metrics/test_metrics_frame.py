@@ -37,7 +37,7 @@ def test_frame_metrics_matches_the_building_blocks():
     hull = hull_metrics(space.wrenches)
     q = gravity_quality(space, com=frame.object_com, mass=frame.object_mass)
     b3 = gravity_quality(as_b3(space), com=frame.object_com, mass=frame.object_mass)
-    assert isinstance(metrics, FrameMetrics) and metrics.budget == DEFAULT_BUDGET == "BP"
+    assert isinstance(metrics, FrameMetrics) and metrics.budget == DEFAULT_BUDGET == "BF"
     assert metrics.hull_status is HullStatus.FORCE_CLOSURE and metrics.force_closure
     assert metrics.epsilon_b1 == hull.epsilon and metrics.volume_b1 == hull.volume
     assert (metrics.q_sec_b1, metrics.q_dir_b1) == (q.q_sec, q.q_dir)
@@ -53,7 +53,7 @@ def test_default_budget_equals_its_building_blocks():
     frame = patch_frame(14, seed=7)
     metrics = frame_metrics(frame, torque_scale=L)
     space, _ = frame_wrench_space(frame, torque_scale=L)
-    assert space.budget == "BP"
+    assert space.budget == "BF"
     hull = hull_metrics(space.wrenches)
     q = gravity_quality(space, com=frame.object_com, mass=frame.object_mass)
     assert (metrics.epsilon, metrics.volume) == (hull.epsilon, hull.volume)

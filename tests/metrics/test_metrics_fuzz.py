@@ -68,7 +68,7 @@ def generated_case(rng: np.random.Generator) -> tuple[dict, float, dict]:
     length = _odd(rng, 0.05, (1e-300, 1e300, 1e-30, 1e30, 0.0, math.nan, math.inf, -1.0), 0.1)
     options = {"friction": _odd(rng, 0.8, (0.0, 1e-12, 1e12, 0.3, math.nan)),
                "edge_count": _odd(rng, 8, (3, 4, 2, 8.5)),
-               "budget": _odd(rng, "BP", ("B0", "B1", "B2", "B3", "BN", "nosuch"), 0.25),
+               "budget": _odd(rng, "BF", ("B0", "B1", "B2", "B3", "BN", "nosuch"), 0.25),
                "reference": _odd(rng, "contacts", ("com", "pressure"), 0.2)}
     if rng.random() < 0.04:
         options["include_b3"] = True

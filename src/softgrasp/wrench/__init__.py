@@ -9,7 +9,6 @@ from softgrasp.wrench.cones import (
 from softgrasp.wrench.gws import (
     BUDGETS,
     DEFAULT_BUDGET,
-    PRESSURE_SMOOTHING,
     REFERENCES,
     Budget,
     PreparedContacts,
@@ -18,9 +17,9 @@ from softgrasp.wrench.gws import (
     check_budget,
     check_torque_scale,
     contact_wrenches,
+    finger_scales,
     frame_wrench_space,
     prepare_contacts,
-    pressure_scales,
     reference_point_of,
 )
 
@@ -29,7 +28,6 @@ __all__ = [
     "DEFAULT_BUDGET",
     "DEFAULT_EDGE_COUNT",
     "DEFAULT_FRICTION",
-    "PRESSURE_SMOOTHING",
     "REFERENCES",
     "Budget",
     "PreparedContacts",
@@ -38,10 +36,10 @@ __all__ = [
     "check_budget",
     "check_torque_scale",
     "contact_wrenches",
+    "finger_scales",
     "frame_wrench_space",
     "friction_cone_edges",
     "prepare_contacts",
-    "pressure_scales",
     "reference_point_of",
     "tangent_frames",
 ]

@@ -35,22 +35,17 @@ class Budget(enum.StrEnum):
     BN = "BN"
     """s_i = n lambda_i (L1 union): exactly n times B1, the mean utilisation
     sum_i beta_i / lambda_i <= n. Scale-free in n, but not mesh-converged (nodal areas)."""
-    BP = "BP"
-    """s_i = A_j p~(x_i) (L1 union): the force finger j's contact area would carry at the
-    smoothed pressure at x_i, estimated as n_j times the kernel-smoothed normal force
-    (:func:`pressure_scales`). The default: mesh-converged and ranks grasps better than B1."""
+    BF = "BF"
+    """s_i = F_j sqrt(lambda_i / mean_j lambda) (L1 union), F_j the total normal force of the
+    contact's finger j (:func:`finger_scales`). The default: mesh-converged, and ranks grasps
+    at least as well as B1."""
 
 
 BUDGETS = tuple(Budget)
 """Every budget, in the order of :class:`Budget`."""
 
-DEFAULT_BUDGET = Budget.BP
+DEFAULT_BUDGET = Budget.BF
 """The budget of every metric unless one is named (``docs/metrics.md`` §7 says why)."""
-
-PRESSURE_SMOOTHING = 0.6
-"""kappa of budget BP: the Gaussian kernel's width over the finger patch's RMS radius. Chosen by
-the study of ``docs/metrics.md`` §7.3 (0 gives BN, which is not mesh-converged; large values
-give s_i = F_j, which forgets where the pressure is)."""
 
 
 def check_budget(budget: str) -> Budget:
@@ -62,52 +57,30 @@ def check_budget(budget: str) -> Budget:
             f"budget must be one of {[b.value for b in Budget]}, got {budget!r}") from None
 
 
-def pressure_scales(points: ArrayLike, normal_forces: ArrayLike,
-                    finger_ids: ArrayLike | None = None, *,
-                    smoothing: float = PRESSURE_SMOOTHING) -> NDArray[np.float64]:
-    """Cone scales s_i of budget BP [N], shape (contact_count,) (``docs/metrics.md`` §2.2).
+def finger_scales(normal_forces: ArrayLike, finger_ids: ArrayLike | None = None
+                  ) -> NDArray[np.float64]:
+    """Cone scales s_i of budget BF [N], shape (contact_count,) (``docs/metrics.md`` §2.2).
 
-    Per finger j (all contacts together if ``finger_ids`` is None): with the force-weighted
-    centre and RMS radius r_j of its contacts and the Gaussian kernel K_ik of width
-    ``smoothing * r_j``, s_i = n_j sum_k K_ik lambda_k / sum_k K_ik. On a quasi-uniform mesh a
-    nodal force is pressure times nodal area, so this is p~(x_i) A_j: the smoothed pressure
-    times the finger's contact area, with the nodal area cancelled. Contacts all at one point
-    get s_i = F_j, the finger's total force (the kernel's limit).
+    Per finger j (all contacts together if ``finger_ids`` is None), with its n_j contacts and
+    total force F_j: s_i = F_j sqrt(lambda_i / (F_j / n_j)) = sqrt(F_j n_j lambda_i), the
+    geometric mean of the finger's force (B2 per finger: no mesh noise, no pressure) and of
+    n_j lambda_i (BN per finger: the pressure, and the nodal-area noise). A nodal force is
+    pressure times nodal area, so the noise enters with half its amplitude.
 
     Args:
-        points: Contact points [m], shape (contact_count, 3).
         normal_forces: lambda_i [N], shape (contact_count,), >= 0.
         finger_ids: Finger of each contact, shape (contact_count,), or None.
-        smoothing: kappa > 0.
     """
-    x = np.asarray(points, dtype=float).reshape(-1, 3)
     lam = np.asarray(normal_forces, dtype=float).reshape(-1)
-    if not (math.isfinite(smoothing) and smoothing > 0):
-        raise InvalidInputError(f"smoothing must be finite and > 0, got {smoothing}")
     groups = np.zeros(len(lam), np.int64) if finger_ids is None else np.asarray(finger_ids)
     scales = np.zeros(len(lam))
     for finger in np.unique(groups):
-        mine = np.flatnonzero(groups == finger)
+        mine = groups == finger
         top = float(lam[mine].max())
-        if not top > 0:
-            continue
-        weights = lam[mine] / top                # scaled: huge forces cannot overflow
-        with np.errstate(over="ignore", invalid="ignore"):  # contact_wrenches checks the rows
-            offsets = x[mine] - weights @ x[mine] / weights.sum()
-            span = float(np.abs(offsets).max())
-            if span == 0.0:
-                scales[mine] = top * weights.sum()
-                continue
-            offsets /= span
-            radius = math.sqrt(float(weights @ np.einsum("ij,ij->i", offsets, offsets))
-                               / weights.sum())
-            if radius == 0.0:  # all force at one point: a kernel of zero width
-                kernel = np.eye(len(mine))
-            else:
-                gaps = offsets[:, None, :] - offsets[None, :, :]
-                kernel = np.exp(-0.5 * np.einsum("ikd,ikd->ik", gaps, gaps)
-                                / (smoothing * radius) ** 2)
-        scales[mine] = len(mine) * top * (kernel @ weights) / kernel.sum(axis=1)
+        if top > 0:
+            share = lam[mine] / top                 # scaled: huge forces cannot overflow
+            total = float(share.sum())
+            scales[mine] = top * total * np.sqrt(share * np.count_nonzero(mine) / total)
     return scales
 
 
@@ -322,13 +295,13 @@ def contact_wrenches(
         edge_count: Cone edges K.
         budget: A :class:`Budget`: ``"B0"`` (s_i = 1), ``"B1"`` (s_i = lambda_i, the paper),
             ``"B2"`` (s_i = sum lambda), ``"B3"`` (s_i = lambda_i with per-contact budgets) or
-            ``"BN"`` (s_i = n lambda_i for the n contacts given) or ``"BP"`` (the default,
-            s_i = :func:`pressure_scales`).
+            ``"BN"`` (s_i = n lambda_i for the n contacts given) or ``"BF"`` (the default,
+            s_i = :func:`finger_scales`).
         lateral_axis: Gripper lateral axis for the tangent frames, shape (3,), or None.
         circumscribed: Use the circumscribed cone (mu / cos(pi / K)).
         torsion_length: Soft-finger torsional friction length gamma [m] (spec §2.3); None = off.
             Appends two rows per contact: force s_i n_i with extra torque +-gamma s_i n_i / L.
-        finger_ids: Finger of each contact, shape (contact_count,): the groups of budget BP
+        finger_ids: Finger of each contact, shape (contact_count,): the groups of budget BF
             (None: one group). The other budgets ignore it.
 
     Returns:
@@ -359,11 +332,11 @@ def contact_wrenches(
                                            and torsion_length >= 0):
         raise InvalidInputError(f"torsion_length must be finite and >= 0 m, got {torsion_length}")
     with np.errstate(over="ignore", invalid="ignore"):  # checked below, with a clear message
-        if budget is Budget.BP:
+        if budget is Budget.BF:
             if finger_ids is not None and np.shape(finger_ids) != (k,):
                 raise InvalidInputError(
                     f"finger_ids must have shape ({k},), got {np.shape(finger_ids)}")
-            scale = pressure_scales(x, lam, finger_ids)
+            scale = finger_scales(lam, finger_ids)
         else:
             scale = {Budget.B0: np.ones(k), Budget.B2: np.full(k, lam.sum()),
                      Budget.BN: k * lam}.get(budget, lam)
