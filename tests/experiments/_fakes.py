@@ -36,18 +36,12 @@ def fake_evaluate(task, *, call_log=None, crash_on=None):
            "sampler_seed": p["sampler_seed"], "pose": p["pose"], "vertex_count": 400,
            "tet_count": 1400, "object_mass_kg": weight / 9.81, "weight_n": weight,
            "target_force_n": levels[-1], "target_frame": len(levels) - 1,
-           "reached_force_n": levels[-1], "grip_force_n": levels[-1] / 2, "budget": "B1",
-           "epsilon_n": 0.1 * quality, "volume_n6": 1e-3 * quality ** 6, "force_closure": True,
-           "hull_status": "force_closure", "q_sec_n": 0.2 * quality,
-           "q_dir_n": 0.21 * quality, "q_sec_uncapped_n": 0.2 * quality,
-           "q_dir_uncapped_n": 0.21 * quality, "q_sec_b3_n": min(weight, 2 * quality),
+           "reached_force_n": levels[-1], "grip_force_n": levels[-1] / 2, "budget": "BF",
+           "force_closure": True, "hull_status": "force_closure",
+           "q_sec_b3_n": min(weight, 2 * quality),
            "q_dir_b3_n": min(weight, 2.1 * quality), "q_sec_b3_uncapped_n": 2 * quality,
            "q_dir_b3_uncapped_n": 2.1 * quality, "contact_count": 20, "finger_count": 2,
            "curve_force_n": list(levels), "curve_grip_force_n": [f / 2 for f in levels],
-           "curve_epsilon_n": (0.1 * quality * ramp).tolist(),
-           "curve_volume_n6": (1e-3 * (quality * ramp) ** 6).tolist(),
-           "curve_q_sec_n": (0.2 * quality * ramp).tolist(),
-           "curve_q_dir_n": (0.21 * quality * ramp).tolist(),
            "curve_q_sec_b3_n": np.minimum(weight, 2 * quality * ramp).tolist(),
            "curve_q_dir_b3_n": np.minimum(weight, 2.1 * quality * ramp).tolist(),
            "curve_finger_count": [2] * len(levels),
@@ -55,6 +49,16 @@ def fake_evaluate(task, *, call_log=None, crash_on=None):
            "pickup_success": True, "squeeze_wall_time_s": 1.0, "metrics_wall_time_s": 0.1,
            "shake_wall_time_s": 5.0, "metric_wall_time_s": 1.1, "newton_iterations_total": 10,
            "trajectory": ""}
+    for tag, scale in (("bf", 1.5), ("b1", 0.2)):   # the default budget BF and the paper's B1
+        q = scale * quality
+        row.update({f"epsilon_{tag}_n": 0.5 * q, f"volume_{tag}_n6": 1e-3 * q ** 6,
+                    f"q_sec_{tag}_n": min(weight, q), f"q_dir_{tag}_n": min(weight, 1.05 * q),
+                    f"q_sec_{tag}_uncapped_n": q, f"q_dir_{tag}_uncapped_n": 1.05 * q,
+                    f"curve_epsilon_{tag}_n": (0.5 * q * ramp).tolist(),
+                    f"curve_volume_{tag}_n6": (1e-3 * (q * ramp) ** 6).tolist(),
+                    f"curve_q_sec_{tag}_n": np.minimum(weight, q * ramp).tolist(),
+                    f"curve_q_dir_{tag}_n": np.minimum(weight, 1.05 * q * ramp).tolist()})
+    row["curve_q_sec_bf_uncapped_n"] = (1.5 * quality * ramp).tolist()
     row.update({f"radial_load_{j:02d}_n": 0.2 * quality * (1 + 0.1 * (j % 3))
                 for j in range(16)})
     row.update({f"failure_accel_{j:02d}_m_s2": truth for j in range(16)})

@@ -37,7 +37,9 @@ def test_row_has_unit_columns_metrics_at_the_target_and_ground_truth(tasks):
     row = evaluate_grasp(task, simulate=fake_simulate)
     # the fake's total squeeze force is 2, 4, ..., 20 N: 6 N is reached at frame 2
     assert row["target_frame"] == 2 and row["reached_force_n"] == pytest.approx(6.0)
-    for column in ("q_sec_n", "q_dir_n", "epsilon_n", "volume_n6", "q_sec_b3_n",
+    for column in ("q_sec_bf_n", "q_dir_bf_n", "epsilon_bf_n", "volume_bf_n6",
+                   "q_sec_bf_uncapped_n", "q_sec_b1_n", "q_dir_b1_n", "epsilon_b1_n",
+                   "volume_b1_n6", "q_sec_b3_n", "q_sec_bf_over_weight", "q_sec_b1_over_weight",
                    "linear_instability_m_s2", "vertex_count", "squeeze_wall_time_s",
                    "shake_wall_time_s", "sampler_seed", "radial_load_15_n",
                    "failure_accel_00_m_s2", "failure_accel_15_m_s2"):
@@ -45,8 +47,11 @@ def test_row_has_unit_columns_metrics_at_the_target_and_ground_truth(tasks):
     assert row["linear_instability_m_s2"] == pytest.approx(np.linspace(5, 50, 16).mean())
     assert row["shake_cpu_time_s"] == 0.25 and row["pickup_success"] is True
     assert row["squeeze_wall_time_s"] > 0 and row["shake_wall_time_s"] >= 0
-    assert math.isfinite(row["q_sec_b3_n"]) and row["q_sec_b3_n"] >= row["q_sec_n"] > 0
-    assert len(row["curve_q_sec_n"]) == 10 and row["curve_q_sec_n"][2] == row["q_sec_n"]
+    assert row["budget"] == "BF"
+    assert math.isfinite(row["q_sec_b3_n"]) and row["q_sec_b3_n"] >= row["q_sec_b1_n"] > 0
+    for column in ("q_sec_bf_n", "q_sec_b1_n", "epsilon_bf_n", "q_sec_bf_uncapped_n"):
+        assert len(row[f"curve_{column}"]) == 10 and row[f"curve_{column}"][2] == row[column]
+    assert not any(name in row for name in ("q_sec_n", "epsilon_n", "curve_q_sec_n"))
     assert row["vertex_count"] == 403 or row["vertex_count"] > 300
     saved = Trajectory.load(run_dir / row["trajectory"])
     assert len(saved) == 10
@@ -60,7 +65,8 @@ def test_target_never_reached_gives_nan_metrics_not_an_error(tmp_path):
                               metrics=MetricsConfig(include_b3=False))
     (task,) = candidate_tasks(config, tmp_path)
     row = evaluate_grasp(task, simulate=fake_simulate)
-    assert row["target_frame"] == -1 and math.isnan(row["q_sec_n"])
+    assert row["target_frame"] == -1 and math.isnan(row["q_sec_bf_n"])
+    assert math.isnan(row["q_sec_b1_n"])
     assert math.isnan(row["linear_instability_m_s2"]) and row["trajectory"] == ""
 
 

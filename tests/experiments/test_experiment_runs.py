@@ -104,7 +104,8 @@ def test_monotonicity_outputs_are_consistent(tmp_path, workers):
     assert env["packages"]["numpy"] and "git_revision" in env
     analysis = load_analysis(run_dir)
     table = {r["metric"]: r for r in analysis.summary["table"]}
-    assert set(table) >= {"epsilon (B1)", "Q_sec (B1)", "Q_sec (B3)", "GWS volume (B1)"}
+    assert set(table) >= {"epsilon (BF)", "Q_sec (BF)", "Q_sec uncapped (BF)", "GWS volume (BF)",
+                          "epsilon (B1)", "Q_sec (B1)", "Q_sec (B3)", "GWS volume (B1)"}
     for entry in table.values():  # the fake metric is a noisy increasing function of the truth
         assert -1 <= entry["p2_mon_signed"] <= 1 and -1 <= entry["spearman"] <= 1
     assert analysis.parameters["P2"]["bootstrap"] == config.analysis.bootstrap
@@ -128,7 +129,7 @@ def test_force_sweep_and_timing_and_plan(tmp_path):
     sweep = small_config("force_sweep", squeeze=SqueezeConfig(force_levels=(1.0, 2.0, 3.0, 4.0)))
     result = run_experiment(sweep, tmp_path / "sweep", evaluate=fake_evaluate, progress=False)
     onsets = result.analysis.summary["plateau_onsets_n"]
-    assert set(onsets) >= {"Q_sec (B1)", "Q_sec (B3)"}
+    assert set(onsets) >= {"Q_sec (BF)", "Q_sec (B1)", "Q_sec (B3)"}
     plateau = {r["budget"]: r for r in result.analysis.summary["plateau_reached"]}
     assert plateau["B3"]["reach_m_g_plateau_at_max_force"] >= \
         plateau["B1"]["reach_m_g_plateau_at_max_force"]
@@ -152,7 +153,8 @@ def test_force_sweep_and_timing_and_plan(tmp_path):
     assert top.shape == (2, 7)
     ranking = json.loads((tmp_path / "plan" / "ranking.json").read_text())["grasps"]
     assert [g["rank"] for g in ranking] == list(range(1, len(ranking) + 1))
-    assert ranking[0]["q_sec_n"] >= ranking[-1]["q_sec_n"]
+    assert ranking[0]["q_sec_bf_uncapped_n"] >= ranking[-1]["q_sec_bf_uncapped_n"]
+    assert {"q_sec_bf_n", "q_sec_b1_n", "q_sec_b3_n", "epsilon_bf_n"} <= set(ranking[0])
     assert len(ranking) == 4  # grasp 1 diverged and is not ranked
     assert (read_grasps(tmp_path / "plan" / "top_grasps.json") == top).all()
     assert ranking[0]["min_squeeze_force_n"] <= ranking[0]["target_force_n"]
@@ -254,8 +256,8 @@ def test_monotonicity_second_average_leaves_out_objects_with_too_few_holds():
             quality = float(rng.uniform(0.1, 1.0))
             truth = 40 * quality + float(rng.normal(0, 2)) if g < holds else 0.0
             rows.append({"status": "ok", "object": name, "grasp_index": g,
-                         "linear_instability_m_s2": truth, "epsilon_n": quality,
-                         "volume_n6": quality, "q_sec_n": quality, "q_dir_n": quality,
+                         "linear_instability_m_s2": truth, "epsilon_bf_n": quality,
+                         "volume_bf_n6": quality, "q_sec_bf_n": quality, "q_dir_bf_n": quality,
                          "q_sec_b3_n": quality, "q_dir_b3_n": quality})
     analysis = monotonicity.analyse(rows, small_config(objects=("box", "pear", "torus")))
     summary = analysis.summary

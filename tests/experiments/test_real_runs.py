@@ -36,7 +36,8 @@ def test_ci_small_end_to_end(tmp_path, capsys):
     ok = [r for r in rows if r["status"] == "ok"]
     assert ok, [r["message"] for r in rows]
     for row in ok:
-        assert row["q_sec_n"] > 0 and row["reached_force_n"] >= row["target_force_n"] * 0.999
+        assert row["q_sec_bf_n"] > 0 and row["q_sec_b1_n"] > 0
+        assert row["reached_force_n"] >= row["target_force_n"] * 0.999
         assert (run_dir / row["trajectory"]).exists()
         if HAVE_SHAKE:
             assert 0 <= row["linear_instability_m_s2"] <= 50

@@ -1,5 +1,8 @@
 """Grasp quality metrics of a saved trajectory: epsilon, volume, Q_sec, Q_dir, force closure.
 
+The metrics use the default budget BF unless ``--budget`` names another; the paper's Q_sec (B1)
+is always shown beside them (``docs/metrics.md``).
+
 Reads a trajectory written by ``softgrasp squeeze`` (or any ``Trajectory.save``) and prints one row
 per frame, or only the frame where the grip force first reaches ``--target-force``.
 """
@@ -11,16 +14,24 @@ import json
 import sys
 
 from softgrasp.errors import InvalidInputError
+from softgrasp.experiments.config import METRIC_BUDGETS, MetricsConfig
 
 COLUMNS = (
     ("step", "{:>4d}"), ("time_s", "{:>7.3f}"), ("grip_force_n", "{:>8.3f}"),
     ("contacts_l", "{:>4d}"), ("contacts_r", "{:>4d}"), ("epsilon", "{:>10.4g}"),
-    ("volume", "{:>10.4g}"), ("q_sec", "{:>8.4g}"), ("q_dir", "{:>8.4g}"),
-    ("force_closure", "{!s:>5}"), ("hull_status", "{:<}"),
+    ("volume", "{:>10.4g}"), ("q_sec", "{:>8.4g}"), ("q_sec_uncapped", "{:>8.4g}"),
+    ("q_dir", "{:>8.4g}"), ("q_sec_b1", "{:>8.4g}"), ("force_closure", "{!s:>5}"),
+    ("hull_status", "{:<}"),
 )
-HEADERS = {"step": "step", "time_s": "t[s]", "grip_force_n": "F[N]", "contacts_l": "nL",
-           "contacts_r": "nR", "epsilon": "eps[N]", "volume": "vol[N^6]", "q_sec": "Qsec[N]",
-           "q_dir": "Qdir[N]", "force_closure": "fc", "hull_status": "hull status"}
+
+
+def headers(budget: str) -> dict[str, str]:
+    """Column headers; the metrics of ``budget`` say so, and B1's (the paper's) too."""
+    return {"step": "step", "time_s": "t[s]", "grip_force_n": "F[N]", "contacts_l": "nL",
+            "contacts_r": "nR", "epsilon": f"eps_{budget}[N]", "volume": f"vol_{budget}[N^6]",
+            "q_sec": f"Qsec_{budget}[N]", "q_sec_uncapped": f"Qsec_{budget}_uncapped[N]",
+            "q_dir": f"Qdir_{budget}[N]", "q_sec_b1": "Qsec_B1[N]", "force_closure": "fc",
+            "hull_status": "hull status"}
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -29,8 +40,10 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="only the first frame whose grip force reaches N newtons")
     parser.add_argument("--friction", type=float, default=0.8, help="friction coefficient mu")
     parser.add_argument("--edges", type=int, default=8, help="friction-cone edges K")
-    parser.add_argument("--budget", choices=("B1", "B2"), default="B1",
-                        help="cone scaling: B1 per-contact measured forces (paper), B2 total force")
+    parser.add_argument("--budget", choices=METRIC_BUDGETS, default=MetricsConfig().budget,
+                        help="cone scaling (docs/metrics.md §2.2): BF (default, mesh-converged), "
+                             "B1 (the paper's, measured forces; always shown as Qsec_B1), B0, "
+                             "B2 (total force) or BN (n x B1)")
     parser.add_argument("--reference", choices=("contacts", "com"), default="contacts",
                         help="torque reference point: contact centroid (paper) or centre of mass")
     parser.add_argument("--b3", action="store_true",
@@ -70,9 +83,10 @@ def run(args: argparse.Namespace) -> int:
             k: v for k, v in options.items()}, "frames": rows}, sys.stdout, indent=2)
         print()
         return 0
-    widths = {name: max(len(HEADERS[name]), *(len(fmt.format(row[name])) for row in rows))
+    names = headers(args.budget)
+    widths = {name: max(len(names[name]), *(len(fmt.format(row[name])) for row in rows))
               for name, fmt in COLUMNS}
-    print("  ".join(HEADERS[name].rjust(widths[name]) for name, _ in COLUMNS))
+    print("  ".join(names[name].rjust(widths[name]) for name, _ in COLUMNS))
     for row in rows:
         print("  ".join(fmt.format(row[name]).rjust(widths[name]) for name, fmt in COLUMNS))
     return 0

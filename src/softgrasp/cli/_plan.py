@@ -15,15 +15,18 @@ import argparse
 import time
 from pathlib import Path
 
+from softgrasp.experiments.config import PLAN_METRICS
+
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mesh", metavar="MESH_OR_SCAN",
                         help="built-in object (box, builtin:box), tet mesh, surface or scan")
     parser.add_argument("--candidates", type=int, default=50, help="grasp candidates sampled")
     parser.add_argument("--top", type=int, default=10, help="best grasps exported")
-    parser.add_argument("--metric", choices=("gravity", "gravity_b3", "epsilon", "volume"),
-                        default="gravity",
-                        help="ranking metric (gravity: Q_sec with budget B1; gravity_b3: B3)")
+    parser.add_argument("--metric", choices=tuple(PLAN_METRICS), default="gravity",
+                        help="ranking metric (gravity: Q_sec with the default budget BF, without "
+                             "the weight cap; gravity_b1: the paper's Q_sec (B1); gravity_b3: "
+                             "B3; epsilon, volume: BF)")
     parser.add_argument("--quality", type=float, default=None, metavar="Q",
                         help="report the smallest squeeze force reaching this quality")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default "
@@ -98,9 +101,11 @@ def run(args: argparse.Namespace) -> int:
         if "min_squeeze_force_n" in row:
             extra = (f"  force to Q={args.quality:g}: {row['min_squeeze_force_n']:.3f} N total "
                      f"({row['min_grip_force_n']:.3f} N per finger)")
+        scores = "  ".join(f"{name}={float(row[name]):.4g}" for name in row
+                           if name.startswith(("q_sec_", "epsilon_")) and name != column
+                           and row[name] is not None)
         print(f"  #{row['rank']:<3d} {row['task_id']:<28s} {column}={row[column]:.4g}  "
-              f"Q_sec={row['q_sec_n']:.4g} N  Q_sec(B3)={row['q_sec_b3_n']:.4g} N  "
-              f"eps={row['epsilon_n']:.4g} N{extra}")
+              f"{scores}{extra}")
     print(f"top grasps: {result.run_dir / 'top_grasps.h5'} and top_grasps.json")
     print(f"report: {report}")
     return 0

@@ -43,11 +43,20 @@ class SqueezeConfig:
 
 @dataclass(frozen=True)
 class MetricsConfig:
-    """Metric options (``metrics-spec.md`` defaults)."""
+    """Metric options (``docs/metrics.md``).
+
+    Attributes:
+        friction: mu.
+        edge_count: Friction-cone edges K.
+        budget: Budget of the plain metric columns: BF (default, mesh-converged), B1 (the
+            paper), B0, B2 or BN; B1's columns are always written too.
+        reference: Torque reference point.
+        include_b3: Also Q_sec / Q_dir with the L-infinity budget B3 (LPs, slow).
+    """
 
     friction: float = 0.8
     edge_count: int = 8
-    budget: str = "B1"
+    budget: str = "BF"
     reference: str = "contacts"
     include_b3: bool = True
 
@@ -117,7 +126,8 @@ class PlanConfig:
     """Grasp planning.
 
     Attributes:
-        metric: Ranking metric: ``"gravity"`` (Q_sec, budget B1), ``"gravity_b3"`` (Q_sec, B3),
+        metric: Ranking metric (:data:`PLAN_METRICS`): ``"gravity"`` (Q_sec of the configured
+            budget, uncapped; default), ``"gravity_b1"`` (the paper's Q_sec), ``"gravity_b3"``,
             ``"epsilon"`` or ``"volume"``.
         top: Grasps exported.
         quality: Quality [N] whose smallest reaching grip force is reported (None: skip).
@@ -177,9 +187,9 @@ class ExperimentConfig:
             raise InvalidConfigError("shake.resolution and shake.max_acceleration must be > 0")
         if self.name not in EXPERIMENTS:
             raise InvalidConfigError(f"name must be one of {EXPERIMENTS}, got {self.name!r}")
-        if self.metrics.budget not in ("B1", "B2", "B3"):
-            raise InvalidConfigError(f"metrics.budget must be B1, B2 or B3, got "
-                                     f"{self.metrics.budget!r}")
+        if self.metrics.budget not in METRIC_BUDGETS:
+            raise InvalidConfigError(f"metrics.budget must be one of {METRIC_BUDGETS} (B3 is "
+                                     f"include_b3), got {self.metrics.budget!r}")
         if self.analysis.gs_ties not in ("average", "id"):
             raise InvalidConfigError("analysis.gs_ties must be 'average' or 'id'")
         if self.analysis.p1_key not in ("force", "time"):
@@ -211,9 +221,16 @@ class ExperimentConfig:
 EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan")
 """Experiment kinds (``name``)."""
 
-PLAN_METRICS = {"gravity": "q_sec_n", "gravity_b3": "q_sec_b3_n", "epsilon": "epsilon_n",
-                "volume": "volume_n6"}
-"""Ranking metric -> result column."""
+METRIC_BUDGETS = ("BF", "B1", "B0", "B2", "BN")
+"""Budgets ``metrics.budget`` may name (``docs/metrics.md`` §2.2)."""
+
+PLAN_METRICS = {  # ranking metric -> (metric, budget (None: metrics.budget), uncapped)
+    "gravity": ("q_sec", None, True), "gravity_b1": ("q_sec", "B1", False),
+    "gravity_b3": ("q_sec", "B3", False), "epsilon": ("epsilon", None, False),
+    "volume": ("volume", None, False)}
+"""Ranking metrics of ``plan``: ``gravity`` is Q_sec of the configured budget without the weight
+cap (it keeps ranking grasps that hold more than their weight), ``gravity_b1`` the paper's
+Q_sec (B1), ``gravity_b3`` Q_sec with B3 (needs include_b3)."""
 
 
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:

@@ -3,7 +3,8 @@
 Everything here is module-level and picklable, so :func:`softgrasp.experiments.runner.run_tasks`
 (process pool) and the Ray path can ship it to workers. A task's payload is a plain JSON dict
 built by :func:`grasp_payload`; :func:`evaluate_grasp` turns it into one flat result row whose
-column names carry their units (``q_sec_n``, ``volume_n6``, ``linear_instability_m_s2``, ...).
+column names carry their budget and units (``q_sec_bf_n``, ``volume_b1_n6``,
+``linear_instability_m_s2``, ...).
 
 Per grasp:
 
@@ -11,9 +12,11 @@ Per grasp:
    :class:`~softgrasp.fem.Material` and the :class:`~softgrasp.sim.scene.Grasp`;
 2. the squeeze to the target total force (DefGraspSim's F* unless given) in ``steps`` load steps,
    or through explicit force levels (a force sweep), with the ground truth (shake) when enabled;
-3. metrics of every load step (B1 and, if enabled, B3), so a row carries the whole curve
-   (``curve_*`` columns, for protocol P1 and the force sweeps) and the values at the frame where
-   the total squeeze force first reaches the target (protocol P2);
+3. metrics of every load step with the configured budget (the default BF), the paper's B1 and,
+   if enabled, B3, so a row carries the whole curve (``curve_*`` columns, for protocol P1 and
+   the force sweeps) and the values at the frame where the total squeeze force first reaches
+   the target (protocol P2). Every metric column names its budget (:func:`metric_column`);
+   ``docs/metrics.md`` defines them;
 4. the trajectory saved (atomically) to ``run_dir/trajectories/<task_id>.h5``.
 
 The simulation is a parameter (``simulate``), so orchestration tests pass a fake and the ground
@@ -38,10 +41,12 @@ import numpy as np
 
 from softgrasp._version import __version__
 from softgrasp.errors import ContactDataWarning, InvalidConfigError
+from softgrasp.experiments.columns import curve_columns, metric_columns
 from softgrasp.experiments.config import ExperimentConfig
 from softgrasp.experiments.runner import Task
 from softgrasp.fem.material import Material
 from softgrasp.geometry.mesh import TetMesh
+from softgrasp.wrench.gws import DEFAULT_BUDGET
 
 logger = logging.getLogger(__name__)
 
@@ -50,38 +55,6 @@ GRAVITY = 9.81
 
 DIRECTION_COUNT = 16
 """Shake / gravity directions (the Deserno set)."""
-
-CURVE_COLUMNS = {  # row column -> FrameMetrics field
-    "curve_epsilon_n": "epsilon",
-    "curve_volume_n6": "volume",
-    "curve_q_sec_n": "q_sec",
-    "curve_q_dir_n": "q_dir",
-    "curve_q_sec_b3_n": "q_sec_b3",
-    "curve_q_dir_b3_n": "q_dir_b3",
-    "curve_finger_count": "finger_count",
-}
-"""Per-load-step metric columns (lists, one value per load step)."""
-
-METRIC_COLUMNS = {  # row column -> FrameMetrics field, at the target frame
-    "epsilon_n": "epsilon",
-    "volume_n6": "volume",
-    "force_closure": "force_closure",
-    "hull_status": "hull_status",
-    "q_sec_n": "q_sec",
-    "q_dir_n": "q_dir",
-    "q_sec_uncapped_n": "q_sec_uncapped",
-    "q_dir_uncapped_n": "q_dir_uncapped",
-    "q_sec_b3_n": "q_sec_b3",
-    "q_dir_b3_n": "q_dir_b3",
-    "q_sec_b3_uncapped_n": "q_sec_b3_uncapped",
-    "q_dir_b3_uncapped_n": "q_dir_b3_uncapped",
-    "q_proj_n": "q_proj",
-    "contact_count": "contact_count",
-    "finger_count": "finger_count",
-    "metric_flags": "flags",
-}
-"""Metric columns at the target frame."""
-
 
 class GroundTruth(Protocol):
     """What the shake returns (:class:`softgrasp.sim.shake.ShakeResult`'s fields used here)."""
@@ -207,8 +180,10 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
 
     Returns:
         One flat row: identifiers and seeds, ``vertex_count``, the target and reached force,
-        metrics at the target frame (``epsilon_n``, ``volume_n6``, ``q_sec_n``, ``q_dir_n``,
-        their B3 and uncapped variants, ``radial_load_00_n``..``15``), the per-step curves
+        metrics at the target frame (:func:`metric_columns`: ``epsilon_bf_n``,
+        ``volume_bf_n6``, ``q_sec_bf_n``, ``q_dir_bf_n``, their uncapped variants, the same with
+        ``_b1_``, the B3 ones, ``q_sec_<budget>_over_weight``; ``radial_load_00_n``..``15`` of
+        the configured budget), the per-step curves (:func:`curve_columns`)
         (``curve_*``), the ground truth (``linear_instability_m_s2``,
         ``failure_accel_00_m_s2``..``15``, ``pickup_success``; NaN without a shake) and wall
         times (``squeeze_wall_time_s`` up to the last squeeze step, ``metrics_wall_time_s``,
@@ -230,6 +205,7 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     material = Material(**p["material"])
     grasp = Grasp.from_pose(p["pose"], grasp_id=p["grasp_index"])
     metric_options = dict(p["metrics"])
+    budget = metric_options.setdefault("budget", DEFAULT_BUDGET.value)
     friction = float(metric_options["friction"])
     settings = SolverSettings(friction=friction)
     squeeze = p["squeeze"]
@@ -274,27 +250,28 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
         "vertex_count": mesh.vertex_count, "tet_count": mesh.tet_count,
         "object_mass_kg": mass, "weight_n": mass * GRAVITY,
         "target_force_n": float(target), "target_frame": -1 if frame_index is None else frame_index,
-        "budget": metric_options["budget"], "friction": friction,
+        "budget": budget, "friction": friction,
         "youngs_modulus_pa": material.youngs_modulus, "softgrasp_version": __version__,
     }
+    columns = metric_columns(budget)
     if frame_index is None:  # the target force was never reached: metrics are NaN
         logger.warning("%s: the squeeze never reached %.3f N", task.task_id, target)
-        row.update({name: math.nan for name in METRIC_COLUMNS})
+        row.update({name: math.nan for name in columns})
         row.update({"reached_force_n": math.nan, "grip_force_n": math.nan})
         row.update({f"radial_load_{j:02d}_n": math.nan for j in range(DIRECTION_COUNT)})
     else:
         at = series[frame_index]
         values = at.as_dict()
-        row.update({column: _float(values[name]) for column, name in METRIC_COLUMNS.items()})
+        row.update({column: _float(values[name]) for column, name in columns.items()})
         row["reached_force_n"] = float(applied[frame_index])
         row["grip_force_n"] = float(at.grip_force)
         row.update({f"radial_load_{j:02d}_n": float(v) for j, v in enumerate(at.radial_loads)})
     weight = row["weight_n"]
-    row["q_sec_over_weight"] = row["q_sec_n"] / weight
-    row["q_sec_b3_over_weight"] = row["q_sec_b3_n"] / weight
+    for tag in dict.fromkeys((budget.lower(), "b1", "b3")):
+        row[f"q_sec_{tag}_over_weight"] = row[f"q_sec_{tag}_n"] / weight
     row["curve_force_n"] = applied.tolist()
     row["curve_grip_force_n"] = [float(v) for v in trajectory.grip_force]
-    for column, name in CURVE_COLUMNS.items():
+    for column, name in curve_columns(budget).items():
         row[column] = [_float(v) for v in series.column(name)]
     accelerations = (np.full(DIRECTION_COUNT, math.nan) if truth is None
                      else np.asarray(truth.failure_accelerations, dtype=float))

@@ -8,9 +8,9 @@ total squeeze force, one load step each; no shake) and every metric is computed 
   over objects. The plateau onset of a curve is the first force from which it stays within
   1 - ``analysis.plateau_fraction`` (default 5 %) of its value at the last level, for at least
   three levels; a curve still rising at the end has no onset (NaN).
-* Fig. 7: the raw Q_sec (B1 and B3) curves of three grasps of one object (``sweep.object``,
-  ``sweep.grasps``; default the first object and its first three successful grasps), each with
-  its plateau onset, beside the object's weight m g (the cap of Q).
+* Fig. 7: the raw Q_sec curves (the run's budget, B1 and B3) of three grasps of one object
+  (``sweep.object``, ``sweep.grasps``; default the first object and its first three successful
+  grasps), each with its plateau onset, beside the object's weight m g (the cap of Q).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.experiments.columns import metric_column
 from softgrasp.experiments.config import ExperimentConfig
 from softgrasp.experiments.evaluate import candidate_tasks
 from softgrasp.experiments.monotonicity import PHYSICS_NOTE
@@ -31,13 +32,14 @@ from softgrasp.experiments.runner import Task
 DEFAULT_LEVELS = tuple(float(f) for f in range(1, 21))
 """Total squeeze force levels [N] when the configuration gives none."""
 
-CURVES = {  # label -> curve column
-    "epsilon (B1)": "curve_epsilon_n",
-    "volume (B1)": "curve_volume_n6",
-    "Q_sec (B1)": "curve_q_sec_n",
-    "Q_dir (B1)": "curve_q_dir_n",
-    "Q_sec (B3)": "curve_q_sec_b3_n",
-}
+def sweep_curves(budget: str) -> dict[str, str]:
+    """Label -> curve column of the averaged curves: the run's budget, B1 (the paper), B3."""
+    curves = {f"{label} ({b})": metric_column(name, b, curve=True)
+              for b in dict.fromkeys((budget, "B1"))
+              for name, label in (("epsilon", "epsilon"), ("volume", "volume"),
+                                  ("q_sec", "Q_sec"), ("q_dir", "Q_dir"))}
+    curves["Q_sec (B3)"] = "curve_q_sec_b3_n"
+    return curves
 
 
 def sweep_config(config: ExperimentConfig) -> ExperimentConfig:
@@ -95,8 +97,10 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     levels = [float(f) for f in config.squeeze.force_levels]
     good = ok_rows(rows)
     groups = group_by(good, "object")
+    budget = config.metrics.budget
     averages = {label: _average_normalised(groups, column, len(levels))
-                for label, column in CURVES.items()}
+                for label, column in sweep_curves(budget).items()}
+    averages = {label: curve for label, curve in averages.items() if np.isfinite(curve).any()}
     onsets = {label: plateau_onset(levels, curve, fraction) for label, curve in averages.items()}
     table = [{"metric": label, "plateau_onset_n": onsets[label],
               **{f"{f:g}_n": float(v) for f, v in zip(levels, curve, strict=True)}}
@@ -118,16 +122,19 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         curves, grasp_onsets = {}, {}
         for i in indices:
             row = by_index[i]
-            for budget, column in (("B1", "curve_q_sec_n"), ("B3", "curve_q_sec_b3_n")):
-                label = f"grasp {i} Q_sec {budget}"
-                curves[label] = finite(row[column]).tolist()
-                grasp_onsets[label] = plateau_onset(levels, row[column], fraction)
-            chosen_rows.append({
-                "object": name, "grasp_index": i, "weight_n": row["weight_n"],
-                "q_sec_b1_at_max_n": finite(row["curve_q_sec_n"])[-1],
-                "q_sec_b3_at_max_n": finite(row["curve_q_sec_b3_n"])[-1],
-                "plateau_onset_b1_n": grasp_onsets[f"grasp {i} Q_sec B1"],
-                "plateau_onset_b3_n": grasp_onsets[f"grasp {i} Q_sec B3"]})
+            budgets = {b: metric_column("q_sec", b, curve=True)
+                       for b in dict.fromkeys((budget, "B1", "B3"))
+                       if row.get(metric_column("q_sec", b, curve=True))}
+            for b, column in budgets.items():
+                label = f"grasp {i} Q_sec {b}"
+                curves[label] = finite(row.get(column) or []).tolist()
+                grasp_onsets[label] = plateau_onset(levels, row.get(column) or [], fraction)
+            chosen = {"object": name, "grasp_index": i, "weight_n": row["weight_n"]}
+            for b, column in budgets.items():
+                values = finite(row.get(column) or [])
+                chosen[f"q_sec_{b.lower()}_at_max_n"] = values[-1] if values.size else math.nan
+                chosen[f"plateau_onset_{b.lower()}_n"] = grasp_onsets[f"grasp {i} Q_sec {b}"]
+            chosen_rows.append(chosen)
         if curves:
             figures.append(FigureSpec(
                 kind="quality_vs_force", stem=f"quality_vs_force_{name}",
@@ -136,13 +143,18 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                 args={"forces": levels, "curves": curves, "title": name,
                       "ylabel": "Q_sec [N]", "plateau_onsets": grasp_onsets,
                       "normalise": False, "xlabel": "total squeeze force [N]"}))
-    capped = {budget: [r for r in good if r.get(f"q_sec{suffix}_uncapped_n") is not None
-                       and float(r[f"q_sec{suffix}_uncapped_n"]) > float(r[f"q_sec{suffix}_n"])]
-              for budget, suffix in (("B1", ""), ("B3", "_b3"))}
-    plateau_rows = [{"budget": b, "grasps": len(good),
-                     "reach_m_g_plateau_at_max_force": len(capped[b]),
-                     "fraction": len(capped[b]) / len(good) if good else math.nan}
-                    for b in ("B1", "B3")]
+    def at_cap(row: Mapping[str, Any], b: str) -> bool:
+        capped, uncapped = (row.get(metric_column("q_sec", b, uncapped=u)) for u in (False, True))
+        return capped is not None and uncapped is not None and float(uncapped) > float(capped)
+
+    plateau_rows = []
+    for b in dict.fromkeys((budget, "B1", "B3")):
+        if not any(row.get(metric_column("q_sec", b)) is not None for row in good):
+            continue
+        reached = sum(at_cap(row, b) for row in good)
+        plateau_rows.append({"budget": b, "grasps": len(good),
+                             "reach_m_g_plateau_at_max_force": reached,
+                             "fraction": reached / len(good) if good else math.nan})
     return Analysis(
         experiment="force_sweep",
         summary={"grasps": len(rows), "grasps_ok": len(good), "levels_n": levels,

@@ -29,20 +29,34 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.experiments.columns import metric_column
 from softgrasp.experiments.config import ExperimentConfig
 from softgrasp.experiments.evaluate import candidate_tasks
 from softgrasp.experiments.results import Analysis, FigureSpec, finite, group_by, ok_rows
 from softgrasp.experiments.runner import Task
 
-METRICS = {  # metric key -> (column at the target, per-step curve column, label)
-    "epsilon": ("epsilon_n", "curve_epsilon_n", "epsilon (B1)"),
-    "volume": ("volume_n6", "curve_volume_n6", "GWS volume (B1)"),
-    "q_sec": ("q_sec_n", "curve_q_sec_n", "Q_sec (B1)"),
-    "q_dir": ("q_dir_n", "curve_q_dir_n", "Q_dir (B1)"),
-    "q_sec_b3": ("q_sec_b3_n", "curve_q_sec_b3_n", "Q_sec (B3)"),
-    "q_dir_b3": ("q_dir_b3_n", "curve_q_dir_b3_n", "Q_dir (B3)"),
-}
-"""The metrics compared; B1 is the paper-literal budget, B3 the per-contact limit."""
+
+def compared_metrics(budget: str) -> dict[str, tuple[str, str, str]]:
+    """Metric key -> (column at the target, per-step curve column, label) of the metrics
+    compared: those of the run's budget (BF by default; Q_sec also without the weight cap),
+    then the paper's B1 (unless that is the budget), then B3 (``docs/metrics.md`` §2.2)."""
+    def entry(name: str, b: str, label: str, uncapped: bool = False) -> tuple[str, str, str]:
+        return (metric_column(name, b, uncapped=uncapped),
+                metric_column(name, b, uncapped=uncapped, curve=True), f"{label} ({b})")
+
+    metrics = {"epsilon": entry("epsilon", budget, "epsilon"),
+               "volume": entry("volume", budget, "GWS volume"),
+               "q_sec": entry("q_sec", budget, "Q_sec"),
+               "q_sec_uncapped": entry("q_sec", budget, "Q_sec uncapped", uncapped=True),
+               "q_dir": entry("q_dir", budget, "Q_dir")}
+    if budget != "B1":
+        metrics.update({f"{key}_b1": entry(key, "B1", label) for key, label in (
+            ("epsilon", "epsilon"), ("volume", "GWS volume"), ("q_sec", "Q_sec"),
+            ("q_dir", "Q_dir"))})
+    metrics.update({"q_sec_b3": ("q_sec_b3_n", "curve_q_sec_b3_n", "Q_sec (B3)"),
+                    "q_dir_b3": ("q_dir_b3_n", "curve_q_dir_b3_n", "Q_dir (B3)")})
+    return metrics
+
 
 GROUND_TRUTH = "linear_instability_m_s2"
 
@@ -54,9 +68,12 @@ held the pickup, and every metric got the same Spearman -0.13 there). Both avera
 reported; the first (every object with a defined score) is the paper's."""
 
 PHYSICS_NOTE = (
-    "With the paper-literal budget B1 (unit total normal force, scaled by the squeeze force) "
-    "the gravity metric scales like F/n for n contacts, so Q_sec rarely reaches its m g "
-    "plateau; with B3 (a limit per contact) it does. Both are reported.")
+    "Every metric is reported with the default budget BF (each contact's cone scaled by "
+    "sqrt(F_j n_j lambda_i), mesh-converged, docs/metrics.md section 7) and with the paper's "
+    "budget B1 (scaled by lambda_i), which shrinks like F/n with the contact count n and so "
+    "rarely reaches its m g plateau. The capped Q_sec stops at the weight; its uncapped form "
+    "keeps ranking grasps that hold more than their weight. B3 (a limit per contact) is "
+    "reported when computed.")
 
 
 def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
@@ -99,7 +116,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     supported = {name for name, count in held.items() if count >= MIN_HELD}
     figure_metrics: dict[str, dict[str, list[float]]] = {name: {} for name in by_object}
     mon_for_legend: dict[str, dict[str, float]] = {name: {} for name in by_object}
-    for metric, (column, curve_column, label) in METRICS.items():
+    for metric, (column, curve_column, label) in compared_metrics(config.metrics.budget).items():
         values, truths, curves, keys = {}, {}, {}, {}
         for name, group in by_object.items():
             m = finite([r.get(column) for r in group])
@@ -151,8 +168,9 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                  if k in figure_metrics[name]}
         figures.append(FigureSpec(
             kind="metric_vs_ground_truth", stem=f"monotonicity_{name}",
-            caption=f"{name}: normalised metrics of {len(group)} grasps sorted by the shake "
-                    "ground truth (Fig. 4); legend: P2 signed monotonicity Mon_s",
+            caption=f"{name}: normalised metrics (budget {config.metrics.budget}) of "
+                    f"{len(group)} grasps sorted by the shake ground truth (Fig. 4); legend: "
+                    "P2 signed monotonicity Mon_s",
             args={"ground_truth": [float(r[GROUND_TRUTH]) for r in group], "metrics": shown,
                   "title": name, "monotonicity": {k: v for k, v in mon_for_legend[name].items()
                                                   if k in shown}}))

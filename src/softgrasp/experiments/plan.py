@@ -2,7 +2,8 @@
 
 mesh (built-in object or tet mesh file) -> ``candidates`` antipodal grasps (default 50) ->
 squeeze to the target force with metrics at every load step (no shake) -> rank by ``metric``
-(``gravity`` = Q_sec with the configured budget, ``gravity_b3``, ``epsilon`` or ``volume``) ->
+(``gravity`` = Q_sec with the configured budget (BF by default) without the weight cap,
+``gravity_b1`` (the paper's B1), ``gravity_b3``, ``epsilon`` or ``volume``) ->
 the top ``top`` (default 10) as a DefGraspSim grasp file (``top_grasps.h5``, dataset ``poses``)
 and as JSON (``top_grasps.json`` poses, ``ranking.json`` with scores). For each grasp also the
 smallest squeeze force at which the ranking metric reaches ``quality`` (when given), read from
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from softgrasp._files import write_text_atomic
+from softgrasp.experiments.columns import metric_column
 from softgrasp.experiments.config import (
     PLAN_METRICS,
     ExperimentConfig,
@@ -37,9 +39,24 @@ from softgrasp.experiments.force_sweep import plateau_onset
 from softgrasp.experiments.results import Analysis, FigureSpec, finite, ok_rows
 from softgrasp.experiments.runner import Task
 
-CURVE_OF = {"q_sec_n": "curve_q_sec_n", "q_sec_b3_n": "curve_q_sec_b3_n",
-            "epsilon_n": "curve_epsilon_n", "volume_n6": "curve_volume_n6"}
 
+def plan_columns(config: ExperimentConfig) -> tuple[str, str]:
+    """(result column, per-step curve column) of ``config.plan.metric``."""
+    metric, budget, uncapped = PLAN_METRICS[config.plan.metric]
+    budget = budget or config.metrics.budget
+    return (metric_column(metric, budget, uncapped=uncapped),
+            metric_column(metric, budget, uncapped=uncapped, curve=True))
+
+
+def _scores(row: Mapping[str, Any], config: ExperimentConfig) -> dict[str, Any]:
+    """The scores shown beside the ranking: Q_sec of the configured budget (capped and not),
+    the paper's Q_sec (B1), Q_sec with B3, epsilon and volume of the configured budget."""
+    budget = config.metrics.budget
+    names = dict.fromkeys((metric_column("q_sec", budget),
+                           metric_column("q_sec", budget, uncapped=True),
+                           metric_column("q_sec", "B1"), "q_sec_b3_n",
+                           metric_column("epsilon", budget), metric_column("volume", budget)))
+    return {name: row.get(name) for name in names}
 
 
 def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str = "gravity",
@@ -70,11 +87,11 @@ def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Ta
     return candidate_tasks(config, run_dir)
 
 
-def min_force_for_quality(row: Mapping[str, Any], column: str, quality: float
+def min_force_for_quality(row: Mapping[str, Any], curve_column: str, quality: float
                           ) -> tuple[float, float]:
-    """Smallest (total squeeze force, mean finger grip force) [N] at which ``column``'s curve
-    reaches ``quality``; (NaN, NaN) if it never does."""
-    values = finite(row.get(CURVE_OF[column]) or [])
+    """Smallest (total squeeze force, mean finger grip force) [N] at which the curve
+    ``curve_column`` reaches ``quality``; (NaN, NaN) if it never does."""
+    values = finite(row.get(curve_column) or [])
     forces = finite(row.get("curve_force_n") or [])
     grips = finite(row.get("curve_grip_force_n") or [])
     reached = np.flatnonzero(np.isfinite(values) & (values >= quality))
@@ -121,18 +138,17 @@ def rank_rows(rows: Sequence[Mapping[str, Any]], column: str) -> list[Mapping[st
 
 def ranking(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> list[dict[str, Any]]:
     """The ranking table: every scored grasp with its rank, scores and force to quality."""
-    column = PLAN_METRICS[config.plan.metric]
+    column, curve = plan_columns(config)
     out = []
     for rank, row in enumerate(rank_rows(rows, column), start=1):
         entry = {"rank": rank, "task_id": row["task_id"], "object": row["object"],
                  "grasp_index": row["grasp_index"], column: float(row[column]),
-                 "q_sec_n": row["q_sec_n"], "q_sec_b3_n": row["q_sec_b3_n"],
-                 "epsilon_n": row["epsilon_n"], "volume_n6": row["volume_n6"],
+                 **_scores(row, config),
                  "weight_n": row["weight_n"], "target_force_n": row["target_force_n"],
-                 "plateau_onset_n": plateau_onset(row["curve_force_n"], row[CURVE_OF[column]],
+                 "plateau_onset_n": plateau_onset(row["curve_force_n"], row.get(curve) or [],
                                                   config.analysis.plateau_fraction)}
         if config.plan.quality is not None:
-            total, grip = min_force_for_quality(row, column, config.plan.quality)
+            total, grip = min_force_for_quality(row, curve, config.plan.quality)
             entry["min_squeeze_force_n"] = total
             entry["min_grip_force_n"] = grip
         entry["pose"] = [float(v) for v in row["pose"]] if "pose" in row else None
@@ -142,11 +158,11 @@ def ranking(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> list
 
 def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Analysis:
     """The ranking (top ``plan.top`` tabled) and the best grasps' quality against force."""
-    column = PLAN_METRICS[config.plan.metric]
+    column, curve = plan_columns(config)
     table = ranking(rows, config)
     top = table[:config.plan.top]
     by_id = {r["task_id"]: r for r in rows}
-    curves = {f"#{e['rank']} {e['task_id']}": finite(by_id[e["task_id"]][CURVE_OF[column]])
+    curves = {f"#{e['rank']} {e['task_id']}": finite(by_id[e["task_id"]].get(curve) or [])
               .tolist() for e in top[:3]}
     forces = finite(by_id[top[0]["task_id"]]["curve_force_n"]).tolist() if top else []
     figures = ()
@@ -185,7 +201,7 @@ def finish(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
     table = ranking(rows, config)
     top = table[:config.plan.top]
     written = {"ranking": write_text_atomic(run_dir / "ranking.json", json.dumps(
-        {"metric": config.plan.metric, "column": PLAN_METRICS[config.plan.metric],
+        {"metric": config.plan.metric, "column": plan_columns(config)[0],
          "quality": config.plan.quality, "grasps": table}, indent=1, allow_nan=True))}
     if top:
         poses = np.array([e["pose"] for e in top], dtype=float)

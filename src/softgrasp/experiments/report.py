@@ -12,7 +12,7 @@ the HTML page with its offline viewer) is the presentation layer's job
   to the weight, min(s*(d_j), m g) d_j, approximate P_int = F_sec ∩ m g K16 as their convex
   hull; the vertices m g d_j of m g K16 are the marked points. It is not drawn from the exact
   facets of F_sec (those are internal to :mod:`softgrasp.metrics.gravity`). The radial loads are
-  those of the configured budget (B1 by default).
+  those of the run's budget (BF by default; B1 in runs made before BF was the default).
 """
 
 from __future__ import annotations
@@ -27,14 +27,19 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.experiments.columns import metric_column
 from softgrasp.experiments.evaluate import DIRECTION_COUNT, load_mesh
 from softgrasp.experiments.results import Analysis, FigureSpec, load_analysis, ok_rows
 
-SHOWN_COLUMNS = ("task_id", "status", "object", "grasp_index", "vertex_count", "target_force_n",
-                 "contact_count", "epsilon_n", "volume_n6", "q_sec_n", "q_dir_n", "q_sec_b3_n",
-                 "q_dir_b3_n", "linear_instability_m_s2", "squeeze_wall_time_s",
-                 "shake_wall_time_s", "message")
-"""Columns of the results table in the report."""
+
+def shown_columns(budget: str) -> tuple[str, ...]:
+    """Columns of the results table in the report: the metrics of the run's budget, then B1's
+    (``docs/metrics.md`` §2.2), then B3's."""
+    metrics = dict.fromkeys(metric_column(name, b) for b in (budget, "B1")
+                            for name in ("epsilon", "volume", "q_sec", "q_dir"))
+    return ("task_id", "status", "object", "grasp_index", "vertex_count", "target_force_n",
+            "contact_count", "budget", *metrics, "q_sec_b3_n", "q_dir_b3_n",
+            "linear_instability_m_s2", "squeeze_wall_time_s", "shake_wall_time_s", "message")
 
 MAX_RESULT_ROWS = 200
 
@@ -83,9 +88,12 @@ class SectionContent:
 
 
 def choose_grasp(rows: Sequence[Mapping[str, Any]], task_id: str | None = None,
-                 column: str = "q_sec_n") -> Mapping[str, Any] | None:
+                 column: str | None = None) -> Mapping[str, Any] | None:
     """The grasp shown in 3D: ``task_id``, else the successful one with the largest ``column``
-    (among those with a saved trajectory, if any)."""
+    (default: Q_sec of the rows' budget, uncapped) among those with a saved trajectory, if
+    any."""
+    if column is None:
+        column = metric_column("q_sec", _budget(rows), uncapped=True)
     if task_id is not None:
         for row in rows:
             if row.get("task_id") == task_id:
@@ -95,6 +103,11 @@ def choose_grasp(rows: Sequence[Mapping[str, Any]], task_id: str | None = None,
             if r.get(column) is not None and math.isfinite(float(r[column]))]
     saved = [r for r in good if r.get("trajectory")] or good
     return max(saved, key=lambda r: float(r[column])) if saved else None
+
+
+def _budget(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The budget of a run's rows (their ``budget`` column; B1 in files that predate it)."""
+    return next((str(r["budget"]) for r in rows if r.get("budget")), "B1")
 
 
 def deformation_scene(run_dir: str | os.PathLike, row: Mapping[str, Any]) -> SceneContent:
@@ -134,6 +147,7 @@ def force_space_scene(row: Mapping[str, Any]) -> tuple[SceneContent | None,
     from softgrasp.geometry.directions import gravity_directions
 
     directions = gravity_directions(DIRECTION_COUNT)
+    budget = _budget([row])
     loads = radial_loads(row)
     weight = float(row["weight_n"])
     clipped = np.minimum(np.nan_to_num(loads, nan=0.0), weight)
@@ -154,8 +168,9 @@ def force_space_scene(row: Mapping[str, Any]) -> tuple[SceneContent | None,
                 "hull of min(s*(d_j), m g) d_j over the 16 gravity directions, the radial "
                 "approximation of P_int = F_sec ∩ m g K16 (not F_sec's exact facets); pink "
                 f"points: the vertices m g d_j of m g K16 (m g = {weight:.3f} N); colour: "
-                f"radius. Q_sec = {float(row['q_sec_n']):.4g} N, "
-                f"Q_dir = {float(row['q_dir_n']):.4g} N ({row.get('budget', 'B1')}) (Fig. 2)")
+                f"radius. Q_sec = {float(row[metric_column('q_sec', budget)]):.4g} N, "
+                f"Q_dir = {float(row[metric_column('q_dir', budget)]):.4g} N (budget {budget}) "
+                "(Fig. 2)")
     return scene, table
 
 
@@ -193,7 +208,8 @@ def report_sections(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]
         heading=f"Results: {analysis.experiment}", paragraphs=tuple(analysis.paragraphs),
         tables=tuple(analysis.tables) + (("Analysis parameters", _flatten(analysis.parameters)),),
         figures=tuple(analysis.figures)))
-    shown = [{c: r.get(c) for c in SHOWN_COLUMNS if c in r} for r in rows[:MAX_RESULT_ROWS]]
+    columns = shown_columns(_budget(rows))
+    shown = [{c: r.get(c) for c in columns if c in r} for r in rows[:MAX_RESULT_ROWS]]
     more = f" (first {MAX_RESULT_ROWS} of {len(rows)})" if len(rows) > MAX_RESULT_ROWS else ""
     sections.append(SectionContent(heading="Grasps", tables=((f"results.csv{more}", shown),)))
     chosen = choose_grasp(rows, grasp)

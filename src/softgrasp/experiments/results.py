@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.experiments.columns import upgrade_row
 from softgrasp.experiments.table import read_csv
 
 LIST_COLUMN_PREFIXES = ("curve_", "pose")
@@ -47,7 +48,8 @@ def read_results(path_or_run_dir: str | os.PathLike) -> list[dict[str, Any]]:
     path = Path(path_or_run_dir)
     if path.is_dir() and (path / "results.csv").exists():
         path = path / "results.csv"
-    return [{k: parse_cell(k, v) for k, v in row.items()} for row in read_csv(path)]
+    # files from before the budget was in the column names load under today's names
+    return [upgrade_row({k: parse_cell(k, v) for k, v in row.items()}) for row in read_csv(path)]
 
 
 def finite(values: Sequence[Any]) -> np.ndarray:
