@@ -1,15 +1,24 @@
-"""Benchmark: wall time of all metrics of one frame (``frame_metrics``) at 10, 30, 100 contacts.
+"""Benchmark: wall and CPU time of all metrics of one frame, default budget BF beside B1.
 
-Run: ``PYTHONPATH=src python benchmarks/metrics.py [--repeats 7]``.
+Run: ``PYTHONPATH=src python benchmarks/metrics.py [--repeats 7] [--trajectory FILE.h5 ...]``.
 
-Frames are realistic two-pad patch grasps (half the contacts on each finger pad, slightly varied
-normals and forces, COM below the grasp axis), 8 cone edges each. Prints the median wall time (and
-process CPU time, steadier on a shared machine) over ``--repeats`` interleaved rounds of:
-``frame_metrics`` with its default ``include_b3=False`` and with ``include_b3=True``; a baseline
-measured in the same rounds, the straightforward spec path (qhull with default options for
-epsilon / V, then the 16 radial LPs and the rho_in iteration of §4.6 as written, each LP a cold
-``linprog`` call, see :func:`baseline`); their ratios; and the 6D hull alone with default options
-and with the certified ``Q0`` fast path. Finally the largest relative difference of the answers.
+Rows: synthetic two-pad patch grasps with 10, 30, 100 and 300 contacts (half on each finger
+pad, randomly tilted normals and varied forces, COM below the grasp axis, 8 cone edges each),
+and, with ``--trajectory``, the last frame of saved trajectories (e.g. squeezes of a
+5500-vertex object). Columns, all interleaved in the same rounds so that load from other
+processes hits them alike (median over ``--repeats`` rounds; process CPU time is the steadier
+one on a shared machine):
+
+* ``default``: :func:`~softgrasp.metrics.frame_metrics` as called by the experiments: budget BF
+  plus the paper's B1 (two hulls);
+* ``BF``: the default budget alone (``include_b1=False``);
+* ``B1``: the paper's budget alone (``budget="B1"``: one hull, today's B1 path);
+* the ratios default / B1 and BF / B1;
+* with ``--b3``: ``include_b3=True`` as well (B3's LPs).
+
+Then the exactness check: the largest relative difference between ``frame_metrics`` and the
+straightforward computation (default qhull options, no reuse, one call per budget) of epsilon,
+volume, Q_sec and Q_dir, for BF and B1.
 """
 
 from __future__ import annotations
@@ -17,15 +26,16 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 
-from softgrasp.contacts import ContactFrame
-from softgrasp.geometry import gravity_directions
-from softgrasp.metrics import SectionLP, frame_metrics, gravity_map, hull_metrics
-from softgrasp.wrench import WrenchSpace, frame_wrench_space
+from softgrasp.contacts import ContactFrame, Trajectory
+from softgrasp.metrics import frame_metrics, gravity_quality, hull_metrics
+from softgrasp.wrench import frame_wrench_space
 
 TORQUE_SCALE = 0.05
+COUNTS = (10, 30, 100, 300)
 
 
 def patch_grasp_frame(contact_count: int, seed: int = 0) -> ContactFrame:
@@ -46,25 +56,13 @@ def patch_grasp_frame(contact_count: int, seed: int = 0) -> ContactFrame:
                         lateral_axis=np.array([0.0, 1.0, 0.0]))
 
 
-def baseline(frame: ContactFrame, *, include_b3: bool = False) -> tuple[float, ...]:
-    """The straightforward spec path: default-option qhull for epsilon / V, then for Q the LP path
-    of spec §4.6 as written: 16 separate radial LPs and the rho_in iteration seeded with the
-    support points along +-e_x, +-e_y, +-e_z and the 16 directions, every LP a cold ``linprog``."""
-    space, _ = frame_wrench_space(frame, torque_scale=TORQUE_SCALE)
+def straightforward(frame: ContactFrame, torque_scale: float, budget: str) -> tuple[float, ...]:
+    """epsilon, volume, Q_sec and Q_dir (uncapped) of one budget, the plain way: its own wrench
+    space, qhull with default options, the facet formulas."""
+    space, _ = frame_wrench_space(frame, torque_scale=torque_scale, budget=budget)
     hull = hull_metrics(space.wrenches, fast=False)
-    spaces = [space]
-    if include_b3:
-        spaces.append(WrenchSpace(space.wrenches, space.owner, space.reference_point,
-                                  space.torque_scale, "B3", space.contact_count))
-    directions = gravity_directions(16)
-    values = [hull.epsilon, hull.volume]
-    for each in spaces:
-        lp = SectionLP(each, gravity_map(frame.object_com, each.reference_point, TORQUE_SCALE),
-                       warm_start=False)
-        radial = np.array([lp.radial(d[None])[0] for d in directions])
-        rho, _ = lp.inradius(np.vstack([np.eye(3), -np.eye(3), directions]))
-        values += [rho * lp.scale, radial.min() * lp.scale]
-    return tuple(values)
+    q = gravity_quality(space, com=frame.object_com, mass=frame.object_mass, hull=hull)
+    return hull.epsilon, hull.volume, q.q_sec_uncapped, q.q_dir_uncapped
 
 
 def median_times(functions, repeats: int) -> list[tuple[float, float]]:
@@ -85,46 +83,57 @@ def median_times(functions, repeats: int) -> list[tuple[float, float]]:
             for w, c in zip(wall, cpu, strict=True)]
 
 
+def cases(trajectories: list[Path]) -> list[tuple[str, ContactFrame, float]]:
+    """(label, frame, torque scale) of every row."""
+    out = [(f"{count} synthetic", patch_grasp_frame(count), TORQUE_SCALE) for count in COUNTS]
+    for path in trajectories:
+        trajectory = Trajectory.load(path)
+        frame = trajectory.frames[-1]
+        out.append((f"{frame.contact_count} {path.stem}", frame, trajectory.torque_scale))
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--trajectory", type=Path, nargs="*", default=[],
+                        help="saved trajectories whose last frame is timed too")
+    parser.add_argument("--b3", action="store_true", help="also time include_b3=True")
     args = parser.parse_args()
-    print(f"K = 8 edges, B1, contact-centred, L = {TORQUE_SCALE} m, {args.repeats} runs each")
-    print("ours = frame_metrics (default include_b3=False; and include_b3=True); "
-          "baseline = default qhull + the spec's LP path with cold linprog calls")
-    header = (f"{'contacts':>8} {'ours':>9} {'baseline':>9} {'ratio':>6} | {'ours+B3':>9} "
-              f"{'base+B3':>9} {'ratio':>6} | {'hull Qx':>9} {'hull Q0':>9}")
+    print(f"K = 8 edges, contact-centred, {args.repeats} interleaved rounds, median [ms]")
+    header = (f"{'contacts':<32} {'default':>8} {'BF':>8} {'B1':>8} {'def/B1':>7} "
+              f"{'BF/B1':>6}" + (f" {'+B3':>9}" if args.b3 else ""))
     rows: dict[str, list[str]] = {"wall": [], "cpu": []}
     diffs = []
-    for count in (10, 30, 100):
-        frame = patch_grasp_frame(count)
-        space, _ = frame_wrench_space(frame, torque_scale=TORQUE_SCALE)
-        timings = median_times((
-            lambda f=frame: frame_metrics(f, torque_scale=TORQUE_SCALE),
-            lambda f=frame: baseline(f),
-            lambda f=frame: frame_metrics(f, torque_scale=TORQUE_SCALE, include_b3=True),
-            lambda f=frame: baseline(f, include_b3=True),
-            lambda w=space.wrenches: hull_metrics(w, fast=False),
-            lambda w=space.wrenches: hull_metrics(w),
-        ), args.repeats)
+    for label, frame, length in cases(args.trajectory):
+        functions = [
+            lambda f=frame, L=length: frame_metrics(f, torque_scale=L),
+            lambda f=frame, L=length: frame_metrics(f, torque_scale=L, include_b1=False),
+            lambda f=frame, L=length: frame_metrics(f, torque_scale=L, budget="B1"),
+        ]
+        if args.b3:
+            functions.append(lambda f=frame, L=length: frame_metrics(f, torque_scale=L,
+                                                                     include_b3=True))
+        timings = median_times(functions, args.repeats)
         for column, name in enumerate(("wall", "cpu")):
-            fast, slow, fast_b3, slow_b3, hull_qx, hull_q0 = (t[column] for t in timings)
-            rows[name].append(
-                f"{count:>8} {fast:>6.1f} ms {slow:>6.1f} ms {slow / fast:>5.1f}x | "
-                f"{fast_b3:>6.1f} ms {slow_b3:>6.1f} ms {slow_b3 / fast_b3:>5.1f}x | "
-                f"{hull_qx:>6.1f} ms {hull_q0:>6.1f} ms")
-        result = frame_metrics(frame, torque_scale=TORQUE_SCALE, include_b3=True)
+            default, alone, b1, *b3 = (t[column] for t in timings)
+            rows[name].append(f"{label:<32} {default:>8.1f} {alone:>8.1f} {b1:>8.1f} "
+                              f"{default / b1:>6.2f}x {alone / b1:>5.2f}x"
+                              + (f" {b3[0]:>9.1f}" if b3 else ""))
+        result = frame_metrics(frame, torque_scale=length)
         ours = (result.epsilon, result.volume, result.q_sec_uncapped, result.q_dir_uncapped,
-                result.q_sec_b3_uncapped, result.q_dir_b3_uncapped)
-        reference = baseline(frame, include_b3=True)
-        diffs.append(max(abs(a - b) / max(abs(b), 1e-300)
-                         for a, b in zip(ours, reference, strict=True)))
-    for name, title in (("wall", "median wall time"), ("cpu", "median process CPU time")):
+                result.epsilon_b1, result.volume_b1, result.q_sec_b1_uncapped,
+                result.q_dir_b1_uncapped)
+        plain = straightforward(frame, length, "BF") + straightforward(frame, length, "B1")
+        diffs.append((label, max(abs(a - b) / max(abs(b), 1e-300)
+                                 for a, b in zip(ours, plain, strict=True))))
+    for name, title in (("wall", "median wall time [ms]"), ("cpu", "median process CPU [ms]")):
         print(f"\n{title}\n{header}")
         print("\n".join(rows[name]))
-    print("\nlargest relative difference ours vs baseline (eps, V, Q_sec, Q_dir, B3 Q_sec, B3 "
-          "Q_dir): " + ", ".join(f"{count} contacts {d:.1e}"
-                                 for count, d in zip((10, 30, 100), diffs, strict=True)))
+    print("\nlargest relative difference frame_metrics vs the straightforward computation "
+          "(eps, V, Q_sec, Q_dir of BF and B1):")
+    for label, diff in diffs:
+        print(f"  {label:<32} {diff:.1e}")
 
 
 if __name__ == "__main__":

@@ -202,3 +202,13 @@ def test_no_warning_for_clean_frames():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         frame_metrics(patch_frame(), torque_scale=L)
+
+
+def test_b1_can_be_skipped_and_bn_always_has_it():
+    frame = patch_frame(12, seed=5)
+    full = frame_metrics(frame, torque_scale=L)
+    lean = frame_metrics(frame, torque_scale=L, include_b1=False)
+    assert math.isnan(lean.q_sec_b1) and math.isnan(lean.epsilon_b1)
+    assert (lean.q_sec, lean.epsilon, lean.volume) == (full.q_sec, full.epsilon, full.volume)
+    bn = frame_metrics(frame, torque_scale=L, budget="BN", include_b1=False)
+    assert math.isfinite(bn.q_sec_b1)                       # BN is computed from B1's hull

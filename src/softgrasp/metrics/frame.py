@@ -28,6 +28,7 @@ from softgrasp.wrench.gws import (
     b1_multiple,
     check_budget,
     check_torque_scale,
+    contact_wrenches,
     frame_wrench_space,
 )
 
@@ -45,8 +46,8 @@ class FrameMetrics:
     """Every metric of one :class:`~softgrasp.contacts.ContactFrame` (``docs/metrics.md``).
 
     The plain fields (epsilon, volume, q_sec, ...) are for ``budget``, the default
-    :data:`~softgrasp.wrench.DEFAULT_BUDGET` (BN) unless another was asked for; the ``*_b1``
-    fields are the same metrics with the paper's budget B1, always computed; ``*_b3`` the
+    :data:`~softgrasp.wrench.DEFAULT_BUDGET` (BF) unless another was asked for; the ``*_b1``
+    fields are the same metrics with the paper's budget B1 (NaN if skipped); ``*_b3`` the
     optional L-infinity budget. Capped values (q_sec, q_dir) stop at the object's weight (the
     paper's definition); the ``*_uncapped`` margins keep ranking grasps above it (§5.3).
 
@@ -66,7 +67,8 @@ class FrameMetrics:
         q_dir: min_j min(s*(d_j), m g) [N] for ``budget``.
         q_sec_uncapped: rho_in(F_sec) [N] for ``budget``.
         q_dir_uncapped: min_j s*(d_j) [N] for ``budget``.
-        epsilon_b1: epsilon [N] with budget B1.
+        epsilon_b1: epsilon [N] with budget B1 (this and the other ``*_b1`` fields are NaN when
+            ``include_b1=False``).
         volume_b1: volume [N^6] with budget B1.
         q_sec_b1: Q_sec [N] with budget B1 (the paper's Q).
         q_dir_b1: Q_dir [N] with budget B1.
@@ -170,6 +172,7 @@ def frame_metrics(
     edge_count: int = DEFAULT_EDGE_COUNT,
     budget: str = DEFAULT_BUDGET,
     reference: str = "contacts",
+    include_b1: bool = True,
     include_b3: bool = INCLUDE_B3_DEFAULT,
     circumscribed: bool = False,
     torsion_length: float | None = None,
@@ -179,18 +182,20 @@ def frame_metrics(
     """Epsilon, volume, force closure, Q_sec and Q_dir (capped and uncapped) for ``budget`` and
     for B1, optionally Q for B3 (``docs/metrics.md`` §4–§5).
 
-    One 6D hull (B1's) gives every value of B1 and of the budgets that rescale it (BN, the
-    default: exactly n times B1, §2.2); B0 and B2 build a second hull. LPs run only when the
-    affine rank is < 6, qhull failed, or for B3.
+    One 6D hull per budget: BF (the default), B0 and B2 build their own, B1's gives every value
+    of B1 and of BN (exactly n times B1, §2.2). LPs run only when the affine rank is < 6, qhull
+    failed, or for B3.
 
     Args:
         frame: The contacts (object frame, z up).
         torque_scale: L [m], fixed per object (§3).
         friction: mu.
         edge_count: Cone edges K.
-        budget: ``"BN"`` (default), ``"B1"`` (the paper), ``"B0"`` or ``"B2"`` for the plain
-            fields (epsilon, V and Q); B1 is always computed too (the ``*_b1`` fields).
+        budget: ``"BF"`` (default), ``"B1"`` (the paper), ``"BN"``, ``"B0"`` or ``"B2"`` for
+            the plain fields (epsilon, V and Q).
         reference: ``"contacts"`` (default, paper), ``"com"`` or ``"pressure"``.
+        include_b1: Also the ``*_b1`` fields (the paper's budget; one more hull unless
+            ``budget`` rescales B1); NaN when False.
         include_b3: Also compute Q_sec / Q_dir for the L-infinity budget B3 (LPs; slow).
         circumscribed: Circumscribed friction cones.
         torsion_length: Soft-finger torsion length gamma [m], or None (off).
@@ -215,14 +220,21 @@ def frame_metrics(
         flags.append("single_finger")
     gravity_options = {"com": frame.object_com, "mass": frame.object_mass, "gravity": gravity,
                        "tolerances": tolerances}
-    hull_b1 = hull_metrics(measured.wrenches, tolerances=tolerances)
-    result_b1 = gravity_quality(measured, hull=hull_b1, **gravity_options)
     factor = b1_multiple(budget, prepared.contact_count)
-    if factor is None:                      # B0, B2: a GWS of its own
-        space = frame_wrench_space(frame, budget=budget, **options)[0]
+    hull_b1 = result_b1 = None
+    if include_b1 or factor is not None:
+        hull_b1 = hull_metrics(measured.wrenches, tolerances=tolerances)
+        result_b1 = gravity_quality(measured, hull=hull_b1, **gravity_options)
+    if factor is None:                      # BF, B0, B2: a GWS of its own
+        space = contact_wrenches(    # the prepared contacts again: no second preprocessing
+            prepared.points, prepared.normals, prepared.normal_forces, torque_scale=length,
+            reference_point=measured.reference_point, friction=friction, edge_count=edge_count,
+            budget=budget, lateral_axis=frame.lateral_axis, circumscribed=circumscribed,
+            torsion_length=torsion_length, finger_ids=prepared.finger_ids)
         hull = hull_metrics(space.wrenches, tolerances=tolerances)
         result = gravity_quality(space, hull=hull, **gravity_options)
-        flags.extend(f"b1:{flag}" for flag in result_b1.flags)
+        if result_b1 is not None:
+            flags.extend(f"b1:{flag}" for flag in result_b1.flags)
     else:                                   # exactly factor x B1 (§2.2): no second hull or LP
         space = _rescaled_space(measured, factor, budget)
         hull = hull_b1.scaled(factor)
@@ -254,12 +266,12 @@ def frame_metrics(
         q_dir=result.q_dir,
         q_sec_uncapped=result.q_sec_uncapped,
         q_dir_uncapped=result.q_dir_uncapped,
-        epsilon_b1=hull_b1.epsilon,
-        volume_b1=hull_b1.volume,
-        q_sec_b1=result_b1.q_sec,
-        q_dir_b1=result_b1.q_dir,
-        q_sec_b1_uncapped=result_b1.q_sec_uncapped,
-        q_dir_b1_uncapped=result_b1.q_dir_uncapped,
+        epsilon_b1=hull_b1.epsilon if hull_b1 else math.nan,
+        volume_b1=hull_b1.volume if hull_b1 else math.nan,
+        q_sec_b1=result_b1.q_sec if result_b1 else math.nan,
+        q_dir_b1=result_b1.q_dir if result_b1 else math.nan,
+        q_sec_b1_uncapped=result_b1.q_sec_uncapped if result_b1 else math.nan,
+        q_dir_b1_uncapped=result_b1.q_dir_uncapped if result_b1 else math.nan,
         q_sec_b3=b3[0],
         q_dir_b3=b3[1],
         q_sec_b3_uncapped=b3[2],
