@@ -44,7 +44,8 @@ class HullResult:
     Attributes:
         epsilon: Ferrari–Canny epsilon [N] (min facet distance) if force closure, else 0;
             NaN when qhull failed.
-        volume: 6D hull volume [N^6]; 0 without a full-dimensional hull; NaN when qhull failed.
+        volume: 6D hull volume [N^6]; 0 without a full-dimensional hull; NaN when qhull failed;
+            inf when it passes the float range (wrenches above about 2.4e51 N).
         force_closure: Origin strictly inside a full-dimensional hull.
         status: Why (see :class:`HullStatus`).
         affine_rank: Affine rank of the wrenches (0..6).
@@ -52,7 +53,7 @@ class HullResult:
         facet_normals: Unit outward facet normals a_k, shape (facet_count, 6), or None.
         facet_offsets: b_k [N]: the hull is {w : a_k . w <= b_k}; b_k > 0 means the origin is
             on the inner side; shape (facet_count,), or None.
-        joggled: The hull came from the ``QJ`` retry after a precision error (spec §4.1 step 7).
+        joggled: The hull came from the ``QJ`` retry after a precision error (§4 step 4).
         qhull_options: Options of the accepted hull: ``"Q0"`` (fast path), ``"Qx"`` (scipy's
             default for 6D) or ``"QJ"``; empty without a hull.
     """
@@ -138,7 +139,7 @@ def hull_metrics(
     joggle_retry: bool = True,
     fast: bool = True,
 ) -> HullResult:
-    """Epsilon, volume and force closure of conv(wrenches) (spec §4.1).
+    """Epsilon, volume and force closure of conv(wrenches) (§4).
 
     Steps: scale by sigma = max |W|; affine-rank check (rank < 6 returns RANK_DEFICIENT with
     epsilon = V = 0, never a joggled sliver); qhull (``Qt`` always on, no ``QJ``); force closure

@@ -1,4 +1,7 @@
-"""All metrics of a contact frame in one call, and their time series over a trajectory."""
+"""All metrics of a contact frame in one call, and their time series over a trajectory.
+
+Section numbers (§) refer to ``docs/metrics.md``.
+"""
 
 from __future__ import annotations
 

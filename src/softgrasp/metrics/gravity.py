@@ -1,4 +1,4 @@
-"""Gravity-resistance metrics Q_sec, Q_dir and the Q_proj ablation (``metrics-spec.md`` §4.2–§4.6).
+"""Gravity-resistance metrics Q_sec, Q_dir and the Q_proj ablation (``docs/metrics.md`` §5).
 
 The grasp must balance the gravity wrench w_g(d) = m g A d, A = [I ; [c - p]_x / L], for the 16
 directions d. In force coordinates this asks how large a COM load the section
@@ -7,8 +7,8 @@ F_sec = {f : A f in P'} (P' = conv(P U {0})) contains:
 - Q_sec = min(rho_in(F_sec), m g r_K): distance from 0 to the border of F_sec ∩ m g K_16 (primary);
 - Q_dir = min_j min(s*(d_j), m g), s*(d) = max{s >= 0 : -s A d in P'} (along the 16 rays).
 
-Both are computed from the 6D hull facets when they exist (§4.5: a few mat-vecs), otherwise, and
-always for the L-infinity budget B3, through LPs (§4.6: radial LPs and a 3D Zheng-style
+Both are computed from the 6D hull facets when they exist (§5.4: a few mat-vecs), otherwise, and
+always for the L-infinity budget B3, through LPs (§5.5: radial LPs and a 3D Zheng-style
 inner/outer iteration for rho_in).
 """
 
@@ -30,7 +30,7 @@ from softgrasp.tolerances import DEFAULT_TOLERANCES, Tolerances
 from softgrasp.wrench.gws import WrenchSpace, check_torque_scale
 
 STANDARD_GRAVITY = 9.81
-"""g [m/s^2] (spec §1)."""
+"""g [m/s^2] (§1)."""
 
 LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 """HiGHS tolerances: tighter than the defaults (1e-7) so LP values agree with the hull to ~1e-9."""
@@ -41,7 +41,7 @@ contacts means mixed units (and the facet formulas would overflow)."""
 
 ZHENG_MAX_ITERATIONS = 200
 ZHENG_GAP_REL = 1e-9
-"""Bracket closure of the rho_in iteration, relative, in scaled units (spec §4.6 step 2d)."""
+"""Bracket closure of the rho_in iteration, relative, in scaled units (§5.5)."""
 ZHENG_FLAT_TOL = 1e-9
 """Support values within this of the span / origin count as flat (scaled units)."""
 
@@ -56,7 +56,7 @@ class GravityResult:
         q_sec_uncapped: rho_in(F_sec) [N].
         q_dir_uncapped: min_j s*(d_j) [N].
         radial_loads: s*(d_j) [N], the largest COM load along each direction, shape (16,).
-            All 0 when the §4.5 rules give Q = 0 from the hull (origin outside or on an active
+            All 0 when the §5.4 rules give Q = 0 from the hull (origin outside or on an active
             facet of P): only their minimum is defined there without LPs.
         method: ``"hull"`` (facet formulas), ``"lp"`` (LP path) or ``"none"`` (no wrenches).
         budget: Budget of the wrench space.
@@ -74,7 +74,7 @@ class GravityResult:
 
 
 def gravity_map(com: ArrayLike, reference_point: ArrayLike, torque_scale: float) -> NDArray:
-    """A = [I_3 ; [c - p]_x / L], shape (6, 3): w_g(d) = m g A d (spec §4.3)."""
+    """A = [I_3 ; [c - p]_x / L], shape (6, 3): w_g(d) = m g A d (§5.2)."""
     with np.errstate(over="ignore", invalid="ignore"):  # callers check that A is finite
         r = (np.asarray(com, dtype=float) - np.asarray(reference_point, dtype=float)) / torque_scale
     skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
@@ -151,7 +151,7 @@ class _WarmModel:
 
 
 class SectionLP:
-    """LPs over the section F_sec = {f : A f in P'} in scaled units (spec §4.6).
+    """LPs over the section F_sec = {f : A f in P'} in scaled units (§5.5).
 
     Budgets: one row 1^T alpha <= 1 for B0/B1/B2 (L1 union), one row per contact for B3
     (Minkowski sum). Queries run on warm-started HiGHS models when available; a query that fails
@@ -277,7 +277,7 @@ class SectionLP:
 
     def inradius(self, seed_normals: NDArray,
                  inner_points: NDArray | None = None) -> tuple[float, str | None]:
-        """rho_in(F_sec) in scaled units by the 3D inner/outer iteration (spec §4.6).
+        """rho_in(F_sec) in scaled units by the 3D inner/outer iteration (§5.5).
 
         The inner polytope I = conv(support points) lies in F_sec, so rho_in(I) = min_k b_k is a
         lower bound; every queried unit u gives the upper bound h(u) >= rho_in. Each step queries
@@ -332,7 +332,7 @@ class SectionLP:
 
 def _facet_section(hull: HullResult, gravity_matrix: NDArray, directions: NDArray,
                    tolerances: Tolerances) -> tuple[float, NDArray, tuple[str, ...]]:
-    """rho_in(F_sec) and s*(d_j) [N] from the 6D facets (spec §4.5), incl. the non-fc rules."""
+    """rho_in(F_sec) and s*(d_j) [N] from the 6D facets (§5.4), incl. the non-fc rules."""
     normals, offsets = hull.facet_normals, hull.facet_offsets
     zeros = np.zeros(len(directions))
     relative = offsets / hull.scale
@@ -366,7 +366,7 @@ def gravity_quality(
     lp_warm_start: bool = True,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> GravityResult:
-    """Q_sec and Q_dir, capped and uncapped (spec §4.4–§4.6).
+    """Q_sec and Q_dir, capped and uncapped (§5.2–§5.5).
 
     Args:
         space: Wrench space (any budget; B3 always takes the LP path).
@@ -374,7 +374,7 @@ def gravity_quality(
         mass: Object mass m [kg], > 0.
         hull: :func:`~softgrasp.metrics.epsilon.hull_metrics` of ``space.wrenches``, to reuse its
             facets; computed here if None and needed.
-        directions: Gravity directions, shape (j, 3); None = the Deserno 16 (spec §4.2).
+        directions: Gravity directions, shape (j, 3); None = the Deserno 16 (§5.1).
         gravity: g [m/s^2].
         method: ``"auto"`` (facets when the 6D hull exists, else LPs), ``"hull"`` or ``"lp"``.
         lp_warm_start: Solve the LPs on warm-started HiGHS models (else cold ``linprog`` calls).
@@ -382,7 +382,7 @@ def gravity_quality(
 
     Returns:
         The :class:`GravityResult`. Q is 0 with a flag when the origin is outside or on the
-        border of P (§4.5) or F_sec is flat; NaN with ``"lp_failed"`` if an LP failed twice.
+        border of P (§5.4) or F_sec is flat; NaN with ``"lp_failed"`` if an LP failed twice.
 
     Raises:
         InvalidInputError: for m <= 0, a bad COM, g <= 0, or an unknown method.
@@ -499,7 +499,7 @@ def projected_quality(
     gravity: float = STANDARD_GRAVITY,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> tuple[float, float]:
-    """Q_proj ablation (spec §4.4 item 3): inradius of the 3D force hull conv{f_ik}, capped.
+    """Q_proj ablation (§5.2): inradius of the 3D force hull conv{f_ik}, capped.
 
     Ignores torques (and hence the COM). Only for the L1 budgets B0/B1/B2.
 

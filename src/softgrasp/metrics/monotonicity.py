@@ -1,4 +1,4 @@
-"""Monotonicity and rank correlations of metrics (``metrics-spec.md`` §6.2–§6.3).
+"""Monotonicity and rank correlations of metrics (``docs/metrics.md`` §9).
 
 Mon_CH = |n+ - n-| / (n - 1) (Coble & Hines 2009) with a tie tolerance tau, its signed and
 tie-free variants, an optional moving-mean smoothing and a multi-lag variant; Spearman rho and
@@ -57,7 +57,7 @@ def monotonicity(
     ties: str = "strict",
     multi_lag: bool = False,
 ) -> float:
-    """Sign-count monotonicity of a sequence (spec §6.2).
+    """Sign-count monotonicity of a sequence (§9).
 
     Args:
         y: Values, shape (n,), finite.
@@ -208,7 +208,7 @@ def rank_correlations(
 
 @dataclass(frozen=True)
 class ProtocolP1Result:
-    """Protocol P1: monotonicity of each grasp's metric over its squeeze (spec §6.3).
+    """Protocol P1: monotonicity of each grasp's metric over its squeeze (§9).
 
     Attributes:
         per_object: Mean over grasps of each object's monotonicity.
@@ -268,7 +268,7 @@ class ProtocolP2Object:
 
 @dataclass(frozen=True)
 class ProtocolP2Result:
-    """Protocol P2 over objects (spec §6.3).
+    """Protocol P2 over objects (§9).
 
     Attributes:
         per_object: Object name -> :class:`ProtocolP2Object`.

@@ -1,4 +1,5 @@
-"""Wrench: friction cones and grasp wrench spaces (numpy only)."""
+"""Wrench: friction cones, cone budgets and grasp wrench spaces (numpy only; ``docs/metrics.md``
+§2–§3)."""
 
 from softgrasp.wrench.cones import (
     DEFAULT_EDGE_COUNT,

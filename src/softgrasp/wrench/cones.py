@@ -1,4 +1,4 @@
-"""Linearised friction cones (``metrics-spec.md`` §2.1), vectorised over contacts and edges."""
+"""Linearised friction cones (``docs/metrics.md`` §2.1), vectorised over contacts and edges."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from numpy.typing import ArrayLike, NDArray
 from softgrasp.errors import InvalidInputError
 
 DEFAULT_FRICTION = 0.8
-"""Coulomb friction coefficient mu of the paper (spec §1)."""
+"""Coulomb friction coefficient mu of the paper (§1)."""
 
 DEFAULT_EDGE_COUNT = 8
-"""Edges K of the polyhedral cone (spec D1)."""
+"""Edges K of the polyhedral cone (§2.1)."""
 
 _PARALLEL_TOL = 1e-6
 """Below this |e_g - (e_g . n) n| the lateral axis is treated as parallel to n."""
@@ -34,7 +34,7 @@ def _unit_rows(name: str, values: ArrayLike) -> NDArray[np.float64]:
 def tangent_frames(
     normals: ArrayLike, *, lateral_axis: ArrayLike | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Right-handed tangent bases (t1, t2) with t1 x t2 = n (spec §2.1).
+    """Right-handed tangent bases (t1, t2) with t1 x t2 = n (§2.1).
 
     t1 = normalize(e_g - (e_g . n) n) for the gripper lateral axis e_g, so that the cone
     discretisation follows the gripper and does not jitter between steps. Where e_g is missing or
@@ -75,7 +75,7 @@ def friction_cone_edges(
     lateral_axis: ArrayLike | None = None,
     circumscribed: bool = False,
 ) -> NDArray[np.float64]:
-    """Edges g_ik = n_i + mu (cos th_k t1_i + sin th_k t2_i) for unit normal force (spec §2.1).
+    """Edges g_ik = n_i + mu (cos th_k t1_i + sin th_k t2_i) for unit normal force (§2.1).
 
     The edges are not normalised: the normal component is 1 and |g_ik| = sqrt(1 + mu^2)
     (GraspIt!/dex-net convention). The inscribed cone (default) lies inside the circular cone; the

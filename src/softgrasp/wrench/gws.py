@@ -125,7 +125,7 @@ def check_torque_scale(torque_scale: float) -> float:
 
 @dataclass(frozen=True, eq=False)
 class PreparedContacts:
-    """Contacts after the preprocessing of spec §1 (drop, normalise, orient).
+    """Contacts after the preprocessing of §1 (drop, normalise, orient).
 
     Attributes:
         points: Contact points [m], shape (contact_count, 3).
@@ -157,7 +157,7 @@ class PreparedContacts:
 def prepare_contacts(
     frame: ContactFrame, *, tolerances: Tolerances = DEFAULT_TOLERANCES
 ) -> PreparedContacts:
-    """Apply spec §1 preprocessing to a frame (NaN/inf were already rejected by ContactFrame).
+    """Apply §1 preprocessing to a frame (NaN/inf were already rejected by ContactFrame).
 
     1. Drop contacts with lambda_i <= max(lambda_min_abs, lambda_min_rel * max lambda).
     2. Drop contacts whose normal is shorter than ``normal_min``; normalise the rest.
@@ -200,7 +200,7 @@ def prepare_contacts(
 def reference_point_of(
     points: NDArray, normal_forces: NDArray, com: NDArray, reference: str
 ) -> NDArray[np.float64]:
-    """Torque reference point p [m], shape (3,) (spec §1 item 5, §3.2).
+    """Torque reference point p [m], shape (3,) (§3).
 
     ``"contacts"``: unweighted contact centroid (paper); ``"com"``: the centre of mass;
     ``"pressure"``: force-weighted centroid. With no contacts every choice falls back to the COM.
@@ -217,9 +217,9 @@ def reference_point_of(
 
 @dataclass(frozen=True, eq=False)
 class WrenchSpace:
-    """Primitive contact wrenches spanning a grasp wrench space (spec §3).
+    """Primitive contact wrenches spanning a grasp wrench space (§3).
 
-    Row r is w_r = [f_r ; (x_i - p) x f_r / L] with f_r = s_i g_ik (+ torsion rows, spec §2.3).
+    Row r is w_r = [f_r ; (x_i - p) x f_r / L] with f_r = s_i g_ik (+ torsion rows, §2.3).
     For ``"B0"``, ``"B1"`` and ``"B2"`` the GWS is conv(rows) (L1 union). For ``"B3"`` the rows are
     scaled like B1 and the GWS is the Minkowski sum of conv({0} U rows of contact i) over contacts,
     i.e. per-owner budgets (used only through LPs).
@@ -299,7 +299,7 @@ def contact_wrenches(
             s_i = :func:`finger_scales`).
         lateral_axis: Gripper lateral axis for the tangent frames, shape (3,), or None.
         circumscribed: Use the circumscribed cone (mu / cos(pi / K)).
-        torsion_length: Soft-finger torsional friction length gamma [m] (spec §2.3); None = off.
+        torsion_length: Soft-finger torsional friction length gamma [m] (§2.3); None = off.
             Appends two rows per contact: force s_i n_i with extra torque +-gamma s_i n_i / L.
         finger_ids: Finger of each contact, shape (contact_count,): the groups of budget BF
             (None: one group). The other budgets ignore it.
@@ -374,7 +374,7 @@ def frame_wrench_space(
     torsion_length: float | None = None,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> tuple[WrenchSpace, PreparedContacts]:
-    """Preprocess a :class:`ContactFrame` and build its wrench space (spec §1–§3).
+    """Preprocess a :class:`ContactFrame` and build its wrench space (§1–§3).
 
     The tangent frames follow ``frame.lateral_axis`` (or the world-axis fallback).
 
