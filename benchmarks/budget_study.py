@@ -1,4 +1,4 @@
-"""The metric-budget study of ``docs/metrics.md`` §7: ranking power, mesh convergence, cost.
+"""The budget study of ``docs/metrics.md#default-budget``: ranking, mesh convergence, cost.
 
 Run (one process each; the squeezes are the slow part and are saved, so the metric steps can be
 repeated without simulating again)::

@@ -1,4 +1,4 @@
-"""The budgets of ``docs/metrics.md`` §2.2: BF's scales, its mesh convergence, its known answers."""
+"""The budgets (``docs/metrics.md#budgets``): BF's scales, mesh convergence, known answers."""
 
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def test_default_budget_converges_under_refinement_where_b1_scales_like_one_over
     assert (coarse.contact_count, fine.contact_count) == (72, 338)
     for name in ("q_sec_uncapped", "q_dir_uncapped", "epsilon"):
         assert getattr(fine, name) == pytest.approx(getattr(coarse, name), rel=0.05), name
-    # The paper's B1 shrinks with the contact count (docs/metrics.md §2.2): Q x n is steady.
+    # The paper's B1 shrinks with the contact count (docs/metrics.md#budgets): Q x n is steady.
     ratio = fine.q_sec_b1_uncapped / coarse.q_sec_b1_uncapped
     assert ratio == pytest.approx(72 / 338, rel=0.15)
 

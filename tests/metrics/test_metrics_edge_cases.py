@@ -1,4 +1,4 @@
-"""Every row of the edge-case table of ``metrics-spec.md`` §7."""
+"""Every row of the edge-case table of ``docs/metrics.md#edge-cases``."""
 
 from __future__ import annotations
 
@@ -215,7 +215,7 @@ def test_duplicate_contacts_are_fine():
     # Duplicates add the same wrench rows: the B1 hull (and everything from it) is unchanged.
     for name in ("epsilon_b1", "volume_b1", "q_sec_b1_uncapped", "q_dir_b1_uncapped"):
         assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-9)
-    # BN counts the contacts as given (docs/metrics.md §2.2): 13 instead of 10.
+    # BN counts the contacts as given (docs/metrics.md#budgets): 13 instead of 10.
     assert (a.contact_count, b.contact_count) == (10, 13)
     assert b.q_sec_uncapped == pytest.approx(13 / 10 * a.q_sec_uncapped, rel=1e-9)
 

@@ -103,7 +103,7 @@ def test_b3_for_other_budgets_uses_measured_forces():
     bn = frame_metrics(frame, torque_scale=L, budget="BN", include_b3=True)
     assert b2.q_sec_b3_uncapped == pytest.approx(b1.q_sec_b3_uncapped, rel=1e-12)
     assert bn.q_sec_b3_uncapped == pytest.approx(b1.q_sec_b3_uncapped, rel=1e-12)
-    # nesting (docs/metrics.md §2.2): B1 within B3 within B2 and within BN
+    # nesting (docs/metrics.md#budgets): B1 within B3 within B2 and within BN
     assert b1.q_sec_uncapped < b1.q_sec_b3_uncapped < b2.q_sec_uncapped
     assert b1.q_sec_b3_uncapped < bn.q_sec_uncapped
     assert b2.q_sec_b1_uncapped == b1.q_sec_uncapped

@@ -1,6 +1,6 @@
 """Fuzz: generated frames (NaN, inf, huge and tiny magnitudes, degenerate geometry, odd options)
 raise only softgrasp's own errors, and every value that comes back is >= 0 or NaN
-(``docs/metrics.md`` §6)."""
+(``docs/metrics.md#edge-cases``)."""
 
 from __future__ import annotations
 

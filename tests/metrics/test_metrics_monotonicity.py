@@ -1,4 +1,4 @@
-"""Monotonicity, rank correlations and the protocols P1/P2 (``metrics-spec.md`` §6)."""
+"""Monotonicity, rank correlations and the protocols P1/P2 (``docs/metrics.md#monotonicity``)."""
 
 from __future__ import annotations
 

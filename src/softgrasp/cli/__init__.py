@@ -26,7 +26,8 @@ COMMANDS = (
     ("metrics", "_metrics", "grasp quality metrics of a saved trajectory, per frame"),
     ("shake", "_shake", "ground truth: pickup and the 16-direction shake test of one grasp"),
     ("plan", "_plan", "rank grasp candidates on a mesh or scan and export the best"),
-    ("run", "_run", "run an experiment (monotonicity, force_sweep, timing, plan) into a folder"),
+    ("run", "_run", "run an experiment (monotonicity, force_sweep, timing, plan, planning) into "
+     "a folder"),
     ("report", "_report", "figures and the self-contained HTML report of a run directory"),
 )
 
@@ -51,11 +52,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+SIMULATING = ("demo", "squeeze", "shake", "plan", "run")
+"""Sub-commands that run the simulator: they get its reproducible thread counts."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     args = build_parser().parse_args(argv)
     level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if args.command in SIMULATING:
+        from softgrasp.sim.threads import configure_threads
+
+        configure_threads()  # one ipctk and one MKL thread (docs/engine.md#threads)
     try:
         return int(args.func(args))
     except SoftGraspError as error:

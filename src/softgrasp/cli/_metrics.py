@@ -84,9 +84,11 @@ def run(args: argparse.Namespace) -> int:
         print()
         return 0
     names = headers(args.budget)
+    shown = [(name, fmt) for name, fmt in COLUMNS if not (name == "q_sec_b1"
+                                                          and args.budget == "B1")]
     widths = {name: max(len(names[name]), *(len(fmt.format(row[name])) for row in rows))
-              for name, fmt in COLUMNS}
-    print("  ".join(names[name].rjust(widths[name]) for name, _ in COLUMNS))
+              for name, fmt in shown}
+    print("  ".join(names[name].rjust(widths[name]) for name, _ in shown))
     for row in rows:
-        print("  ".join(fmt.format(row[name]).rjust(widths[name]) for name, fmt in COLUMNS))
+        print("  ".join(fmt.format(row[name]).rjust(widths[name]) for name, fmt in shown))
     return 0

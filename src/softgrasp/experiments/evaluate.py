@@ -41,7 +41,7 @@ import numpy as np
 
 from softgrasp._version import __version__
 from softgrasp.errors import ContactDataWarning, InvalidConfigError
-from softgrasp.experiments.columns import curve_columns, metric_columns
+from softgrasp.experiments.budget_columns import curve_columns, metric_columns
 from softgrasp.experiments.config import ExperimentConfig
 from softgrasp.experiments.runner import Task
 from softgrasp.fem.material import Material
@@ -85,6 +85,9 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
         InvalidConfigError: ``shake`` with explicit force levels, or when
             :mod:`softgrasp.sim.shake` is not available.
     """
+    from softgrasp.sim.threads import configure_threads
+
+    configure_threads()  # in every worker process: reproducible numbers (docs/engine.md#threads)
     if not shake:
         from softgrasp.sim.protocols import simulate_squeeze
 
@@ -183,7 +186,10 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
         metrics at the target frame (:func:`metric_columns`: ``epsilon_bf_n``,
         ``volume_bf_n6``, ``q_sec_bf_n``, ``q_dir_bf_n``, their uncapped variants, the same with
         ``_b1_``, the B3 ones, ``q_sec_<budget>_over_weight``; ``radial_load_00_n``..``15`` of
-        the configured budget), the per-step curves (:func:`curve_columns`)
+        the configured budget), the damage measures at the target frame
+        (``peak_von_mises_pa``, ``mean_von_mises_pa``, ``max_deformation_m``,
+        ``mean_deformation_m``, ``strain_energy_j``; :mod:`softgrasp.metrics.damage`), the
+        per-step curves (:func:`curve_columns`)
         (``curve_*``), the ground truth (``linear_instability_m_s2``,
         ``failure_accel_00_m_s2``..``15``, ``pickup_success``; NaN without a shake) and wall
         times (``squeeze_wall_time_s`` up to the last squeeze step, ``metrics_wall_time_s``,
@@ -266,6 +272,10 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
         row["reached_force_n"] = float(applied[frame_index])
         row["grip_force_n"] = float(at.grip_force)
         row.update({f"radial_load_{j:02d}_n": float(v) for j, v in enumerate(at.radial_loads)})
+    from softgrasp.metrics.damage import DamageMeasures, trajectory_damage
+
+    row.update((DamageMeasures.missing() if frame_index is None else trajectory_damage(
+        trajectory, mesh.rest_positions, mesh.tets, frame_index, mesh.rest_volumes)).as_columns())
     weight = row["weight_n"]
     for tag in dict.fromkeys((budget.lower(), "b1", "b3")):
         row[f"q_sec_{tag}_over_weight"] = row[f"q_sec_{tag}_n"] / weight

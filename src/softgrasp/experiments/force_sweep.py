@@ -4,10 +4,10 @@ Each grasp is squeezed through the force levels ``squeeze.force_levels`` (defaul
 total squeeze force, one load step each; no shake) and every metric is computed at every level.
 
 * Fig. 5: per grasp, each metric curve is min-max normalised over the levels
-  (``metrics-spec.md`` §5); the normalised curves are averaged over the grasps of an object, then
-  over objects. The plateau onset of a curve is the first force from which it stays within
-  1 - ``analysis.plateau_fraction`` (default 5 %) of its value at the last level, for at least
-  three levels; a curve still rising at the end has no onset (NaN).
+  (``docs/metrics.md#normalisation``); the normalised curves are averaged over the grasps of
+  an object, then over objects. The plateau onset of a curve is the first force from which it
+  stays within 1 - ``analysis.plateau_fraction`` (default 5 %) of its value at the last level,
+  for at least three levels; a curve still rising at the end has no onset (NaN).
 * Fig. 7: the raw Q_sec curves (the run's budget, B1 and B3) of three grasps of one object
   (``sweep.object``, ``sweep.grasps``; default the first object and its first three successful
   grasps), each with its plateau onset, beside the object's weight m g (the cap of Q).
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from softgrasp.experiments.columns import metric_column
+from softgrasp.experiments.budget_columns import metric_column
 from softgrasp.experiments.config import ExperimentConfig
 from softgrasp.experiments.evaluate import candidate_tasks
 from softgrasp.experiments.monotonicity import PHYSICS_NOTE
@@ -101,7 +101,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     averages = {label: _average_normalised(groups, column, len(levels))
                 for label, column in sweep_curves(budget).items()}
     averages = {label: curve for label, curve in averages.items() if np.isfinite(curve).any()}
-    onsets = {label: plateau_onset(levels, curve, fraction) for label, curve in averages.items()}
+    onsets = {label: plateau_onset(levels, curve.tolist(), fraction)
+              for label, curve in averages.items()}
     table = [{"metric": label, "plateau_onset_n": onsets[label],
               **{f"{f:g}_n": float(v) for f, v in zip(levels, curve, strict=True)}}
              for label, curve in averages.items()]

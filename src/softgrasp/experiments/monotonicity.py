@@ -5,10 +5,11 @@ target force and shaken (ground truth: linear instability = mean failure acceler
 directions [m/s^2], higher = better). For every metric this module reports, per object and
 averaged over objects:
 
-* protocol P2 (``metrics-spec.md`` §6.3): the metric at the frame where the total squeeze force
-  reaches the target, sorted by ascending ground truth (ties: ``analysis.gs_ties``), signed
-  monotonicity Mon_s and Mon_CH, and Spearman rho / Kendall tau_b over the grasps with
-  percentile bootstrap intervals (``analysis.bootstrap`` resamples, ``analysis.seed``);
+* protocol P2 (``docs/metrics.md#monotonicity``): the metric at the frame where the total
+  squeeze force reaches the target, sorted by ascending ground truth (ties:
+  ``analysis.gs_ties``), signed monotonicity Mon_s and Mon_CH, and Spearman rho / Kendall
+  tau_b over the grasps with percentile bootstrap intervals (``analysis.bootstrap``
+  resamples, ``analysis.seed``);
 * protocol P1: per grasp, Mon_CH of the metric over its squeeze (from the first load step with
   both fingers in contact to the target step), keyed by the total squeeze force
   (``analysis.p1_key``), averaged over grasps, then over objects.
@@ -29,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from softgrasp.experiments.columns import metric_column
+from softgrasp.experiments.budget_columns import metric_column
 from softgrasp.experiments.config import ExperimentConfig
 from softgrasp.experiments.evaluate import candidate_tasks
 from softgrasp.experiments.results import Analysis, FigureSpec, finite, group_by, ok_rows
@@ -39,7 +40,7 @@ from softgrasp.experiments.runner import Task
 def compared_metrics(budget: str) -> dict[str, tuple[str, str, str]]:
     """Metric key -> (column at the target, per-step curve column, label) of the metrics
     compared: those of the run's budget (BF by default; Q_sec also without the weight cap),
-    then the paper's B1 (unless that is the budget), then B3 (``docs/metrics.md`` §2.2)."""
+    then the paper's B1 (unless that is the budget), then B3 (``docs/metrics.md#budgets``)."""
     def entry(name: str, b: str, label: str, uncapped: bool = False) -> tuple[str, str, str]:
         return (metric_column(name, b, uncapped=uncapped),
                 metric_column(name, b, uncapped=uncapped, curve=True), f"{label} ({b})")

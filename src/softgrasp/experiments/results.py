@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from softgrasp.experiments.columns import upgrade_row
+from softgrasp.experiments.budget_columns import upgrade_row
 from softgrasp.experiments.table import read_csv
 
 LIST_COLUMN_PREFIXES = ("curve_", "pose")
@@ -58,7 +58,8 @@ def finite(values: Sequence[Any]) -> np.ndarray:
 
 
 def min_max(values: Sequence[float]) -> np.ndarray:
-    """Min-max normalisation to [0, 1] (``metrics-spec.md`` §5); constant -> 0, NaN kept."""
+    """Min-max normalisation to [0, 1] (``docs/metrics.md#normalisation``); constant -> 0, NaN
+    kept."""
     v = finite(values)
     good = v[np.isfinite(v)]
     if good.size == 0 or good.max() == good.min():
@@ -107,8 +108,10 @@ class Analysis:
     headline_tables: int = 1
 
     def to_json(self) -> str:
-        """JSON text (NaN allowed, as Python's json writes it)."""
-        return json.dumps(_plain(asdict(self)), indent=1, allow_nan=True)
+        """Strict JSON text: a NaN or infinite number is written as null."""
+        from softgrasp.experiments.columns import strict
+
+        return json.dumps(strict(_plain(asdict(self))), indent=1, allow_nan=False)
 
     @classmethod
     def from_json(cls, text: str) -> Analysis:

@@ -1,4 +1,7 @@
-"""Ferrari–Canny epsilon, hull volume and force closure of an L1 GWS (``docs/metrics.md`` §4)."""
+"""Ferrari–Canny epsilon, hull volume and force closure of an L1 GWS.
+
+Definitions and algorithm: ``docs/metrics.md#epsilon``.
+"""
 
 from __future__ import annotations
 
@@ -53,7 +56,8 @@ class HullResult:
         facet_normals: Unit outward facet normals a_k, shape (facet_count, 6), or None.
         facet_offsets: b_k [N]: the hull is {w : a_k . w <= b_k}; b_k > 0 means the origin is
             on the inner side; shape (facet_count,), or None.
-        joggled: The hull came from the ``QJ`` retry after a precision error (§4 step 4).
+        joggled: The hull came from the ``QJ`` retry after a precision error (step 4 of
+            docs/metrics.md#epsilon).
         qhull_options: Options of the accepted hull: ``"Q0"`` (fast path), ``"Qx"`` (scipy's
             default for 6D) or ``"QJ"``; empty without a hull.
     """
@@ -77,7 +81,7 @@ class HullResult:
     def scaled(self, factor: float) -> HullResult:
         """The result for the wrenches times ``factor`` > 0, exactly: the same facets, epsilon,
         offsets and scale times ``factor``, volume times ``factor**6`` (inf past the float
-        range). This is how a budget that rescales B1 (``docs/metrics.md`` §2.2) reuses B1's
+        range). This is how a budget that rescales B1 (``docs/metrics.md#budgets``) reuses B1's
         hull instead of building its own.
         """
         c = float(factor)
@@ -139,7 +143,7 @@ def hull_metrics(
     joggle_retry: bool = True,
     fast: bool = True,
 ) -> HullResult:
-    """Epsilon, volume and force closure of conv(wrenches) (§4).
+    """Epsilon, volume and force closure of conv(wrenches) (docs/metrics.md#epsilon).
 
     Steps: scale by sigma = max |W|; affine-rank check (rank < 6 returns RANK_DEFICIENT with
     epsilon = V = 0, never a joggled sliver); qhull (``Qt`` always on, no ``QJ``); force closure

@@ -1,6 +1,6 @@
 """All metrics of a contact frame in one call, and their time series over a trajectory.
 
-Section numbers (§) refer to ``docs/metrics.md``.
+Definitions: ``docs/metrics.md``.
 """
 
 from __future__ import annotations
@@ -52,7 +52,8 @@ class FrameMetrics:
     :data:`~softgrasp.wrench.DEFAULT_BUDGET` (BF) unless another was asked for; the ``*_b1``
     fields are the same metrics with the paper's budget B1 (NaN if skipped); ``*_b3`` the
     optional L-infinity budget. Capped values (q_sec, q_dir) stop at the object's weight (the
-    paper's definition); the ``*_uncapped`` margins keep ranking grasps above it (§5.3).
+    paper's definition); the ``*_uncapped`` margins keep ranking grasps above it
+    (docs/metrics.md#caps).
 
     Attributes:
         time: Frame time [s].
@@ -183,15 +184,15 @@ def frame_metrics(
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> FrameMetrics:
     """Epsilon, volume, force closure, Q_sec and Q_dir (capped and uncapped) for ``budget`` and
-    for B1, optionally Q for B3 (``docs/metrics.md`` §4–§5).
+    for B1, optionally Q for B3 (``docs/metrics.md#epsilon``).
 
     One 6D hull per budget: BF (the default), B0 and B2 build their own, B1's gives every value
-    of B1 and of BN (exactly n times B1, §2.2). LPs run only when the affine rank is < 6, qhull
-    failed, or for B3.
+    of B1 and of BN (exactly n times B1, docs/metrics.md#budgets). LPs run only when the
+    affine rank is < 6, qhull failed, or for B3.
 
     Args:
         frame: The contacts (object frame, z up).
-        torque_scale: L [m], fixed per object (§3).
+        torque_scale: L [m], fixed per object (docs/metrics.md#wrenches).
         friction: mu.
         edge_count: Cone edges K.
         budget: ``"BF"`` (default), ``"B1"`` (the paper), ``"BN"``, ``"B0"`` or ``"B2"`` for
@@ -238,7 +239,7 @@ def frame_metrics(
         result = gravity_quality(space, hull=hull, **gravity_options)
         if result_b1 is not None:
             flags.extend(f"b1:{flag}" for flag in result_b1.flags)
-    else:                                   # exactly factor x B1 (§2.2): no second hull or LP
+    else:                                   # exactly factor x B1: no second hull or LP
         space = _rescaled_space(measured, factor, budget)
         hull = hull_b1.scaled(factor)
         result = rescaled_quality(result_b1, factor, mass=frame.object_mass, gravity=gravity)

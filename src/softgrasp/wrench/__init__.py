@@ -1,5 +1,5 @@
 """Wrench: friction cones, cone budgets and grasp wrench spaces (numpy only; ``docs/metrics.md``
-§2–§3)."""
+docs/metrics.md#budgets)."""
 
 from softgrasp.wrench.cones import (
     DEFAULT_EDGE_COUNT,

@@ -1,4 +1,4 @@
-"""Contact wrenches and the grasp wrench space (``docs/metrics.md`` §1–§3)."""
+"""Contact wrenches and the grasp wrench space (``docs/metrics.md#inputs``)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from softgrasp.wrench.cones import DEFAULT_EDGE_COUNT, DEFAULT_FRICTION, frictio
 
 
 class Budget(enum.StrEnum):
-    """How far each contact's friction cone is scaled (``docs/metrics.md`` §2.2).
+    """How far each contact's friction cone is scaled (``docs/metrics.md#budgets``).
 
     A string enum, so ``Budget.B1 == "B1"`` and the values go into files as they are.
     """
@@ -45,7 +45,7 @@ BUDGETS = tuple(Budget)
 """Every budget, in the order of :class:`Budget`."""
 
 DEFAULT_BUDGET = Budget.BF
-"""The budget of every metric unless one is named (``docs/metrics.md`` §7 says why)."""
+"""The budget of every metric unless one is named (``docs/metrics.md#default-budget`` says why)."""
 
 
 def check_budget(budget: str) -> Budget:
@@ -59,7 +59,7 @@ def check_budget(budget: str) -> Budget:
 
 def finger_scales(normal_forces: ArrayLike, finger_ids: ArrayLike | None = None
                   ) -> NDArray[np.float64]:
-    """Cone scales s_i of budget BF [N], shape (contact_count,) (``docs/metrics.md`` §2.2).
+    """Cone scales s_i of budget BF [N], shape (contact_count,) (``docs/metrics.md#budgets``).
 
     Per finger j (all contacts together if ``finger_ids`` is None), with its n_j contacts and
     total force F_j: s_i = F_j sqrt(lambda_i / (F_j / n_j)) = sqrt(F_j n_j lambda_i), the
@@ -88,7 +88,7 @@ def b1_multiple(budget: str, contact_count: int) -> float | None:
     """c with s_i = c lambda_i for the budgets that rescale B1 (B1: 1, BN: n), else None.
 
     Such a GWS is exactly c times the B1 one, so every metric follows from B1's hull: epsilon and
-    Q times c, volume times c^6 (``docs/metrics.md`` §2.2).
+    Q times c, volume times c^6 (``docs/metrics.md#budgets``).
     """
     budget = check_budget(budget)
     if budget is Budget.B1:
@@ -104,7 +104,7 @@ REFERENCES = ("contacts", "com", "pressure")
 
 def _finite_array(name: str, values: ArrayLike, shape: tuple[int | None, ...]) -> NDArray:
     array = np.asarray(values, dtype=float)
-    if array.size == 0 and len(shape) == 2 and array.ndim < 2:
+    if array.size == 0 and len(shape) == 2 and array.ndim < 2 and shape[1] is not None:
         array = array.reshape(0, shape[1])
     if array.ndim != len(shape) or any(
             s is not None and s != a for s, a in zip(shape, array.shape, strict=True)):
@@ -125,7 +125,7 @@ def check_torque_scale(torque_scale: float) -> float:
 
 @dataclass(frozen=True, eq=False)
 class PreparedContacts:
-    """Contacts after the preprocessing of §1 (drop, normalise, orient).
+    """Contacts after the preprocessing of docs/metrics.md#inputs (drop, normalise, orient).
 
     Attributes:
         points: Contact points [m], shape (contact_count, 3).
@@ -157,7 +157,7 @@ class PreparedContacts:
 def prepare_contacts(
     frame: ContactFrame, *, tolerances: Tolerances = DEFAULT_TOLERANCES
 ) -> PreparedContacts:
-    """Apply §1 preprocessing to a frame (NaN/inf were already rejected by ContactFrame).
+    """Preprocess a frame as docs/metrics.md#inputs says (ContactFrame already refused NaN/inf).
 
     1. Drop contacts with lambda_i <= max(lambda_min_abs, lambda_min_rel * max lambda).
     2. Drop contacts whose normal is shorter than ``normal_min``; normalise the rest.
@@ -200,7 +200,7 @@ def prepare_contacts(
 def reference_point_of(
     points: NDArray, normal_forces: NDArray, com: NDArray, reference: str
 ) -> NDArray[np.float64]:
-    """Torque reference point p [m], shape (3,) (§3).
+    """Torque reference point p [m], shape (3,) (docs/metrics.md#wrenches).
 
     ``"contacts"``: unweighted contact centroid (paper); ``"com"``: the centre of mass;
     ``"pressure"``: force-weighted centroid. With no contacts every choice falls back to the COM.
@@ -217,9 +217,10 @@ def reference_point_of(
 
 @dataclass(frozen=True, eq=False)
 class WrenchSpace:
-    """Primitive contact wrenches spanning a grasp wrench space (§3).
+    """Primitive contact wrenches spanning a grasp wrench space (docs/metrics.md#wrenches).
 
-    Row r is w_r = [f_r ; (x_i - p) x f_r / L] with f_r = s_i g_ik (+ torsion rows, §2.3).
+    Row r is w_r = [f_r ; (x_i - p) x f_r / L] with f_r = s_i g_ik (+ torsion rows,
+    docs/metrics.md#torsion).
     For ``"B0"``, ``"B1"`` and ``"B2"`` the GWS is conv(rows) (L1 union). For ``"B3"`` the rows are
     scaled like B1 and the GWS is the Minkowski sum of conv({0} U rows of contact i) over contacts,
     i.e. per-owner budgets (used only through LPs).
@@ -281,7 +282,7 @@ def contact_wrenches(
     torsion_length: float | None = None,
     finger_ids: ArrayLike | None = None,
 ) -> WrenchSpace:
-    """Build the primitive wrenches of a set of contacts (``docs/metrics.md`` §2–§3), vectorised.
+    """Build the primitive wrenches of a set of contacts (``docs/metrics.md#budgets``), vectorised.
 
     No preprocessing happens here (see :func:`prepare_contacts`); every given contact is used.
 
@@ -299,7 +300,8 @@ def contact_wrenches(
             s_i = :func:`finger_scales`).
         lateral_axis: Gripper lateral axis for the tangent frames, shape (3,), or None.
         circumscribed: Use the circumscribed cone (mu / cos(pi / K)).
-        torsion_length: Soft-finger torsional friction length gamma [m] (§2.3); None = off.
+        torsion_length: Soft-finger torsional friction length gamma [m]
+            (docs/metrics.md#torsion); None = off.
             Appends two rows per contact: force s_i n_i with extra torque +-gamma s_i n_i / L.
         finger_ids: Finger of each contact, shape (contact_count,): the groups of budget BF
             (None: one group). The other budgets ignore it.
@@ -374,7 +376,7 @@ def frame_wrench_space(
     torsion_length: float | None = None,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> tuple[WrenchSpace, PreparedContacts]:
-    """Preprocess a :class:`ContactFrame` and build its wrench space (§1–§3).
+    """Preprocess a :class:`ContactFrame` and build its wrench space (docs/metrics.md#inputs).
 
     The tangent frames follow ``frame.lateral_axis`` (or the world-axis fallback).
 

@@ -1,5 +1,5 @@
 """Metric column names carry their budget; result files written before that still load and report
-(``docs/metrics.md`` §2.2, ``softgrasp.experiments.columns``)."""
+(``docs/metrics.md#budgets``, ``softgrasp.experiments.columns``)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from softgrasp.experiments.columns import (
+from softgrasp.experiments.budget_columns import (
     curve_columns,
     metric_column,
     metric_columns,
