@@ -32,6 +32,7 @@ import statistics
 import sys
 import time
 import warnings
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +55,7 @@ from softgrasp.wrench import (
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "docs" / "results" / "monotonicity-10x60"
-CONFIG = ROOT / "configs" / "monotonicity.toml"
+CONFIG = Path(str(resources.files("softgrasp") / "configs" / "monotonicity.toml"))
 CONVERGENCE_OBJECTS = ("tall_cylinder", "box", "pear")
 CONVERGENCE_GRASPS = 4
 RESOLUTIONS = ("coarse", "medium", "fine", "timing")
