@@ -25,7 +25,8 @@ VOLUME_TOLERANCE = {"coarse": 0.05, "medium": 0.02, "fine": 0.02, "timing": 0.02
 
 
 def _table(names, resolutions, out: Path | None, suffix: str) -> int:
-    from softgrasp.io.meshes import mesh_quality, write_tet_mesh
+    from softgrasp.geometry.quality import mesh_quality
+    from softgrasp.io.meshes import write_tet_mesh
     from softgrasp.objects import (
         QUALITY_MIN_DIHEDRAL_DEG,
         QUALITY_MIN_RADIUS_RATIO,

@@ -1,4 +1,7 @@
-"""Tet-mesh formats, DefGraspSim .tet files, surfaces, point clouds, quality and bad input."""
+"""Tet-mesh formats, DefGraspSim .tet files, surfaces, point clouds, sizes, quality, bad input.
+
+Tetrahedralization and reconstruction are tested in tests/objects/test_objects_meshing.py.
+"""
 
 from __future__ import annotations
 
@@ -11,15 +14,14 @@ import pytest
 
 from softgrasp.errors import InvalidInputError, InvalidMeshError, MeshQualityWarning
 from softgrasp.geometry import TetMesh
+from softgrasp.geometry.quality import mesh_quality, warn_if_poor
+from softgrasp.geometry.surface import check_surface, hole_rims
 from softgrasp.io import meshes
 from softgrasp.io.meshes import (
-    check_surface,
-    mesh_quality,
     read_point_cloud,
     read_surface_mesh,
     read_tet_mesh,
-    reconstruct_point_cloud,
-    tetrahedralize_surface,
+    size_problem,
     write_tet_mesh,
 )
 
@@ -126,8 +128,20 @@ def test_unit_mistakes_warn_with_the_fix(tmp_path, small_box):
     np.testing.assert_allclose(mesh.rest_positions, small_box.rest_positions, atol=1e-15)
     tiny = tmp_path / "box_km.tet"
     write_tet_mesh(tiny, small_box.scaled(1e-3))
-    with pytest.warns(MeshQualityWarning, match="smaller than 5 mm"):
+    with pytest.warns(MeshQualityWarning, match="under 10 mm"):
         read_tet_mesh(tiny)
+
+
+@pytest.mark.parametrize(("size", "fix"), [
+    (0.62, "--scale"),                   # the pymeshlab bunny: 0.62 units read as metres
+    (6.2, "--scale 0.01"), (150.0, "--scale 0.001"), (0.005, "--scale"),
+])
+def test_implausible_sizes_both_ways(size, fix):
+    cube = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]]) * size
+    problem = size_problem(cube, source="cube")
+    assert fix in problem and "--assume-metres" in problem
+    for plausible in (0.011, 0.3, 0.49):
+        assert size_problem(cube / size * plausible) == ""
 
 
 def test_writes_are_atomic(tmp_path, small_box, monkeypatch):
@@ -163,7 +177,7 @@ def test_quality_flags_a_sliver():
     quality = mesh_quality(sliver)
     assert quality.sliver_count == 1 and quality.poor_count == 1 and not quality.acceptable
     with pytest.warns(MeshQualityWarning, match="sliver"):
-        meshes.warn_if_poor(sliver)
+        warn_if_poor(sliver)
 
 
 @pytest.mark.parametrize("suffix", [".stl", ".obj", ".ply", ".off"])
@@ -235,54 +249,6 @@ def test_point_cloud_text_formats(tmp_path, sphere_surface):
         read_point_cloud(binary)
 
 
-def test_too_few_points():
-    with pytest.raises(InvalidInputError, match="at least 100 points"):
-        reconstruct_point_cloud(np.random.default_rng(0).normal(size=(20, 3)) * 0.01)
-
-
-def test_tetrahedralize_surface_hits_the_target(sphere_surface):
-    vertices, faces = sphere_surface
-    mesh = tetrahedralize_surface(vertices, faces, target_vertices=900, method="gmsh")
-    assert 0.75 * 900 <= mesh.vertex_count <= 1.25 * 900
-    assert mesh.volume == pytest.approx(4 / 3 * math.pi * 0.04**3, rel=0.03)
-    assert mesh_quality(mesh).acceptable
-
-
-def test_tetrahedralize_surface_with_ftetwild(sphere_surface, tmp_path, monkeypatch):
-    if not meshes.ftetwild_available():
-        pytest.skip("pytetwild is not installed (extra softgrasp[scan])")
-    monkeypatch.chdir(tmp_path)
-    vertices, faces = sphere_surface
-    mesh = tetrahedralize_surface(vertices, faces, edge_length=0.012, method="ftetwild")
-    assert not list(tmp_path.iterdir())   # fTetWild's debug file stays out of the cwd
-    assert mesh.volume == pytest.approx(4 / 3 * math.pi * 0.04**3, rel=0.03)
-    assert mesh_quality(mesh).acceptable
-
-
-def test_tetrahedralize_surface_options(sphere_surface):
-    vertices, faces = sphere_surface
-    with pytest.raises(InvalidInputError, match="not both"):
-        tetrahedralize_surface(vertices, faces, target_vertices=500, edge_length=0.01)
-    with pytest.raises(InvalidInputError, match="method"):
-        tetrahedralize_surface(vertices, faces, method="tetgen")
-    with pytest.raises(InvalidMeshError, match="not watertight"):
-        tetrahedralize_surface(vertices, faces[2:], target_vertices=500)
-
-
-def test_poisson_reconstruction_of_a_sphere(sphere_surface):
-    pytest.importorskip("pymeshlab")
-    rng = np.random.default_rng(0)
-    directions = rng.normal(size=(1500, 3))
-    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    points = 0.04 * directions
-    vertices, faces = reconstruct_point_cloud(points, normals=directions, method="poisson",
-                                              depth=6)
-    import trimesh
-
-    volume = trimesh.Trimesh(vertices, faces, process=False).volume
-    assert volume == pytest.approx(4 / 3 * math.pi * 0.04**3, rel=0.05)
-
-
 def test_module_imports_no_heavy_library_at_import_time():
     import subprocess
     import sys
@@ -327,15 +293,25 @@ def test_ply_point_cloud_with_normals(tmp_path, sphere_surface):
     np.testing.assert_allclose(read_normals, normals, atol=1e-6)
 
 
-def test_gmsh_keeps_the_input_triangles_when_it_cannot_reparametrize(sphere_surface,
-                                                                     monkeypatch):
-    import gmsh
-
-    def refuse():
-        raise Exception("Invalid exterior boundary mesh for parametrization")
-
-    monkeypatch.setattr(gmsh.model.mesh, "createGeometry", refuse)
+def test_open_surfaces_name_the_holes(sphere_surface):
     vertices, faces = sphere_surface
-    mesh = tetrahedralize_surface(vertices, faces, edge_length=0.01, method="gmsh")
-    assert len(mesh.surface_vertex_ids) == len(vertices)
-    assert mesh.volume == pytest.approx(4 / 3 * math.pi * 0.04**3, rel=0.02)
+    with pytest.raises(InvalidMeshError, match="--close-holes"):
+        check_surface(vertices, faces[3:])          # a small hole: fill it
+    rims = hole_rims(vertices, faces[3:])
+    assert len(rims) == 1 and 0 < rims[0] < 0.08   # shorter than the sphere is across
+    cap = vertices[faces].mean(axis=1)[:, 2] > -0.01   # the upper half-sphere: a range view
+    with pytest.raises(InvalidMeshError, match="single-view range scan"):
+        check_surface(vertices, faces[cap])
+
+
+def test_textured_obj_seams_are_welded(tmp_path, sphere_surface):
+    """An OBJ with texture coordinates repeats vertices along the seams; they are merged."""
+    vertices, faces = sphere_surface
+    lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in vertices]
+    lines += [f"vt {u:.3f} 0.5" for u in np.linspace(0, 1, 3 * len(faces))]
+    lines += [f"f {a + 1}/{3 * i + 1} {b + 1}/{3 * i + 2} {c + 1}/{3 * i + 3}"
+              for i, (a, b, c) in enumerate(faces)]
+    path = tmp_path / "textured.obj"
+    path.write_text("\n".join(lines) + "\n")
+    read_vertices, read_faces = read_surface_mesh(path)
+    assert len(read_vertices) == len(vertices) and len(read_faces) == len(faces)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ import pytest
 from softgrasp import objects
 from softgrasp.errors import InvalidInputError
 from softgrasp.geometry.gripper import GripperGeometry
-from softgrasp.io.meshes import mesh_quality
+from softgrasp.geometry.quality import mesh_quality
 from softgrasp.objects import list_objects, load_object, object_spec
 
 NAMES = ("tall_cylinder", "short_cylinder", "box", "sphere_flat_base", "ellipsoid", "capsule",
@@ -115,9 +116,24 @@ def test_cli_lists_objects(capsys):
     import json
 
     rows = json.loads(capsys.readouterr().out)
-    assert [row["name"] for row in rows] == list(NAMES)
+    # every built-in name a command accepts is listed: the ten, then the extras
+    assert [row["name"] for row in rows] == [*NAMES, "cylinder"]
+    assert [row["catalogue"] for row in rows] == [True] * len(NAMES) + [False]
     assert all(320 <= row["vertices"] <= 480 for row in rows)
     from softgrasp.cli import main
 
     assert main(["objects", "--density", "-1"]) == 2  # main turns the error into exit code 2
     assert "density" in capsys.readouterr().err
+
+
+def test_builtin_names_resolve_with_and_without_the_prefix():
+    from softgrasp.objects import builtin_names, load_builtin, resolve_builtin
+
+    assert resolve_builtin("box") == resolve_builtin("builtin:box") == "box"
+    assert resolve_builtin("builtin:cylinder") == "cylinder"
+    assert resolve_builtin("teapot.msh") is None          # maybe a file: not for this function
+    with pytest.raises(InvalidInputError, match="cylinder"):
+        resolve_builtin("builtin:teapot")
+    assert builtin_names()[-1] == "cylinder" and "cylinder" not in NAMES
+    cylinder = load_builtin("cylinder")
+    assert cylinder.volume == pytest.approx(math.pi * 0.03**2 * 0.10, rel=0.03)

@@ -13,7 +13,8 @@ from softgrasp.geometry.gripper import GripperGeometry
 from softgrasp.geometry.primitives import box_tet_mesh
 from softgrasp.geometry.transforms import apply, invert, pose_to_matrix
 from softgrasp.objects import load_object
-from softgrasp.sampling import GraspCandidates, sample_antipodal_grasps
+from softgrasp.sampling import MIN_GRASP_WIDTH, GraspCandidates, sample_antipodal_grasps
+from softgrasp.sampling.antipodal import PAIR_AXIS_TOLERANCE_DEG, PAIR_SEPARATION_FRACTION
 
 GRIPPER = GripperGeometry()
 MU = 0.8
@@ -106,9 +107,9 @@ def test_seeded_and_reproducible():
     np.testing.assert_array_equal(fresh.poses, replay.poses)
 
 
-def test_roll_count_gives_rolls_of_one_pair():
+def test_rolls_first_gives_rolls_of_one_pair():
     mesh = load_object("short_cylinder")
-    grasps = sample_antipodal_grasps(mesh, count=20, roll_count=6, rng=0)
+    grasps = sample_antipodal_grasps(mesh, count=20, roll_count=6, rng=0, order="rolls_first")
     assert len(np.unique(grasps.attempt_ids)) < len(grasps)
     same = grasps.attempt_ids == grasps.attempt_ids[0]
     np.testing.assert_allclose(grasps.contact_points[same], grasps.contact_points[same][:1]
@@ -131,7 +132,8 @@ def test_too_few_grasps_warns():
 @pytest.mark.parametrize(("options", "match"), [
     ({"count": 0}, "count"), ({"friction": 0.0}, "friction"), ({"roll_count": 0}, "roll"),
     ({"rng": -1}, "seed"), ({"rng": "seed"}, "Generator"), ({"max_attempts": 0}, "attempts"),
-    ({"min_width": 0.09}, "min_width"),
+    ({"min_width": 0.09}, "min_width"), ({"order": "random"}, "order"),
+    ({"separation": -1.0}, "separation"),
 ])
 def test_bad_options(options, match):
     with pytest.raises(InvalidInputError, match=match):
@@ -154,3 +156,45 @@ def test_cli_sample_writes_a_grasp_file(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
     assert _sample.run(parser.parse_args(["box", "-o", str(tmp_path / "x.txt")])) == 2
     assert not (tmp_path / "x.txt").exists() and not (tmp_path / "x.h5").exists()
+
+
+def _same_place(grasps, i, j, separation):
+    centres = grasps.contact_points.mean(axis=1)
+    axes = grasps.contact_points[:, 1] - grasps.contact_points[:, 0]
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    return (np.linalg.norm(centres[i] - centres[j]) < separation
+            and abs(axes[i] @ axes[j]) >= math.cos(math.radians(PAIR_AXIS_TOLERANCE_DEG)))
+
+
+@pytest.mark.parametrize("name", ["short_cylinder", "box", "tall_cylinder"])
+def test_pairs_first_spreads_the_candidates(name):
+    """The default order: one pose per place, no two of the first candidates at one place,
+    against DefGraspSim's order, which repeats places."""
+    mesh = load_object(name)
+    separation = PAIR_SEPARATION_FRACTION * np.ptp(mesh.rest_positions, axis=0).max()
+    spread = sample_antipodal_grasps(mesh, count=10, rng=2)
+    assert len(np.unique(spread.attempt_ids)) == 10
+    assert not any(_same_place(spread, i, j, separation)
+                   for i in range(10) for j in range(i))
+    defgraspsim = sample_antipodal_grasps(mesh, count=10, rng=2, order="rolls_first",
+                                          min_width=0.002)
+    assert len(np.unique(defgraspsim.attempt_ids)) < 10
+
+
+def test_pairs_first_fills_with_rolls_when_places_run_out():
+    mesh = load_object("box")
+    # one "place" spans the whole box: the first pair, then its rolls, then near pairs
+    grasps = sample_antipodal_grasps(mesh, count=12, rng=1, separation=1.0, roll_count=4)
+    assert len(grasps) == 12
+    first = grasps.attempt_ids[0]
+    assert grasps.attempt_ids[1] != first   # near-duplicate pairs come before more rolls
+    assert (grasps.attempt_ids == first).sum() >= 1
+
+
+def test_narrow_and_wide_pairs_are_rejected():
+    plate = box_tet_mesh((0.006, 0.06, 0.06), (1, 6, 6))   # 6 mm thick plate on its edge
+    grasps = sample_antipodal_grasps(plate, count=8, rng=0, max_attempts=2000)
+    assert (grasps.widths >= MIN_GRASP_WIDTH).all()
+    assert grasps.rejections["width"] > 0
+    thin = sample_antipodal_grasps(plate, count=8, rng=0, min_width=0.002, max_attempts=2000)
+    assert (thin.widths < MIN_GRASP_WIDTH).any()     # the pinch across the plate, when allowed

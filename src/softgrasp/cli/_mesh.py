@@ -1,87 +1,293 @@
 """Make a tet mesh from a tet mesh, a surface mesh, a point cloud or a built-in object.
 
 INPUT may be a tet mesh (.msh .vtk .vtu .mesh .node/.ele .tet: converted, or remeshed when a
-size is given), a closed surface (.obj .stl .ply .off: tetrahedralized with fTetWild, or gmsh
-when fTetWild is missing), a point cloud (.ply without faces, .pcd, .xyz: surface
-reconstruction, then tetrahedralization; needs ``pip install softgrasp[scan]``) or the name of
-a built-in object (see ``softgrasp objects``).
-OUT's suffix picks its format. Prints one progress line per stage, then the vertex and tet
-counts, volume, mass and mesh quality. Nothing is written unless every stage succeeded.
+size is given), a closed surface (.obj .stl .ply .off), a point cloud (.ply without faces, .pcd,
+.xyz: screened Poisson reconstruction first) or a built-in object (``box`` or ``builtin:box``;
+``softgrasp objects`` lists them). Surfaces are decimated, remeshed at the edge length that gives
+--target-vertices and filled with gmsh (deterministic: the same input gives the same mesh;
+``--method ftetwild`` uses fTetWild, which is not), then checked: the vertex count against the
+target, the surface deviation against --max-surface-error, slivers (peeled, else an error).
+
+Units and pose: an object under 1 cm or over 50 cm across is refused unless --scale gives its
+unit or --assume-metres says it is right; surfaces and scans are turned into their most probable
+stable resting pose on the platform (or --up AXIS up) with the origin at the centre of mass. The
+size, scale, mass and pose used are printed. Nothing is written unless every stage succeeded.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import dataclasses
+import logging
 import sys
 import time
 import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from softgrasp.errors import MeshQualityWarning, SoftGraspError
+from softgrasp.errors import SoftGraspError
 
+RESOLUTIONS = ("coarse", "medium", "fine", "timing")
+
+
+# --------------------------------------------------------------------------------------------
+# Options shared with `sample`, `squeeze` and `plan`
+# --------------------------------------------------------------------------------------------
+
+def add_unit_args(parser: argparse.ArgumentParser) -> None:
+    """--scale and --assume-metres."""
+    parser.add_argument("--scale", type=float, default=1.0,
+                        help="factor taking the input coordinates to metres (0.001: file in mm, "
+                             "0.01: in cm)")
+    parser.add_argument("--assume-metres", "--no-unit-check", dest="assume_metres",
+                        action="store_true",
+                        help="accept an object under 1 cm or over 50 cm across (else an error "
+                             "that asks for --scale)")
+
+
+def add_meshing_args(parser: argparse.ArgumentParser, *, target_default: int | None) -> None:
+    """The options of the surface/scan -> tet mesh pipeline."""
+    from softgrasp.objects.pose import UP_CHOICES
+
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--target-vertices", type=int, default=target_default, metavar="N",
+                      help="wanted vertex count when tetrahedralizing (1500 when neither this "
+                           "nor --edge-length is given)")
+    size.add_argument("--edge-length", type=float, default=None, metavar="H",
+                      help="tet edge length [m] instead of a vertex count")
+    parser.add_argument("--method", choices=("auto", "gmsh", "ftetwild"), default="auto",
+                        help="tetrahedralizer: gmsh (reproducible; auto), or fTetWild (the "
+                             "paper's, not reproducible)")
+    parser.add_argument("--max-surface-error", type=float, default=None, metavar="FRACTION",
+                        help="largest accepted deviation of the tet surface from the input, as "
+                             "a fraction of the object's size (default 0.02 = 2 %%)")
+    parser.add_argument("--allow-slivers", action="store_true",
+                        help="keep slivers that cannot be repaired (a warning, not an error)")
+    parser.add_argument("--close-holes", type=int, default=0, metavar="EDGES",
+                        help="fill holes of up to EDGES boundary edges first (0: the surface "
+                             "must be closed)")
+    parser.add_argument("--reconstruction", choices=("poisson", "ball_pivoting"),
+                        default="poisson", help="surface reconstruction of point clouds")
+    parser.add_argument("--up", choices=UP_CHOICES, default=None,
+                        help="input axis that points up; default: the most probable stable "
+                             "resting pose for surfaces and scans, as is for tet meshes")
+
+
+@contextlib.contextmanager
+def warnings_to_log(command: str) -> Iterator[logging.Logger]:
+    """Within: every warning is one log line of ``softgrasp.<command>`` (WARNING), written
+    through tqdm so that it does not break a progress bar."""
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    logger = logging.getLogger(f"softgrasp.{command}")
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        logger.warning("%s", message)
+
+    with warnings.catch_warnings(), logging_redirect_tqdm():
+        warnings.simplefilter("default")
+        warnings.showwarning = show
+        yield logger
+
+
+def run_with_unit_check(command: str, body, args: argparse.Namespace) -> int:
+    """Run ``body(args)`` with warnings as log lines; a softgrasp error is one line, exit 2."""
+    with warnings_to_log(command):
+        try:
+            return body(args)
+        except SoftGraspError as error:
+            print(f"softgrasp {command}: error: {error}", file=sys.stderr)
+            return 2
+
+
+class Stages:
+    """The stage lines ``[i/n] text`` on stdout and a progress bar on stderr."""
+
+    def __init__(self, total: int, *, enabled: bool = True, desc: str = "mesh"):
+        from tqdm import tqdm
+
+        self.total, self.index = total, 0
+        self.bar = tqdm(total=total, desc=desc, unit="stage", disable=not enabled,
+                        file=sys.stderr, leave=False)
+
+    def stage(self, text: str) -> None:
+        from tqdm import tqdm
+
+        if self.index:
+            self.bar.update(1)
+        self.index += 1
+        tqdm.write(f"[{self.index}/{self.total}] {text}", file=sys.stdout)
+        self.bar.set_postfix_str(text[:60])
+
+    def detail(self, text: str) -> None:
+        """A step inside the current stage (shown on the bar only)."""
+        self.bar.set_postfix_str(text[:60])
+
+    def line(self, text: str) -> None:
+        from tqdm import tqdm
+
+        tqdm.write(text, file=sys.stdout)
+
+    def close(self, *, done: bool = True) -> None:
+        if done:
+            self.bar.update(self.total - self.bar.n)
+        self.bar.close()
+
+
+@dataclass(frozen=True)
+class Meshed:
+    """A tet mesh made from a user's input, and how.
+
+    Attributes:
+        mesh: In its resting pose when posed [m].
+        scale: The --scale used.
+        pose: The placement applied (None: the tet mesh as read).
+        report: The meshing report (None when no tetrahedralization ran).
+        builtin: The built-in name, when the input was one.
+    """
+
+    mesh: Any
+    scale: float
+    pose: Any = None
+    report: Any = None
+    builtin: str | None = None
+
+
+def make_tet_mesh(args: argparse.Namespace, stages: Stages) -> Meshed:
+    """The ``mesh`` pipeline on ``args.input`` (also used by ``plan``), stage by stage."""
+    import numpy as np
+
+    from softgrasp.errors import InvalidInputError
+    from softgrasp.geometry.surface import boundary_surface
+    from softgrasp.io import meshes
+    from softgrasp.objects import load_builtin, resolve_builtin
+    from softgrasp.objects.meshing import MAX_SURFACE_ERROR, mesh_surface, reconstruct_point_cloud
+    from softgrasp.objects.pose import placed_mesh, resting_pose
+
+    if not (np.isfinite(args.scale) and args.scale > 0):
+        raise InvalidInputError(f"--scale must be a number > 0, got {args.scale}")
+    source = Path(args.input)
+    name = None if source.exists() else resolve_builtin(args.input)
+    if name is not None:
+        stages.stage(f"built-in object {name} ({args.resolution})")
+        mesh = load_builtin(name, args.resolution)
+        if args.scale != 1.0:
+            mesh = mesh.scaled(args.scale)
+        return Meshed(mesh, args.scale, builtin=name)
+    suffix = source.suffix.lower()
+    options = dict(method=args.method, allow_slivers=args.allow_slivers,
+                   close_holes=args.close_holes,
+                   max_surface_error=args.max_surface_error or MAX_SURFACE_ERROR,
+                   progress=stages.detail)
+    if args.edge_length is not None:
+        options["edge_length"] = args.edge_length
+    else:
+        options["target_vertices"] = args.target_vertices or 1500
+
+    def size_check(positions) -> None:
+        if not args.assume_metres:
+            meshes.require_plausible_size(positions, source=str(source))
+
+    with warnings.catch_warnings():   # the readers' unit warning: checked here instead
+        warnings.filterwarnings("ignore", message=".*across.*if read as metres")
+        if suffix in meshes.TET_MESH_SUFFIXES:
+            stages.stage(f"reading tet mesh {source}")
+            mesh = meshes.read_tet_mesh(source, scale=args.scale)
+            stages.line(f"      {mesh.vertex_count} vertices, {mesh.tet_count} tets")
+            size_check(mesh.rest_positions)
+            report = None
+            if args.target_vertices is not None or args.edge_length is not None:
+                stages.stage(f"remeshing its surface ({_goal(args)})")
+                report = mesh_surface(*boundary_surface(mesh), **options)
+                mesh = report.mesh
+            pose = None
+            if args.up is not None:
+                mesh, pose = placed_mesh(mesh, args.up)
+            return Meshed(mesh, args.scale, pose, report)
+        if suffix not in meshes.SURFACE_SUFFIXES + meshes.POINT_CLOUD_SUFFIXES:
+            raise InvalidInputError(
+                f"{source}: not a file with a known suffix nor a built-in object (tet meshes: "
+                f"{', '.join(sorted(meshes.TET_MESH_SUFFIXES))}; surfaces: "
+                f"{', '.join(meshes.SURFACE_SUFFIXES)}; point clouds: "
+                f"{', '.join(meshes.POINT_CLOUD_SUFFIXES)}; objects: `softgrasp objects`)")
+        if meshes.is_point_cloud_file(source):
+            stages.stage(f"reading point cloud {source}")
+            points, normals = meshes.read_point_cloud(source, scale=args.scale)
+            stages.line(f"      {len(points)} points, normals "
+                        f"{'given' if normals is not None else 'estimated'}")
+            size_check(points)
+            stages.stage(f"reconstructing the surface ({args.reconstruction})")
+            vertices, faces = reconstruct_point_cloud(points, normals=normals,
+                                                      method=args.reconstruction)
+        else:
+            stages.stage(f"reading surface {source}")
+            vertices, faces = meshes.read_surface_mesh(source, scale=args.scale,
+                                                       closed=not args.close_holes)
+            size_check(vertices)
+    stages.line(f"      surface: {len(vertices)} vertices, {len(faces)} triangles")
+    stages.stage(f"tetrahedralizing ({_goal(args)}, method {args.method})")
+    report = mesh_surface(vertices, faces, **options)
+    stages.stage("placing it on the platform")
+    pose = resting_pose(vertices, faces, up=args.up or "stable",
+                        center_of_mass=report.mesh.center_of_mass())
+    mesh = type(report.mesh)(pose.apply(report.mesh.rest_positions), report.mesh.tets)
+    return Meshed(mesh, args.scale, pose, dataclasses.replace(report, mesh=mesh))
+
+
+def describe(meshed: Meshed, density: float) -> list[str]:
+    """The lines printed after meshing: counts, size, scale, mass, pose, how it was meshed."""
+    from softgrasp.geometry.quality import mesh_quality
+
+    mesh = meshed.mesh
+    quality = mesh_quality(mesh)
+    extent = " x ".join(f"{e * 1e3:.1f}" for e in quality.extent)
+    lines = [f"vertices: {mesh.vertex_count}  tets: {mesh.tet_count}  surface vertices: "
+             f"{quality.surface_vertex_count}",
+             f"size: {extent} mm (scale {meshed.scale:g})  volume: {mesh.volume * 1e6:.3f} cm^3  "
+             f"mass: {mesh.mass(density) * 1e3:.2f} g at {density:g} kg/m^3"]
+    if meshed.pose is not None:
+        lines.append(f"pose: {meshed.pose.describe()}")
+    elif meshed.builtin is None:
+        lines.append("pose: as in the file (pass --up to place it)")
+    if meshed.report is not None:
+        lines += meshed.report.summary().splitlines()
+    lines.append(f"quality: {quality.summary()}")
+    return lines
+
+
+def _goal(args: argparse.Namespace) -> str:
+    if args.edge_length is not None:
+        return f"edge length {args.edge_length * 1e3:.2f} mm"
+    return f"~{args.target_vertices or 1500} vertices"
+
+
+# --------------------------------------------------------------------------------------------
+# The command
+# --------------------------------------------------------------------------------------------
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("input", help="tet mesh, surface mesh, point cloud or built-in object")
     parser.add_argument("-o", "--output", required=True, type=Path,
                         help="output tet mesh (.msh .vtk .vtu .mesh .node .ele .tet)")
-    size = parser.add_mutually_exclusive_group()
-    size.add_argument("--target-vertices", type=int, default=None, metavar="N",
-                      help="wanted vertex count when tetrahedralizing (None: 1500 unless "
-                           "--edge-length is given)")
-    size.add_argument("--edge-length", type=float, default=None, metavar="H",
-                      help="target tet edge length [m] instead of a vertex count")
-    parser.add_argument("--no-unit-check", action="store_true",
-                        help="accept a bounding box over 1 m or under 5 mm (else an error that "
-                             "suggests --scale)")
-    parser.add_argument("--scale", type=float, default=1.0,
-                        help="factor applied to the input coordinates (0.001: file in mm)")
+    add_meshing_args(parser, target_default=None)
+    add_unit_args(parser)
     parser.add_argument("--density", type=float, default=1000.0,
                         help="density for the printed mass [kg/m^3]")
-    parser.add_argument("--method", choices=("auto", "ftetwild", "gmsh"), default="auto",
-                        help="tetrahedralizer for surfaces and point clouds")
-    parser.add_argument("--reconstruction", choices=("poisson", "ball_pivoting"),
-                        default="poisson", help="surface reconstruction of point clouds")
-    parser.add_argument("--resolution", choices=("coarse", "medium", "fine", "timing"),
-                        default="coarse", help="resolution when INPUT is a built-in object")
+    parser.add_argument("--resolution", choices=RESOLUTIONS, default="coarse",
+                        help="resolution when INPUT is a built-in object")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
     return run_with_unit_check("mesh", _run, args)
 
 
-def run_with_unit_check(command: str, body, args: argparse.Namespace) -> int:
-    """Run ``body(args)`` with mesh warnings on stderr and a unit mistake as an error (exit 2).
-
-    Used by the commands that read a user's mesh (``mesh``, ``sample``).
-    """
-    def show(message, category, filename, lineno, file=None, line=None) -> None:
-        print(f"softgrasp {command}: warning: {message}", file=sys.stderr)
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("always")
-        warnings.showwarning = show
-        if not args.no_unit_check:  # a unit mistake is an error here: the output would be wrong
-            warnings.filterwarnings("error", message=".*bounding box is",
-                                    category=MeshQualityWarning)
-        try:
-            return body(args)
-        except (SoftGraspError, MeshQualityWarning) as error:
-            hint = " (or pass --no-unit-check)" if isinstance(error, MeshQualityWarning) else ""
-            print(f"softgrasp {command}: error: {error}{hint}", file=sys.stderr)
-            return 2
-
-
-def _stage(index: int, total: int, text: str) -> float:
-    print(f"[{index}/{total}] {text}", flush=True)
-    return time.perf_counter()
-
-
 def _run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from softgrasp.errors import InvalidInputError
     from softgrasp.io import meshes
-    from softgrasp.objects import list_objects, load_object
 
     if not args.density > 0:
         raise InvalidInputError(f"--density must be > 0 kg/m^3, got {args.density}")
@@ -89,93 +295,35 @@ def _run(args: argparse.Namespace) -> int:
     if out_suffix not in meshes.TET_MESH_SUFFIXES:
         raise InvalidInputError(f"{args.output}: unknown output suffix {out_suffix!r}; use one "
                                 f"of {', '.join(sorted(meshes.TET_MESH_SUFFIXES))}")
-    source = Path(args.input)
-    suffix = source.suffix.lower()
-    size = {"target_vertices": args.target_vertices, "edge_length": args.edge_length}
-    if args.target_vertices is None and args.edge_length is None:
-        size["target_vertices"] = 1500
     start = time.perf_counter()
-    if not source.exists() and args.input in list_objects():
-        total = 3
-        _stage(1, total, f"built-in object {args.input} ({args.resolution})")
-        mesh = load_object(args.input, args.resolution)
-        if args.scale != 1.0:
-            mesh = mesh.scaled(args.scale)
-    elif suffix in meshes.TET_MESH_SUFFIXES:
-        remesh = args.target_vertices is not None or args.edge_length is not None
-        total = 4 if remesh else 3
-        _stage(1, total, f"reading tet mesh {source}")
-        mesh = meshes.read_tet_mesh(source, scale=args.scale)
-        print(f"      {mesh.vertex_count} vertices, {mesh.tet_count} tets")
-        if remesh:  # re-tetrahedralize its boundary at the requested size
-            method = _method(args.method, meshes)
-            _stage(2, total, f"remeshing its surface with {method} ({_goal(size)})")
-            ids = mesh.surface_vertex_ids
-            remap = np.full(mesh.vertex_count, -1, dtype=np.int64)
-            remap[ids] = np.arange(len(ids))
-            mesh = meshes.tetrahedralize_surface(mesh.rest_positions[ids],
-                                                 remap[mesh.surface_faces], method=method,
-                                                 **size)
-    elif suffix in meshes.SURFACE_SUFFIXES + meshes.POINT_CLOUD_SUFFIXES:
-        cloud = suffix in (".pcd", ".xyz") or (suffix == ".ply" and not _ply_has_faces(source))
-        total = 5 if cloud else 4
-        if cloud:
-            _stage(1, total, f"reading point cloud {source}")
-            points, normals = meshes.read_point_cloud(source, scale=args.scale)
-            given = "given" if normals is not None else "estimated"
-            print(f"      {len(points)} points, normals {given}")
-            _stage(2, total, f"reconstructing the surface ({args.reconstruction})")
-            vertices, faces = meshes.reconstruct_point_cloud(points, normals=normals,
-                                                             method=args.reconstruction)
-        else:
-            _stage(1, total, f"reading surface {source}")
-            vertices, faces = meshes.read_surface_mesh(source, scale=args.scale)
-        print(f"      surface: {len(vertices)} vertices, {len(faces)} triangles")
-        method = _method(args.method, meshes)
-        _stage(total - 2, total, f"tetrahedralizing with {method} ({_goal(size)})")
-        mesh = meshes.tetrahedralize_surface(vertices, faces, method=method, **size)
-    else:
-        raise InvalidInputError(
-            f"{source}: not a file with a known suffix nor a built-in object (tet meshes: "
-            f"{', '.join(sorted(meshes.TET_MESH_SUFFIXES))}; surfaces: "
-            f"{', '.join(meshes.SURFACE_SUFFIXES)}; point clouds: "
-            f"{', '.join(meshes.POINT_CLOUD_SUFFIXES)}; objects: `softgrasp objects`)")
-    _stage(total - 1, total, "checking mesh quality")
-    quality = meshes.warn_if_poor(mesh, source=str(args.output))
-    _stage(total, total, f"writing {args.output}")
-    meshes.write_tet_mesh(args.output, mesh)
-    print(f"vertices: {mesh.vertex_count}  tets: {mesh.tet_count}  surface vertices: "
-          f"{quality.surface_vertex_count}")
-    print(f"volume: {mesh.volume * 1e6:.3f} cm^3  mass: {mesh.mass(args.density) * 1e3:.2f} g "
-          f"at {args.density:g} kg/m^3  extent: "
-          f"{' x '.join(f'{e * 1e3:.1f}' for e in quality.extent)} mm")
-    print(f"quality: {quality.summary()}")
+    stages = Stages(_stage_count(args), enabled=not args.no_progress)
+    done = False
+    try:
+        meshed = make_tet_mesh(args, stages)
+        stages.stage(f"writing {args.output}")
+        meshes.write_tet_mesh(args.output, meshed.mesh)
+        done = True
+    finally:
+        stages.close(done=done)
+    for line in describe(meshed, args.density):
+        print(line)
     print(f"done in {time.perf_counter() - start:.2f} s")
     return 0
 
 
-def _method(method: str, meshes) -> str:
-    if method == "auto":
-        return "ftetwild" if meshes.ftetwild_available() else "gmsh"
-    return method
+def _stage_count(args: argparse.Namespace) -> int:
+    """Stages of :func:`make_tet_mesh` for ``args.input``, plus writing."""
+    from softgrasp.io import meshes
+    from softgrasp.objects import resolve_builtin
 
-
-def _goal(size: dict) -> str:
-    if size["target_vertices"]:
-        return f"~{size['target_vertices']} vertices"
-    return f"edge length {size['edge_length'] * 1e3:.2f} mm"
-
-
-def _ply_has_faces(path: Path) -> bool:
-    """Whether a .ply header declares faces (else it is a point cloud)."""
+    source = Path(args.input)
     try:
-        with open(path, "rb") as handle:
-            for raw in handle:
-                line = raw.decode("ascii", errors="replace").strip()
-                if line.startswith("element face"):
-                    return int(line.split()[2]) > 0
-                if line == "end_header":
-                    return False
-    except (OSError, ValueError, IndexError):
-        return True  # let the surface reader report the problem
-    return False
+        if not source.exists() and resolve_builtin(args.input):
+            return 2
+    except SoftGraspError:
+        return 2
+    suffix = source.suffix.lower()
+    if suffix in meshes.TET_MESH_SUFFIXES:
+        remesh = args.target_vertices is not None or args.edge_length is not None
+        return 3 if remesh else 2
+    return 5 if source.exists() and meshes.is_point_cloud_file(source) else 4

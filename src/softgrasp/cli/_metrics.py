@@ -1,7 +1,10 @@
 """Grasp quality metrics of a saved trajectory: epsilon, volume, Q_sec, Q_dir, force closure.
 
 Reads a trajectory written by ``softgrasp squeeze`` (or any ``Trajectory.save``) and prints one row
-per frame, or only the frame where the grip force first reaches ``--target-force``.
+per frame, or only the first frame whose squeeze force reaches ``--target-force`` (the total of
+both fingers, as everywhere in softgrasp) or whose grip force reaches ``--grip-force`` (the mean
+per finger). Columns: ``F[N]`` the squeeze force, ``grip[N]`` the grip force. Trajectories
+without the recorded squeeze force (older files) use twice the grip force.
 """
 
 from __future__ import annotations
@@ -13,20 +16,27 @@ import sys
 from softgrasp.errors import InvalidInputError
 
 COLUMNS = (
-    ("step", "{:>4d}"), ("time_s", "{:>7.3f}"), ("grip_force_n", "{:>8.3f}"),
+    ("step", "{:>4d}"), ("time_s", "{:>7.3f}"), ("squeeze_force_n", "{:>8.3f}"),
+    ("grip_force_n", "{:>8.3f}"),
     ("contacts_l", "{:>4d}"), ("contacts_r", "{:>4d}"), ("epsilon", "{:>10.4g}"),
     ("volume", "{:>10.4g}"), ("q_sec", "{:>8.4g}"), ("q_dir", "{:>8.4g}"),
     ("force_closure", "{!s:>5}"), ("hull_status", "{:<}"),
 )
-HEADERS = {"step": "step", "time_s": "t[s]", "grip_force_n": "F[N]", "contacts_l": "nL",
+HEADERS = {"step": "step", "time_s": "t[s]", "squeeze_force_n": "F[N]",
+           "grip_force_n": "grip[N]", "contacts_l": "nL",
            "contacts_r": "nR", "epsilon": "eps[N]", "volume": "vol[N^6]", "q_sec": "Qsec[N]",
            "q_dir": "Qdir[N]", "force_closure": "fc", "hull_status": "hull status"}
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("trajectory", help="trajectory file (.h5 or .npz)")
-    parser.add_argument("--target-force", type=float, default=None, metavar="N",
-                        help="only the first frame whose grip force reaches N newtons")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--target-force", type=float, default=None, metavar="N",
+                       help="only the first frame whose squeeze force (both fingers) reaches N "
+                            "newtons")
+    which.add_argument("--grip-force", type=float, default=None, metavar="N",
+                       help="only the first frame whose grip force (mean per finger) reaches N "
+                            "newtons")
     parser.add_argument("--friction", type=float, default=0.8, help="friction coefficient mu")
     parser.add_argument("--edges", type=int, default=8, help="friction-cone edges K")
     parser.add_argument("--budget", choices=("B1", "B2"), default="B1",
@@ -42,28 +52,37 @@ def run(args: argparse.Namespace) -> int:
     from softgrasp.contacts import Trajectory
     from softgrasp.metrics import frame_metrics
 
-    if args.target_force is not None and not args.target_force > 0:
-        raise InvalidInputError(f"--target-force must be > 0 N, got {args.target_force}")
+    import numpy as np
+
+    for flag, value in (("--target-force", args.target_force), ("--grip-force", args.grip_force)):
+        if value is not None and not value > 0:
+            raise InvalidInputError(f"{flag} must be > 0 N, got {value}")
     trajectory = Trajectory.load(args.trajectory)
+    grips = np.asarray(trajectory.grip_force, dtype=float)
+    squeeze = np.asarray(trajectory.scalars.get("applied_force_n", 2 * grips), dtype=float)
     options = dict(torque_scale=trajectory.torque_scale, friction=args.friction,
                    edge_count=args.edges, budget=args.budget, reference=args.reference,
                    include_b3=args.b3)
-    if args.target_force is None:
+    if args.target_force is None and args.grip_force is None:
         steps = range(len(trajectory))
     else:
-        index = trajectory.frame_at_force(args.target_force)
-        if index is None:
+        flag, series, kind = (("--target-force", squeeze, "squeeze")
+                              if args.target_force is not None
+                              else ("--grip-force", grips, "grip"))
+        wanted = args.target_force if args.target_force is not None else args.grip_force
+        reached = np.flatnonzero(series >= wanted * (1 - 1e-9))
+        if reached.size == 0:
             raise InvalidInputError(
-                f"no frame of {args.trajectory} reaches {args.target_force} N (largest grip force "
-                f"{max(trajectory.grip_force, default=0.0):.3f} N); lower --target-force"
-            )
-        steps = [index]
+                f"no frame of {args.trajectory} reaches a {kind} force of {wanted} N (largest "
+                f"{series.max(initial=0.0):.3f} N); lower {flag}")
+        steps = [int(reached[0])]
     rows = []
     for step in steps:
         frame = trajectory.frames[step]
         left, right = frame.contact_counts()
         result = frame_metrics(frame, **options).as_dict()
-        rows.append({"step": step, "time_s": frame.time, "grip_force_n": frame.grip_force,
+        rows.append({"step": step, "time_s": frame.time,
+                     "squeeze_force_n": float(squeeze[step]), "grip_force_n": frame.grip_force,
                      "contacts_l": left, "contacts_r": right, **result})
     if args.json:
         json.dump({"trajectory": str(args.trajectory), "options": {

@@ -1,6 +1,7 @@
-"""List the built-in test objects (stable names for ``load_object``, ``softgrasp sample``, ...).
+"""List the built-in objects: every name each command accepts (``box`` or ``builtin:box``).
 
-With ``--mesh`` each object is also meshed (or read from the cache) at ``--resolution`` and its
+The ten catalogue objects come first (the experiments' "all objects"), then the extras
+(``cylinder``). With ``--mesh`` each object is also meshed (or read from the cache) at ``--resolution`` and its
 vertex and tet counts, volume, mass and mesh quality are printed.
 """
 
@@ -23,19 +24,28 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from softgrasp.errors import InvalidInputError
-    from softgrasp.io.meshes import mesh_quality
-    from softgrasp.objects import list_objects, load_object, object_spec
+    from softgrasp.geometry.quality import mesh_quality
+    import numpy as np
+
+    from softgrasp.objects import EXTRA_OBJECTS, builtin_names, load_builtin, object_spec
 
     if not args.density > 0:
         raise InvalidInputError(f"--density must be > 0 kg/m^3, got {args.density}")
     rows = []
-    for name in list_objects():
-        spec = object_spec(name)
-        row = {"name": name, "description": spec.description,
-               "extent_mm": [round(e * 1e3, 1) for e in spec.extent],
-               "analytic_volume_cm3": spec.analytic_volume * 1e6}
+    for name in builtin_names():
+        if name in EXTRA_OBJECTS:
+            mesh = load_builtin(name)
+            description, volume = EXTRA_OBJECTS[name]
+            row = {"name": name, "description": description,
+                   "extent_mm": [round(e * 1e3, 1) for e in np.ptp(mesh.rest_positions, axis=0)],
+                   "analytic_volume_cm3": volume * 1e6, "catalogue": False}
+        else:
+            spec = object_spec(name)
+            row = {"name": name, "description": spec.description,
+                   "extent_mm": [round(e * 1e3, 1) for e in spec.extent],
+                   "analytic_volume_cm3": spec.analytic_volume * 1e6, "catalogue": True}
         if args.mesh:
-            mesh = load_object(name, args.resolution)
+            mesh = load_builtin(name, args.resolution)
             quality = mesh_quality(mesh)
             row.update(resolution=args.resolution, vertices=mesh.vertex_count,
                        tets=mesh.tet_count, volume_cm3=mesh.volume * 1e6,

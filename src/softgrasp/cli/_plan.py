@@ -1,12 +1,15 @@
 """Plan grasps on a mesh or scan: sample, squeeze and score candidates, rank, export the best.
 
 MESH_OR_SCAN is a built-in object (``box`` or ``builtin:box``), a tet mesh, a closed surface or a
-point cloud (surfaces and scans go through the ``softgrasp mesh`` pipeline first, ~1500
-vertices). Each candidate is squeezed to DefGraspSim's target force (no shake) and scored at
-every load step. Writes to OUT: ``top_grasps.h5`` (DefGraspSim dataset ``poses``),
-``top_grasps.json``, ``ranking.json``, ``results.csv``, ``trajectories/``, ``figures/`` and
-``report.html``. With ``--quality Q`` each grasp also gets the smallest squeeze force at which
-its ranking metric reaches Q.
+point cloud. Surfaces and scans go through the ``softgrasp mesh`` pipeline first (--scale,
+--up, --target-vertices and the other meshing options mean the same there; the mesh is written
+to OUT); a tet mesh is used as it is unless --scale, --up or a size is given. Candidates are
+sampled spread over the surface (one per distinct contact pair first, then --rolls rolls), or
+read from --grasps FILE (made by ``softgrasp sample`` on the same mesh). Each candidate is
+squeezed to DefGraspSim's target force (no shake) and scored at every load step. Writes to OUT:
+``top_grasps.h5`` (DefGraspSim dataset ``poses``), ``top_grasps.json``, ``ranking.json``,
+``results.csv``, ``trajectories/``, ``figures/`` and ``report.html``. With ``--quality Q`` each
+grasp also gets the smallest squeeze force at which its ranking metric reaches Q.
 """
 
 from __future__ import annotations
@@ -15,11 +18,18 @@ import argparse
 import time
 from pathlib import Path
 
+from softgrasp.cli._mesh import RESOLUTIONS, add_meshing_args, add_unit_args
+
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mesh", metavar="MESH_OR_SCAN",
                         help="built-in object (box, builtin:box), tet mesh, surface or scan")
     parser.add_argument("--candidates", type=int, default=50, help="grasp candidates sampled")
+    parser.add_argument("--grasps", type=Path, default=None, metavar="FILE",
+                        help="score the grasps of this file (softgrasp sample's .h5 or .json, in "
+                             "the mesh's frame) instead of sampling")
+    parser.add_argument("--rolls", type=int, default=4,
+                        help="rolls per contact pair when sampling (after one per distinct pair)")
     parser.add_argument("--top", type=int, default=10, help="best grasps exported")
     parser.add_argument("--metric", choices=("gravity", "gravity_b3", "epsilon", "volume"),
                         default="gravity",
@@ -29,46 +39,72 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None, help="output folder (default "
                         "runs/plan-<name>)")
     parser.add_argument("--steps", type=int, default=10, help="load steps of the squeeze")
-    parser.add_argument("--resolution", choices=("coarse", "medium", "fine", "timing"),
-                        default="coarse", help="resolution of a built-in object")
+    parser.add_argument("--youngs-modulus", type=float, default=2e5, metavar="E",
+                        help="Young's modulus of the object [Pa]")
+    parser.add_argument("--poisson-ratio", type=float, default=0.3, metavar="NU",
+                        help="Poisson ratio of the object")
+    parser.add_argument("--density", type=float, default=1000.0, metavar="RHO",
+                        help="density of the object [kg/m^3]")
+    parser.add_argument("--friction", type=float, default=0.8, metavar="MU",
+                        help="friction coefficient (sampler, simulation and metrics)")
+    parser.add_argument("--resolution", choices=RESOLUTIONS, default="coarse",
+                        help="resolution of a built-in object")
     parser.add_argument("--workers", type=int, default=0, help="worker processes (0: per core)")
     parser.add_argument("--seed", type=int, default=0, help="grasp sampler seed")
-    parser.add_argument("--target-vertices", type=int, default=1500,
-                        help="vertex count when a surface or scan is tetrahedralized")
+    add_meshing_args(parser, target_default=None)
+    add_unit_args(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _tet_mesh_source(text: str, out: Path, target_vertices: int) -> str:
-    """A built-in name or tet mesh path as is; a surface or scan tetrahedralized to OUT."""
-    import contextlib
-    import io
-
+def _tet_mesh_source(args: argparse.Namespace, out: Path) -> str:
+    """A catalogue name or tet mesh path as is; anything else meshed or placed into OUT."""
     from softgrasp.cli import _mesh
-    from softgrasp.errors import InvalidInputError
     from softgrasp.io import meshes
-    from softgrasp.objects import list_objects
+    from softgrasp.objects import list_objects, resolve_builtin
 
-    name = text.removeprefix("builtin:")
-    path = Path(text)
-    if not path.exists():
-        if name in list_objects():
-            return name
-        raise InvalidInputError(f"{text}: no such file nor built-in object ({list_objects()})")
-    if path.suffix.lower() in meshes.TET_MESH_SUFFIXES:
+    path = Path(args.mesh)
+    name = None if path.exists() else resolve_builtin(args.mesh)
+    if name in list_objects() and args.scale == 1.0:
+        return name
+    changes = (args.scale != 1.0 or args.up is not None or args.target_vertices is not None
+               or args.edge_length is not None)
+    if name is None and path.suffix.lower() in meshes.TET_MESH_SUFFIXES and not changes:
         return str(path.resolve())
-    out.mkdir(parents=True, exist_ok=True)
-    target = out / f"{path.stem}.msh"
-    mesh_args = argparse.Namespace(
-        input=str(path), output=target, target_vertices=target_vertices, edge_length=None,
-        no_unit_check=False, scale=1.0, density=1000.0, method="auto",
-        reconstruction="poisson", resolution="coarse")
-    print(f"meshing {path} -> {target}")
-    buffer = io.StringIO()
-    with contextlib.redirect_stdout(buffer):
-        code = _mesh.run(mesh_args)
-    if code != 0:
-        raise InvalidInputError(f"{path}: meshing failed:\n{buffer.getvalue()}")
+    mesh_args = argparse.Namespace(**vars(args), input=args.mesh)
+    if name is None and path.suffix.lower() not in meshes.TET_MESH_SUFFIXES:
+        mesh_args.target_vertices = args.target_vertices or (
+            None if args.edge_length is not None else 1500)
+    target = out / f"{path.stem if name is None else name}.msh"
+    print(f"meshing {args.mesh} -> {target}", flush=True)
+    stages = _mesh.Stages(_mesh._stage_count(mesh_args), enabled=not args.no_progress)
+    done = False
+    try:
+        meshed = _mesh.make_tet_mesh(mesh_args, stages)
+        stages.stage(f"writing {target}")
+        out.mkdir(parents=True, exist_ok=True)
+        meshes.write_tet_mesh(target, meshed.mesh)
+        done = True
+    finally:
+        stages.close(done=done)
+    for line in _mesh.describe(meshed, args.density):
+        print(f"      {line}")
     return str(target.resolve())
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Bad numbers are errors before anything runs."""
+    from softgrasp.errors import InvalidInputError
+    from softgrasp.fem.material import Material
+
+    Material(args.youngs_modulus, args.poisson_ratio, args.density)   # raises on bad values
+    if not (args.friction > 0 and args.friction < float("inf")):
+        raise InvalidInputError(f"--friction must be > 0, got {args.friction}")
+    if args.rolls < 1:
+        raise InvalidInputError(f"--rolls must be >= 1, got {args.rolls}")
+    if args.grasps is not None:
+        from softgrasp.io.grasps import read_grasps
+
+        read_grasps(args.grasps)   # readable, with poses (N, 7)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -77,15 +113,26 @@ def run(args: argparse.Namespace) -> int:
     from softgrasp.experiments.plan import plan_config
     from softgrasp.experiments.run import run_experiment
 
+    from softgrasp.cli._mesh import warnings_to_log
+    from softgrasp.experiments.config import ExperimentConfig, MaterialConfig, MetricsConfig
+
     start = time.perf_counter()
+    _check_options(args)
     stem = Path(args.mesh.removeprefix("builtin:")).stem
     out = args.out or Path("runs") / f"plan-{stem}"
-    source = _tet_mesh_source(args.mesh, out, args.target_vertices)
-    config = plan_config(source, candidates=args.candidates, top=args.top, metric=args.metric,
-                         quality=args.quality, seed=args.seed, workers=args.workers,
-                         steps=args.steps, resolution=args.resolution)
-    result = run_experiment(config, out, config_text=config_toml(config),
-                            progress=not args.no_progress)
+    base = ExperimentConfig(
+        material=MaterialConfig(youngs_modulus=args.youngs_modulus,
+                                poisson_ratio=args.poisson_ratio, density=args.density),
+        metrics=MetricsConfig(friction=args.friction))
+    with warnings_to_log("plan"):
+        source = _tet_mesh_source(args, out)
+        config = plan_config(source, candidates=args.candidates, top=args.top,
+                             metric=args.metric, quality=args.quality, seed=args.seed,
+                             workers=args.workers, steps=args.steps, resolution=args.resolution,
+                             grasps=str(args.grasps.resolve()) if args.grasps else "",
+                             rolls=args.rolls, base=base)
+        result = run_experiment(config, out, config_text=config_toml(config),
+                                progress=not args.no_progress)
     report = write_run_report(result.run_dir)
     summary = result.analysis.summary
     print(f"{summary['scored']} of {summary['candidates']} candidates scored "

@@ -1,9 +1,12 @@
 """Sample collision-free antipodal grasp candidates and write them as a DefGraspSim grasp file.
 
-MESH is a tet mesh file (.msh .vtk .vtu .mesh .node/.ele .tet) or a built-in object name (see
-``softgrasp objects``). The output is HDF5 (``.h5``: dataset ``poses`` (N, 7), position [m] then
-quaternion w-x-y-z, object frame z up) or JSON (``.json``). The same ``--seed`` gives the same
-grasps; without one, the seed used is printed so the run can be repeated.
+MESH is a tet mesh file (.msh .vtk .vtu .mesh .node/.ele .tet), in its object frame (as written
+by ``softgrasp mesh``), or a built-in object (``box`` or ``builtin:box``; see ``softgrasp
+objects``). Candidates are spread over the surface: one per distinct contact pair first, then
+further rolls (--rolls per pair); pairs wider than the 80 mm opening or narrower than
+--min-width are rejected. The output is HDF5 (``.h5``: dataset ``poses`` (N, 7), position [m]
+then quaternion w-x-y-z, object frame z up) or JSON (``.json``). The same ``--seed`` gives the
+same grasps; without one, the seed used is printed so the run can be repeated.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import argparse
 import time
 from pathlib import Path
 
-from softgrasp.cli._mesh import run_with_unit_check
+from softgrasp.cli._mesh import RESOLUTIONS, add_unit_args, run_with_unit_check
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -25,28 +28,45 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--friction", type=float, default=0.8,
                         help="friction coefficient of the antipodal test")
     parser.add_argument("--rolls", type=int, default=4,
-                        help="roll angles about the closing axis per contact pair")
+                        help="roll angles about the closing axis per contact pair (used after "
+                             "one per distinct pair)")
+    parser.add_argument("--min-width", type=float, default=None, metavar="M",
+                        help="narrowest contact pair [m] (default 0.01: thinner features get "
+                             "one or two elements across)")
     parser.add_argument("--max-attempts", type=int, default=None,
                         help="surface points drawn at most (None: 100 x count)")
-    parser.add_argument("--no-unit-check", action="store_true",
-                        help="accept a bounding box over 1 m or under 5 mm (else an error that "
-                             "suggests --scale)")
-    parser.add_argument("--scale", type=float, default=1.0,
-                        help="factor applied to the mesh coordinates (0.001: file in mm)")
-    parser.add_argument("--resolution", choices=("coarse", "medium", "fine", "timing"),
-                        default="coarse", help="resolution when MESH is a built-in object")
+    add_unit_args(parser)
+    parser.add_argument("--resolution", choices=RESOLUTIONS, default="coarse",
+                        help="resolution when MESH is a built-in object")
 
 
 def run(args: argparse.Namespace) -> int:
     return run_with_unit_check("sample", _run, args)
 
 
+def read_object(text: str, *, resolution: str, scale: float, assume_metres: bool):
+    """A built-in object or a tet mesh file (scaled), size-checked unless ``assume_metres``."""
+    import warnings
+
+    from softgrasp.io.meshes import read_tet_mesh, require_plausible_size
+    from softgrasp.objects import load_builtin, resolve_builtin
+
+    name = None if Path(text).exists() else resolve_builtin(text)
+    if name is not None:
+        mesh = load_builtin(name, resolution)
+        return mesh.scaled(scale) if scale != 1.0 else mesh
+    with warnings.catch_warnings():   # the reader's unit warning: checked here instead
+        warnings.filterwarnings("ignore", message=".*across.*if read as metres")
+        mesh = read_tet_mesh(text, scale=scale)
+    if not assume_metres:
+        require_plausible_size(mesh.rest_positions, source=text)
+    return mesh
+
+
 def _run(args: argparse.Namespace) -> int:
     from softgrasp.errors import InvalidInputError
     from softgrasp.io.grasps import GRASP_SUFFIXES, write_grasps
-    from softgrasp.io.meshes import read_tet_mesh
-    from softgrasp.objects import list_objects, load_object
-    from softgrasp.sampling import sample_antipodal_grasps
+    from softgrasp.sampling import MIN_GRASP_WIDTH, sample_antipodal_grasps
 
     if args.output.suffix.lower() not in GRASP_SUFFIXES:
         raise InvalidInputError(f"{args.output}: grasp files end in "
@@ -54,23 +74,20 @@ def _run(args: argparse.Namespace) -> int:
     if args.seed is not None and args.seed < 0:
         raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
     start = time.perf_counter()
-    if not Path(args.mesh).exists() and args.mesh in list_objects():
-        print(f"[1/3] built-in object {args.mesh} ({args.resolution})", flush=True)
-        mesh = load_object(args.mesh, args.resolution)
-        if args.scale != 1.0:
-            mesh = mesh.scaled(args.scale)
-    else:
-        print(f"[1/3] reading {args.mesh}", flush=True)
-        mesh = read_tet_mesh(args.mesh, scale=args.scale)
+    print(f"[1/3] reading {args.mesh}", flush=True)
+    mesh = read_object(args.mesh, resolution=args.resolution, scale=args.scale,
+                       assume_metres=args.assume_metres)
     print(f"      {mesh.vertex_count} vertices, {mesh.tet_count} tets", flush=True)
-    print(f"[2/3] sampling {args.count} antipodal grasps (friction {args.friction:g}, "
-          f"{args.rolls} rolls)", flush=True)
+    min_width = MIN_GRASP_WIDTH if args.min_width is None else args.min_width
+    print(f"[2/3] sampling {args.count} antipodal grasps (friction {args.friction:g}, distinct "
+          f"pairs first, then up to {args.rolls} rolls; widths {min_width * 1e3:g} to 80 mm)",
+          flush=True)
     grasps = sample_antipodal_grasps(mesh, count=args.count, friction=args.friction,
-                                     roll_count=args.rolls, max_attempts=args.max_attempts,
-                                     rng=args.seed)
+                                     roll_count=args.rolls, min_width=min_width,
+                                     max_attempts=args.max_attempts, rng=args.seed)
     rejected = ", ".join(f"{k} {v}" for k, v in grasps.rejections.items() if v)
-    print(f"      {len(grasps)} grasps from {grasps.attempts} surface points "
-          f"(rejected: {rejected or 'none'})")
+    print(f"      {len(grasps)} grasps at {len(set(grasps.attempt_ids.tolist()))} contact pairs "
+          f"from {grasps.attempts} surface points (rejected: {rejected or 'none'})")
     print(f"      widths {grasps.widths.min() * 1e3:.1f} to {grasps.widths.max() * 1e3:.1f} mm")
     print(f"[3/3] writing {args.output}", flush=True)
     write_grasps(args.output, grasps.poses)

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings
     from softgrasp.sim.shake import run_shake
 
-    mesh = _squeeze._read_mesh(args.mesh)
+    mesh = _squeeze._read_mesh(args.mesh, args)
     material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
     sim = Simulator(Scene(mesh, material, _squeeze._grasp(args)),
                     SolverSettings(friction=args.friction))

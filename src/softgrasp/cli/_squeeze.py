@@ -1,9 +1,11 @@
 """Squeeze a soft object at one grasp pose (quasi-static FEM + IPC) and save the trajectory.
 
-MESH is a tet mesh file (.msh, .vtk, .vtu, .mesh, ...) in metres, object frame z up, or
-``builtin:cylinder`` (R = 3 cm, H = 10 cm, 10 mm elements). The gripper closes to first contact,
-then ramps the total squeeze force (both fingers) to --force in --steps load steps; one line is
-printed per load step.
+MESH is a tet mesh file (.msh, .vtk, .vtu, .mesh, ...) in its object frame, z up (as written by
+``softgrasp mesh``), or a built-in object (``cylinder``, ``box``, ``builtin:box``, ...; see
+``softgrasp objects``; the coarse resolution). The gripper closes to first contact, then ramps
+the squeeze force to --force in --steps load steps; one line is printed per load step. "Force"
+is the total squeeze force (both fingers together) everywhere in softgrasp; the per-finger
+quantity is the grip force (half of it).
 """
 
 from __future__ import annotations
@@ -13,11 +15,11 @@ import sys
 import time
 from pathlib import Path
 
-BUILTIN_CYLINDER = "builtin:cylinder"
-
+from softgrasp.cli._mesh import add_unit_args
 
 def add_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("mesh", metavar="MESH", help=f"tet mesh file or {BUILTIN_CYLINDER}")
+    parser.add_argument("mesh", metavar="MESH",
+                        help="tet mesh file or built-in object (e.g. cylinder, builtin:box)")
     which = parser.add_mutually_exclusive_group(required=True)
     which.add_argument("--pose", type=float, nargs=7, metavar=("PX", "PY", "PZ", "QW", "QX",
                                                                "QY", "QZ"),
@@ -27,8 +29,8 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--index", type=int, default=0, metavar="I",
                         help="row of --grasps to simulate")
     parser.add_argument("--force", type=float, default=None, metavar="F",
-                        help="target total squeeze force [N] (default: DefGraspSim's "
-                             "F* = (1 + log10 E / 10) m g / mu)")
+                        help="target squeeze force [N], the total of both fingers (default: "
+                             "DefGraspSim's F* = (1 + log10 E / 10) m g / mu)")
     parser.add_argument("--steps", type=int, default=20, metavar="N", help="force load steps")
     parser.add_argument("--youngs-modulus", type=float, default=2e5, metavar="E",
                         help="Young's modulus [Pa]")
@@ -40,17 +42,16 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="friction coefficient")
     parser.add_argument("--out", type=Path, default=Path("run.h5"),
                         help="trajectory file (.h5 or .npz)")
+    add_unit_args(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _read_mesh(name: str):
-    from softgrasp.geometry.primitives import cylinder_tet_mesh
+def _read_mesh(name: str, args: argparse.Namespace | None = None):
+    """A built-in object (coarse) or a tet mesh file, with --scale and the size check."""
+    from softgrasp.cli._sample import read_object
 
-    if name == BUILTIN_CYLINDER:
-        return cylinder_tet_mesh(0.03, 0.10, edge_length=0.01)
-    from softgrasp.io.meshes import read_tet_mesh
-
-    return read_tet_mesh(name)
+    return read_object(name, resolution="coarse", scale=getattr(args, "scale", 1.0),
+                       assume_metres=getattr(args, "assume_metres", False))
 
 
 def _grasp(args: argparse.Namespace):
@@ -69,12 +70,19 @@ def _grasp(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    from softgrasp.cli._mesh import warnings_to_log
+
+    with warnings_to_log("squeeze"):   # warnings as log lines, not through the bar
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from softgrasp.fem.material import Material
     from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings
 
-    mesh = _read_mesh(args.mesh)
+    mesh = _read_mesh(args.mesh, args)
     material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
     settings = SolverSettings(friction=args.friction)
     protocol = ProtocolSqueeze(target_force=args.force, steps=args.steps)

@@ -121,11 +121,16 @@ class PlanConfig:
             ``"epsilon"`` or ``"volume"``.
         top: Grasps exported.
         quality: Quality [N] whose smallest reaching grip force is reported (None: skip).
+        grasps: A grasp file (``softgrasp sample``'s ``.h5`` or ``.json``, poses in the mesh's
+            object frame) to score instead of sampling ("" = sample ``grasps_per_object``).
+        rolls: Rolls per contact pair when sampling (distinct pairs come first).
     """
 
     metric: str = "gravity"
     top: int = 10
     quality: float | None = None
+    grasps: str = ""
+    rolls: int = 4
 
 
 @dataclass(frozen=True)
@@ -191,6 +196,8 @@ class ExperimentConfig:
         if self.plan.metric not in PLAN_METRICS:
             raise InvalidConfigError(f"plan.metric must be one of {tuple(PLAN_METRICS)}, got "
                                      f"{self.plan.metric!r}")
+        if self.plan.rolls < 1:
+            raise InvalidConfigError(f"plan.rolls must be >= 1, got {self.plan.rolls}")
         if self.plan.top < 1 or self.timing.grasps_per_resolution < 1:
             raise InvalidConfigError("plan.top and timing.grasps_per_resolution must be >= 1")
 

@@ -339,13 +339,20 @@ def object_sources(config: ExperimentConfig) -> list[tuple[str, str]]:
     return [(name, name) for name in names]
 
 
+DEFGRASPSIM_SAMPLING = {"order": "rolls_first", "min_width": 0.002}
+"""Sampler options of the paper experiments: DefGraspSim's candidate order (every roll of a pair
+first) and the 2 mm minimum width they were run with, so their candidates stay as published."""
+
+
 def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None, *,
                     resolution: str | None = None, count: int | None = None,
-                    id_suffix: str = "") -> list[Task]:
+                    id_suffix: str = "", sampling: dict[str, Any] | None = None) -> list[Task]:
     """Sample ``count`` antipodal candidates per object and make one task per grasp.
 
-    The sampler seed of object i is :func:`object_seed` (config.seed, i), so adding objects or
-    candidates never changes earlier ones; it is recorded in every row. Task ids are
+    ``sampling`` holds options of :func:`~softgrasp.sampling.sample_antipodal_grasps`
+    (:data:`DEFGRASPSIM_SAMPLING` when None). The sampler seed of object i is
+    :func:`object_seed` (config.seed, i), so adding objects or candidates never changes earlier
+    ones; it is recorded in every row. Task ids are
     ``<object><id_suffix>-g<index:03d>``. The tasks interleave the objects (grasp 0 of every
     object, then grasp 1, ...), so a run that is stopped early still covers every object.
     """
@@ -359,8 +366,9 @@ def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None,
         per_object.append(tasks)
         mesh = load_mesh(source, resolution)
         seed = object_seed(config.seed, object_index)
-        candidates = sample_antipodal_grasps(mesh, count=count, friction=config.metrics.friction,
-                                             rng=seed)
+        candidates = sample_antipodal_grasps(
+            mesh, count=count, friction=config.metrics.friction, rng=seed,
+            **(DEFGRASPSIM_SAMPLING if sampling is None else sampling))
         if len(candidates.poses) < count:
             logger.warning("%s: only %d of %d grasp candidates found", name,
                            len(candidates.poses), count)

@@ -32,7 +32,7 @@ from softgrasp.experiments.config import (
     ShakeConfig,
     SqueezeConfig,
 )
-from softgrasp.experiments.evaluate import candidate_tasks
+from softgrasp.experiments.evaluate import candidate_tasks, grasp_payload, object_sources
 from softgrasp.experiments.force_sweep import plateau_onset
 from softgrasp.experiments.results import Analysis, FigureSpec, finite, ok_rows
 from softgrasp.experiments.runner import Task
@@ -44,9 +44,13 @@ CURVE_OF = {"q_sec_n": "curve_q_sec_n", "q_sec_b3_n": "curve_q_sec_b3_n",
 
 def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str = "gravity",
                 quality: float | None = None, seed: int = 0, workers: int = 0, steps: int = 10,
-                resolution: str = "coarse", base: ExperimentConfig | None = None
-                ) -> ExperimentConfig:
-    """The configuration of a planning run on a built-in object name or a tet mesh file."""
+                resolution: str = "coarse", grasps: str = "", rolls: int = 4,
+                base: ExperimentConfig | None = None) -> ExperimentConfig:
+    """The configuration of a planning run on a built-in object name or a tet mesh file.
+
+    ``grasps`` is a grasp file to score instead of sampling ``candidates``; ``rolls`` the rolls
+    per contact pair of the sampler.
+    """
     from softgrasp.objects import list_objects
 
     base = base or ExperimentConfig()
@@ -58,16 +62,34 @@ def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str
         squeeze=dataclasses.replace(base.squeeze, steps=steps),
         shake=ShakeConfig(enabled=False, resolution=base.shake.resolution,
                           max_acceleration=base.shake.max_acceleration),
-        plan=PlanConfig(metric=metric, top=top, quality=quality))
+        plan=PlanConfig(metric=metric, top=top, quality=quality, grasps=str(grasps),
+                        rolls=rolls))
 
 
 def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
-    """One task per candidate (the shake is off whatever the configuration says)."""
+    """One task per candidate (the shake is off whatever the configuration says).
+
+    Candidates are sampled spread over the surface (distinct contact pairs first, then
+    ``plan.rolls`` rolls), or read from ``plan.grasps``.
+    """
     config = dataclasses.replace(config, shake=dataclasses.replace(config.shake, enabled=False))
     if config.squeeze.force_levels:
         config = dataclasses.replace(config, squeeze=SqueezeConfig(
             target_force=config.squeeze.target_force, steps=config.squeeze.steps))
-    return candidate_tasks(config, run_dir)
+    if not config.plan.grasps:
+        return candidate_tasks(config, run_dir, sampling={"order": "pairs_first",
+                                                          "roll_count": config.plan.rolls})
+    from softgrasp.io.grasps import read_grasps
+
+    (source, name), = object_sources(config)
+    poses = read_grasps(config.plan.grasps)
+    tasks = []
+    for index, pose in enumerate(poses):
+        task_id = f"{name}-g{index:03d}"
+        tasks.append(Task(task_id, grasp_payload(
+            config, source=source, resolution=config.resolution, grasp_index=index, pose=pose,
+            sampler_seed=-1, run_dir=run_dir, task_id=task_id, object_name=name)))
+    return tasks
 
 
 def min_force_for_quality(row: Mapping[str, Any], column: str, quality: float

@@ -81,30 +81,15 @@ def cylinder_tet_mesh(radius: float, height: float, *, edge_length: float,
     if not (radius > 0 and height > 0 and edge_length > 0):
         raise InvalidMeshError(f"cylinder needs radius, height, edge_length > 0, got "
                                f"{radius}, {height}, {edge_length}")
-    import gmsh
+    from softgrasp.geometry._gmsh import gmsh_session, tet_arrays
 
-    initialised_here = not gmsh.isInitialized()
-    if initialised_here:
-        gmsh.initialize(interruptible=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", 1)
-        gmsh.option.setNumber("Mesh.RandomSeed", 1)
-        gmsh.model.add("cylinder")
+    with gmsh_session("cylinder") as gmsh:
         gmsh.model.occ.addCylinder(0, 0, -height / 2, 0, 0, height, radius)
         gmsh.model.occ.synchronize()
         gmsh.option.setNumber("Mesh.MeshSizeMin", edge_length)
         gmsh.option.setNumber("Mesh.MeshSizeMax", edge_length)
         gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
         gmsh.model.mesh.generate(3)
-        node_tags, coords, _ = gmsh.model.mesh.getNodes()
-        _, tet_nodes = gmsh.model.mesh.getElementsByType(4)
-        positions = np.asarray(coords).reshape(-1, 3)
-        order = np.empty(int(node_tags.max()) + 1, dtype=np.int64)
-        order[node_tags.astype(np.int64)] = np.arange(len(node_tags))
-        tets = order[np.asarray(tet_nodes, dtype=np.int64).reshape(-1, 4)]
-    finally:
-        gmsh.model.remove()
-        if initialised_here:
-            gmsh.finalize()
-    return TetMesh.from_unoriented(positions + np.asarray(center, float), tets)
+        positions, tets = tet_arrays(gmsh)
+    return TetMesh.from_unoriented(positions + np.asarray(center, float), tets,
+                                   drop_unused=True)

@@ -24,10 +24,12 @@ by ``scripts/make_objects.py``).
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import threading
 import warnings
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -43,15 +45,20 @@ from softgrasp.objects.catalogue import (
 )
 
 __all__ = [
+    "BUILTIN_PREFIX",
+    "EXTRA_OBJECTS",
     "OBJECTS",
     "RESOLUTIONS",
     "TARGET_VERTICES",
     "ObjectSpec",
+    "builtin_names",
     "cache_dir",
     "generate_object",
     "list_objects",
+    "load_builtin",
     "load_object",
     "object_spec",
+    "resolve_builtin",
 ]
 
 QUALITY_MIN_DIHEDRAL_DEG = 8.0
@@ -63,9 +70,49 @@ _MEMO: dict[tuple[str, str], TetMesh] = {}
 _MEMO_LOCK = threading.Lock()
 
 
+BUILTIN_PREFIX = "builtin:"
+"""Optional prefix of a built-in name on the command line (``builtin:box`` = ``box``)."""
+
+EXTRA_OBJECTS = MappingProxyType({
+    "cylinder": ("upright cylinder, 60 mm diameter, 100 mm tall, 10 mm elements (one size; the "
+                 "quick squeeze and shake example)", math.pi * 0.03**2 * 0.10),
+})
+"""Built-in objects outside the ten-object catalogue (not in :func:`list_objects`, so the
+experiments' "all objects" stays the ten): name -> (description, analytic volume [m^3])."""
+
+
 def list_objects() -> tuple[str, ...]:
-    """Stable names of the built-in objects, in catalogue order."""
+    """Stable names of the ten catalogue objects, in catalogue order."""
     return tuple(OBJECTS)
+
+
+def builtin_names() -> tuple[str, ...]:
+    """Every built-in name a command accepts: the catalogue, then :data:`EXTRA_OBJECTS`."""
+    return tuple(OBJECTS) + tuple(EXTRA_OBJECTS)
+
+
+def resolve_builtin(text: str) -> str | None:
+    """The built-in name ``text`` means (``box`` or ``builtin:box``), or None.
+
+    A name with the prefix must exist (else :class:`InvalidInputError` listing the names); a bare
+    name that is not built in is None (it may be a file).
+    """
+    name = text.removeprefix(BUILTIN_PREFIX)
+    if name in OBJECTS or name in EXTRA_OBJECTS:
+        return name
+    if text.startswith(BUILTIN_PREFIX):
+        raise InvalidInputError(f"unknown built-in object {text!r}; built-in objects are "
+                                f"{', '.join(builtin_names())} (`softgrasp objects` lists them)")
+    return None
+
+
+def load_builtin(name: str, resolution: str = "coarse") -> TetMesh:
+    """A built-in object by any name of :func:`builtin_names` (the extras have one size)."""
+    if name == "cylinder":
+        from softgrasp.geometry.primitives import cylinder_tet_mesh
+
+        return cylinder_tet_mesh(0.03, 0.10, edge_length=0.01)
+    return load_object(name, resolution)
 
 
 def object_spec(name: str) -> ObjectSpec:
@@ -115,7 +162,7 @@ def generate_object(name: str, resolution: str = "coarse") -> TetMesh:
         InvalidMeshError: gmsh failed, or the mesh breaks the quality thresholds
             (:data:`QUALITY_MIN_DIHEDRAL_DEG`, :data:`QUALITY_MIN_RADIUS_RATIO`).
     """
-    from softgrasp.io.meshes import tet_dihedral_angles, tet_radius_ratios
+    from softgrasp.geometry.quality import tet_dihedral_angles, tet_radius_ratios
     from softgrasp.objects._gmsh import mesh_occ_solid
 
     spec = object_spec(name)

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 
 import numpy as np
 
 from softgrasp.errors import InvalidMeshError
 from softgrasp.geometry.mesh import TetMesh
-
-_GMSH_LOCK = threading.Lock()  # gmsh is one global session: one model at a time
 
 
 def mesh_occ_solid(build: Callable[[object], None], *, edge_length: float,
@@ -31,35 +28,18 @@ def mesh_occ_solid(build: Callable[[object], None], *, edge_length: float,
     Raises:
         InvalidMeshError: the solid has no or several volumes, or gmsh fails.
     """
-    import gmsh
+    from softgrasp.geometry._gmsh import gmsh_session, tet_arrays, uniform_size
 
     if not (np.isfinite(edge_length) and edge_length > 0):
         raise InvalidMeshError(f"edge_length must be > 0 m, got {edge_length}")
-    with _GMSH_LOCK:
-        positions, tets = _mesh_locked(gmsh, build, edge_length, name, optimize_netgen)
-    return TetMesh.from_unoriented(positions, tets, drop_unused=True)
-
-
-def _mesh_locked(gmsh, build, edge_length: float, name: str, optimize_netgen: bool):
-    initialised_here = not gmsh.isInitialized()
-    if initialised_here:
-        gmsh.initialize(interruptible=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", 1)
-        gmsh.option.setNumber("Mesh.RandomSeed", 1)
-        gmsh.model.add(name)
+    with gmsh_session(name) as gmsh:
         build(gmsh.model.occ)
         gmsh.model.occ.removeAllDuplicates()
         gmsh.model.occ.synchronize()
         volumes = gmsh.model.getEntities(3)
         if len(volumes) != 1:
             raise InvalidMeshError(f"{name}: the OCC model has {len(volumes)} volumes, expected 1")
-        gmsh.option.setNumber("Mesh.MeshSizeMin", edge_length)
-        gmsh.option.setNumber("Mesh.MeshSizeMax", edge_length)
-        gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-        gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+        uniform_size(gmsh, edge_length)
         gmsh.option.setNumber("Mesh.Optimize", 1)
         gmsh.option.setNumber("Mesh.OptimizeNetgen", 1 if optimize_netgen else 0)
         try:
@@ -67,16 +47,8 @@ def _mesh_locked(gmsh, build, edge_length: float, name: str, optimize_netgen: bo
         except Exception as error:  # gmsh raises a bare Exception carrying its log line
             raise InvalidMeshError(f"{name}: gmsh failed at edge length {edge_length} m: "
                                    f"{error}") from error
-        node_tags, coords, _ = gmsh.model.mesh.getNodes()
-        _, tet_nodes = gmsh.model.mesh.getElementsByType(4)
-    finally:
-        gmsh.model.remove()
-        if initialised_here:
-            gmsh.finalize()
-    positions = np.asarray(coords, dtype=float).reshape(-1, 3)
-    order = np.empty(int(node_tags.max()) + 1, dtype=np.int64)
-    order[node_tags.astype(np.int64)] = np.arange(len(node_tags))
-    return positions, order[np.asarray(tet_nodes, dtype=np.int64).reshape(-1, 4)]
+        positions, tets = tet_arrays(gmsh)
+    return TetMesh.from_unoriented(positions, tets, drop_unused=True)
 
 
 def gmsh_version() -> str:
