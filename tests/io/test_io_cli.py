@@ -23,7 +23,8 @@ def test_convert_a_tet_mesh(tmp_path, small_cylinder, capsys):
     target = tmp_path / "cylinder.tet"
     assert run_mesh(str(source), "-o", str(target), "--density", "500") == 0
     out = capsys.readouterr().out
-    assert "[1/3]" in out and "[3/3]" in out
+    assert "[1/2] reading tet mesh" in out and "[2/2] writing" in out
+    assert "pose: as in the file" in out
     assert f"vertices: {small_cylinder.vertex_count}" in out
     assert f"mass: {small_cylinder.mass(500.0) * 1e3:.2f} g" in out and "dihedral" in out
     np.testing.assert_allclose(read_tet_mesh(target).rest_positions, small_cylinder.rest_positions)
@@ -38,8 +39,10 @@ def test_tetrahedralize_a_surface(tmp_path, sphere_surface, capsys):
     assert run_mesh(str(source), "-o", str(target), "--target-vertices", "600",
                     "--method", "gmsh") == 0
     out = capsys.readouterr().out
-    assert "[2/4] tetrahedralizing with gmsh (~600 vertices)" in out
-    assert 400 < read_tet_mesh(target).vertex_count < 800
+    assert "[2/4] tetrahedralizing (~600 vertices, method gmsh)" in out
+    assert "[3/4] placing it on the platform" in out and "pose: stable resting pose" in out
+    assert "surface deviation from the input" in out
+    assert 0.75 * 600 <= read_tet_mesh(target).vertex_count <= 1.25 * 600
 
 
 def test_millimetres_are_an_error_with_the_fix(tmp_path, sphere_surface, capsys):
@@ -50,8 +53,12 @@ def test_millimetres_are_an_error_with_the_fix(tmp_path, sphere_surface, capsys)
     target = tmp_path / "sphere.msh"
     assert run_mesh(str(source), "-o", str(target)) == 2
     err = capsys.readouterr().err
-    assert "--scale 0.001" in err and "error" in err
+    assert "--scale 0.001" in err and "error" in err and "--assume-metres" in err
     assert not target.exists()
+    assert run_mesh(str(source), "-o", str(target), "--assume-metres", "--edge-length",
+                    "12", "--no-progress") == 0    # taken as metres: an 80 m sphere
+    assert np.ptp(read_tet_mesh(target).rest_positions, axis=0).max() == pytest.approx(80,
+                                                                                        rel=0.01)
     assert run_mesh(str(source), "-o", str(target), "--scale", "0.001", "--method", "gmsh",
                     "--edge-length", "0.012") == 0
     assert read_tet_mesh(target).volume == pytest.approx(2.68e-4, rel=0.05)
@@ -97,5 +104,55 @@ def test_remesh_a_tet_mesh_to_a_target(tmp_path, small_cylinder, capsys):
     target = tmp_path / "finer.msh"
     assert run_mesh(str(source), "-o", str(target), "--target-vertices", "700",
                     "--method", "gmsh") == 0
-    assert "[2/4] remeshing its surface with gmsh" in capsys.readouterr().out
+    assert "[2/3] remeshing its surface (~700 vertices)" in capsys.readouterr().out
     assert 500 < read_tet_mesh(target).vertex_count < 900
+
+
+def test_size_scale_mass_and_pose_are_printed(tmp_path, sphere_surface, capsys):
+    import trimesh
+
+    vertices, faces = sphere_surface
+    source = tmp_path / "sphere_cm.obj"
+    trimesh.Trimesh(vertices * 100, faces).export(source)      # 8 cm written in centimetres
+    target = tmp_path / "sphere.msh"
+    assert run_mesh(str(source), "-o", str(target), "--scale", "0.01", "--up", "y",
+                    "--target-vertices", "300", "--density", "500", "--no-progress") == 0
+    out = capsys.readouterr().out
+    mesh = read_tet_mesh(target)
+    assert "(scale 0.01)" in out and "pose: input y axis up" in out
+    assert f"mass: {mesh.mass(500.0) * 1e3:.2f} g at 500 kg/m^3" in out
+    np.testing.assert_allclose(mesh.center_of_mass(), 0.0, atol=1e-12)
+
+
+def test_an_under_one_centimetre_object_asks_for_the_scale(tmp_path, sphere_surface, capsys):
+    import trimesh
+
+    source = tmp_path / "tiny.stl"
+    trimesh.Trimesh(sphere_surface[0] * 0.1, sphere_surface[1]).export(source)   # 8 mm
+    assert run_mesh(str(source), "-o", str(tmp_path / "tiny.msh")) == 2
+    err = capsys.readouterr().err
+    assert "under 10 mm" in err and "--scale" in err and "--assume-metres" in err
+
+
+def test_meshing_twice_writes_the_same_file(tmp_path, sphere_surface):
+    import trimesh
+
+    source = tmp_path / "sphere.stl"
+    trimesh.Trimesh(*sphere_surface).export(source)
+    first, second = tmp_path / "a.msh", tmp_path / "b.msh"
+    for target in (first, second):
+        assert run_mesh(str(source), "-o", str(target), "--target-vertices", "300",
+                        "--no-progress") == 0
+    assert first.read_bytes() == second.read_bytes()
+
+
+def test_warnings_are_log_lines(tmp_path, sphere_surface, capsys, caplog):
+    import trimesh
+
+    source = tmp_path / "sphere.stl"
+    trimesh.Trimesh(*sphere_surface).export(source)
+    with caplog.at_level("WARNING"):
+        assert run_mesh(str(source), "-o", str(tmp_path / "s.msh"), "--target-vertices", "60",
+                        "--max-surface-error", "0.01", "--no-progress") == 0
+    records = [r for r in caplog.records if r.name == "softgrasp.mesh"]
+    assert records and "asked for 60 vertices" in records[0].getMessage()
