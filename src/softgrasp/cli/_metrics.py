@@ -49,10 +49,10 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from softgrasp.contacts import Trajectory
     from softgrasp.metrics import frame_metrics
-
-    import numpy as np
 
     for flag, value in (("--target-force", args.target_force), ("--grip-force", args.grip_force)):
         if value is not None and not value > 0:
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
                    edge_count=args.edges, budget=args.budget, reference=args.reference,
                    include_b3=args.b3)
     if args.target_force is None and args.grip_force is None:
-        steps = range(len(trajectory))
+        steps = list(range(len(trajectory)))
     else:
         flag, series, kind = (("--target-force", squeeze, "squeeze")
                               if args.target_force is not None

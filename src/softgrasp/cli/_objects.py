@@ -1,14 +1,15 @@
 """List the built-in objects: every name each command accepts (``box`` or ``builtin:box``).
 
 The ten catalogue objects come first (the experiments' "all objects"), then the extras
-(``cylinder``). With ``--mesh`` each object is also meshed (or read from the cache) at ``--resolution`` and its
-vertex and tet counts, volume, mass and mesh quality are printed.
+(``cylinder``). With ``--mesh`` each object is also meshed (or read from the cache) at
+``--resolution`` and its vertex and tet counts, volume, mass and mesh quality are printed.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -23,27 +24,29 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from softgrasp.errors import InvalidInputError
-    from softgrasp.geometry.quality import mesh_quality
     import numpy as np
 
+    from softgrasp.errors import InvalidInputError
+    from softgrasp.geometry.quality import mesh_quality
     from softgrasp.objects import EXTRA_OBJECTS, builtin_names, load_builtin, object_spec
 
     if not args.density > 0:
         raise InvalidInputError(f"--density must be > 0 kg/m^3, got {args.density}")
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in builtin_names():
         if name in EXTRA_OBJECTS:
             mesh = load_builtin(name)
             description, volume = EXTRA_OBJECTS[name]
-            row = {"name": name, "description": description,
+            row: dict[str, Any] = {"name": name, "description": description,
                    "extent_mm": [round(e * 1e3, 1) for e in np.ptp(mesh.rest_positions, axis=0)],
                    "analytic_volume_cm3": volume * 1e6, "catalogue": False}
         else:
             spec = object_spec(name)
             row = {"name": name, "description": spec.description,
                    "extent_mm": [round(e * 1e3, 1) for e in spec.extent],
-                   "analytic_volume_cm3": spec.analytic_volume * 1e6, "catalogue": True}
+                   "analytic_volume_cm3": (float("nan") if spec.analytic_volume is None
+                                           else spec.analytic_volume * 1e6),
+                   "catalogue": True}
         if args.mesh:
             mesh = load_builtin(name, args.resolution)
             quality = mesh_quality(mesh)

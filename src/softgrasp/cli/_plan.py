@@ -108,13 +108,16 @@ def _check_options(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from softgrasp.cli._mesh import warnings_to_log
     from softgrasp.cli._report import write_run_report
-    from softgrasp.experiments.config import config_toml
+    from softgrasp.experiments.config import (
+        ExperimentConfig,
+        MaterialConfig,
+        MetricsConfig,
+        config_toml,
+    )
     from softgrasp.experiments.plan import plan_config
     from softgrasp.experiments.run import run_experiment
-
-    from softgrasp.cli._mesh import warnings_to_log
-    from softgrasp.experiments.config import ExperimentConfig, MaterialConfig, MetricsConfig
 
     start = time.perf_counter()
     _check_options(args)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from softgrasp.cli._mesh import add_unit_args
 
+
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mesh", metavar="MESH",
                         help="tet mesh file or built-in object (e.g. cylinder, builtin:box)")

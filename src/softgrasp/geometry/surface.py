@@ -6,6 +6,8 @@ sparse graphs do the connectivity work (imported inside the functions).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -64,7 +66,7 @@ def hole_rims(vertices: ArrayLike, faces: ArrayLike) -> NDArray[np.float64]:
     _, labels = connected_components(graph, directed=False)
     lengths = np.linalg.norm(vertices[rim[:, 1]] - vertices[rim[:, 0]], axis=1)
     per_rim = np.bincount(labels[rim[:, 0]], weights=lengths)
-    return np.sort(per_rim[per_rim > 0])[::-1]
+    return np.sort(per_rim[per_rim > 0])[::-1].astype(np.float64)
 
 
 def _open_surface_message(vertices: NDArray, faces: NDArray, source: str) -> str:
@@ -123,7 +125,7 @@ def check_surface(vertices: ArrayLike, faces: ArrayLike, *, source: str = "surfa
     return vertices, np.ascontiguousarray(faces)
 
 
-def _face_graph(face_count: int, edge_ids: NDArray):
+def _face_graph(face_count: int, edge_ids: NDArray) -> Any:
     """Sparse face adjacency (faces sharing an edge) of a closed manifold surface."""
     from scipy.sparse import coo_matrix
 

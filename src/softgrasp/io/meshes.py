@@ -312,7 +312,7 @@ def read_surface_mesh(path: str | os.PathLike, *, scale: float = 1.0, closed: bo
         raise InvalidInputError(
             f"{path}: has no faces; if it is a point cloud, reconstruct a surface first "
             f"(reconstruct_point_cloud, or `softgrasp mesh` does it for .ply/.pcd/.xyz)")
-    vertices = np.asarray(loaded.vertices, dtype=float) * scale
+    vertices = np.asarray(loaded.vertices, dtype=np.float64) * scale  # type: ignore[attr-defined]
     check_units(vertices, source=str(path), stacklevel=2)
     if not closed:
         return vertices, faces
@@ -381,14 +381,14 @@ def read_point_cloud(path: str | os.PathLike, *, scale: float = 1.0
             loaded = trimesh.load(path, process=False)
         except Exception as error:
             raise InvalidInputError(f"{path}: cannot read as .ply: {error}") from error
-        points = np.asarray(loaded.vertices, dtype=float)
+        points = np.asarray(loaded.vertices, dtype=np.float64)  # type: ignore[attr-defined]
         # trimesh keeps the raw PLY columns (a dict of arrays, or a structured array)
         raw = (getattr(loaded, "metadata", {}) or {}).get("_ply_raw") or {}
         columns = (raw.get("vertex") or {}).get("data")
         names = set(columns) if isinstance(columns, dict) else set(
             getattr(getattr(columns, "dtype", None), "names", None) or ())
-        if {"nx", "ny", "nz"} <= names:
-            normals = np.stack([np.asarray(columns[k], dtype=float).ravel()
+        if columns is not None and {"nx", "ny", "nz"} <= names:
+            normals = np.stack([np.asarray(columns[k], dtype=np.float64).ravel()
                                 for k in ("nx", "ny", "nz")], axis=1)
     else:
         raise InvalidInputError(f"{path}: unknown point-cloud suffix {suffix!r}; expected one "

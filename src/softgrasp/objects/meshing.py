@@ -56,7 +56,7 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 
 import numpy as np
@@ -102,7 +102,7 @@ SCRATCH_PREFIX = "softgrasp-ftetwild-"
 _FTETWILD_LOCK = threading.Lock()  # fTetWild needs a chdir (process-wide)
 
 
-class MeshingMethod(str, Enum):
+class MeshingMethod(StrEnum):
     """Tetrahedralizer (see the module docstring)."""
 
     AUTO = "auto"
@@ -256,7 +256,11 @@ def mesh_surface(vertices: ArrayLike, faces: ArrayLike, *, target_vertices: int 
     vertices, faces = check_surface(vertices, faces)
     size = float(np.ptp(vertices, axis=0).max())
     volume = surface_volume(vertices, faces)
-    h = float(edge_length) if edge_length is not None else 1.15 * (volume / target) ** (1 / 3)
+    if edge_length is not None:
+        h = float(edge_length)
+    else:
+        assert target is not None   # _check_size_options gives one of the two
+        h = 1.15 * (volume / target) ** (1 / 3)
 
     work_vertices, work_faces = vertices, faces
     if _pymeshlab() is not None:
@@ -309,11 +313,11 @@ def mesh_surface(vertices: ArrayLike, faces: ArrayLike, *, target_vertices: int 
             f"--max-surface-error {math.ceil(deviation.relative * 1000) / 1000:g} (library: "
             f"max_surface_error=...)")
     if target is not None and edge_length is None:
-        error = mesh.vertex_count / target - 1.0
-        if abs(error) > TARGET_TOLERANCE:
+        off = mesh.vertex_count / target - 1.0
+        if abs(off) > TARGET_TOLERANCE:
             tries = ", ".join(f"{a * 1e3:.2f} mm -> {n}" for a, n in attempts)
             warnings.warn(
-                f"asked for {target} vertices, obtained {mesh.vertex_count} ({error * 100:+.0f} "
+                f"asked for {target} vertices, obtained {mesh.vertex_count} ({off * 100:+.0f} "
                 f"%), the closest of {len(attempts)} tries (edge length -> vertices: {tries}): "
                 f"{_why_off_target(mesh, target, max_surface_error * size / 4)}",
                 MeshQualityWarning, stacklevel=2)
@@ -396,7 +400,9 @@ def _search(method: MeshingMethod, vertices: NDArray, faces: NDArray, h: float,
         elif len(attempts) >= 2 and abs(attempts[-1][1] / attempts[-2][1] - 1) < 0.02:
             break  # the count no longer follows h (the envelope holds the surface)
         else:
+            assert target is not None   # without a target the error is 0: stopped above
             h = _next_edge_length(attempts, target)
+    assert best is not None
     _, mesh, h, mesher_faces, peeled = best
     if peeled:
         notes.append(peeled)
@@ -616,6 +622,8 @@ def _load_ftetwild():
                 loader = importlib.machinery.ExtensionFileLoader(name, str(candidate))
                 module_spec = importlib.util.spec_from_file_location(name, candidate,
                                                                      loader=loader)
+                if module_spec is None:
+                    return None
                 module = importlib.util.module_from_spec(module_spec)
                 loader.exec_module(module)
                 sys.modules[name] = module

@@ -13,7 +13,7 @@ under the lowest vertex.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,7 +23,7 @@ from softgrasp.geometry.mesh import TetMesh
 from softgrasp.geometry.surface import boundary_surface
 
 
-class UpAxis(str, Enum):
+class UpAxis(StrEnum):
     """Which input axis points up (becomes +z); ``STABLE``: the most probable resting pose."""
 
     X = "x"
@@ -169,26 +169,26 @@ def stable_facets(vertices: ArrayLike, center_of_mass: ArrayLike
     heights = -(equations[first, :3] @ com + equations[first, 3])         # >= 0 inside
     projections = com + heights[:, None] * normals                        # onto each plane
     inside = np.zeros(facet_count, dtype=bool)
-    for t, f in enumerate(facet_of):   # hull triangles: a few hundred at most
+    for t, f in enumerate(facet_of.tolist()):   # hull triangles: 3276 on the 28k bunny
         inside[f] |= _in_triangle(projections[f], points[simplices[t]], tolerance=1e-9 * size)
     drain = np.arange(facet_count)
-    for f in np.flatnonzero(~inside):
+    for f in np.flatnonzero(~inside).tolist():
         drain[f] = _tip_neighbour(f, facet_of, simplices, hull.neighbors, points,
                                   projections[f])
     sink = np.arange(facet_count)
     for f in range(facet_count):
-        seen = []
+        seen: list[int] = []
         g = f
         while not inside[g] and g not in seen:
             seen.append(g)
-            g = drain[g]
+            g = int(drain[g])
         if not inside[g]:   # a cycle of numerically unstable facets: the lowest of them
             g = min(seen, key=lambda k: heights[k])
             inside[g] = True
         sink[f] = g
     probability = np.bincount(sink, weights=facet_solid, minlength=facet_count) / (4 * np.pi)
     stable = [f for f in range(facet_count) if sink[f] == f and inside[f]]
-    stable.sort(key=lambda f: (-round(probability[f], 9), heights[f]))
+    stable.sort(key=lambda f: (-round(float(probability[f]), 9), float(heights[f])))
     return [(normals[f], float(probability[f]), float(heights[f])) for f in stable]
 
 

@@ -39,7 +39,7 @@ import math
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from types import MappingProxyType
 
 import numpy as np
@@ -142,7 +142,7 @@ def _root_seed(rng: np.random.Generator | int | None) -> np.random.SeedSequence:
                             f"{type(rng).__name__}")
 
 
-class CandidateOrder(str, Enum):
+class CandidateOrder(StrEnum):
     """In which order candidates are taken from the contact pairs found."""
 
     PAIRS_FIRST = "pairs_first"
@@ -409,4 +409,5 @@ def sample_antipodal_grasps(mesh: TetMesh, *, count: int = 50,
         widths=np.array([item[3] for item in accepted]),
         roll_angles=np.array([item[4] for item in accepted]),
         attempt_ids=np.array([item[5] for item in accepted], dtype=np.int64),
-        seed_entropy=int(root.entropy), attempts=attempts, rejections=rejections)
+        seed_entropy=int(root.entropy),  # type: ignore[arg-type]  # an int seed here
+        attempts=attempts, rejections=rejections)
