@@ -156,3 +156,27 @@ def test_warnings_are_log_lines(tmp_path, sphere_surface, capsys, caplog):
                         "--max-surface-error", "0.01", "--no-progress") == 0
     records = [r for r in caplog.records if r.name == "softgrasp.mesh"]
     assert records and "asked for 60 vertices" in records[0].getMessage()
+
+
+def test_metrics_force_is_the_squeeze_total_and_grip_is_per_finger(capsys):
+    """`metrics --target-force` means the total of both fingers, like `squeeze --force`; the
+    per-finger mean is --grip-force. The shipped example trajectory (an older file without the
+    recorded squeeze force) has grip forces 0.5, 1.0, ... 10 N: its squeeze force is twice that."""
+    import json
+
+    from softgrasp.cli import main
+    from softgrasp.cli._demo import example_trajectory_path
+
+    path = example_trajectory_path()
+    assert main(["metrics", path, "--target-force", "6", "--json"]) == 0
+    by_total = json.loads(capsys.readouterr().out)["frames"]
+    assert main(["metrics", path, "--grip-force", "3", "--json"]) == 0
+    by_grip = json.loads(capsys.readouterr().out)["frames"]
+    assert by_total == by_grip and len(by_total) == 1
+    assert by_total[0]["grip_force_n"] == pytest.approx(3.0)
+    assert by_total[0]["squeeze_force_n"] == pytest.approx(6.0)
+    assert main(["metrics", path]) == 0
+    header = capsys.readouterr().out.splitlines()[0].split()
+    assert header[2:4] == ["F[N]", "grip[N]"]
+    assert main(["metrics", path, "--target-force", "25"]) == 2     # 2 x 10 N is the most
+    assert "squeeze force of 25" in capsys.readouterr().err

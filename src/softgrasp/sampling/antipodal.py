@@ -1,6 +1,6 @@
 """Antipodal grasp candidates on a tet mesh's surface (DefGraspSim's sampler, made reproducible).
 
-The algorithm follows graspsampling's ``AntipodalSampler`` (defgraspsim-protocol.md §4):
+The algorithm follows graspsampling's ``AntipodalSampler`` (docs/scans.md#candidates):
 
 1. Draw a surface point ``p0`` (area-weighted) and its outward face normal ``n0``.
 2. Cast a ray from ``p0`` along ``-n0`` (trimesh ray casting); the first surface hit beyond
