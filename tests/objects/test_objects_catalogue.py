@@ -137,3 +137,21 @@ def test_builtin_names_resolve_with_and_without_the_prefix():
     assert builtin_names()[-1] == "cylinder" and "cylinder" not in NAMES
     cylinder = load_builtin("cylinder")
     assert cylinder.volume == pytest.approx(math.pi * 0.03**2 * 0.10, rel=0.03)
+
+
+@pytest.mark.sim
+def test_every_command_takes_builtin_names(tmp_path, capsys):
+    """`box` and `builtin:box` for mesh, sample and squeeze (plan: tests/experiments)."""
+    from softgrasp.cli import main
+    from softgrasp.io.grasps import read_grasps
+
+    assert main(["mesh", "box", "-o", str(tmp_path / "box.msh"), "--no-progress"]) == 0
+    assert main(["mesh", "builtin:cylinder", "-o", str(tmp_path / "cyl.tet"),
+                 "--no-progress"]) == 0
+    grasps = tmp_path / "box.h5"
+    assert main(["sample", "builtin:box", "-n", "2", "--seed", "0", "-o", str(grasps)]) == 0
+    assert read_grasps(grasps).shape == (2, 7)
+    assert main(["squeeze", "builtin:box", "--grasps", str(grasps), "--force", "1",
+                 "--steps", "1", "--out", str(tmp_path / "run.h5"), "--no-progress"]) == 0
+    assert main(["sample", "builtin:teapot", "-o", str(tmp_path / "t.h5")]) == 2
+    assert "built-in objects are" in capsys.readouterr().err
