@@ -3,9 +3,11 @@
 MESH is a tet mesh file (.msh, .vtk, .vtu, .mesh, ...) in its object frame, z up (as written by
 ``softgrasp mesh``), or a built-in object (``cylinder``, ``box``, ``builtin:box``, ...; see
 ``softgrasp objects``; the coarse resolution). The gripper closes to first contact, then ramps
-the squeeze force to --force in --steps load steps; one line is printed per load step. "Force"
-is the total squeeze force (both fingers together) everywhere in softgrasp; the per-finger
-quantity is the grip force (half of it).
+the squeeze force to --force in --steps load steps; one line is printed per load step, and at
+the end the damage measures at the target force (peak and volume-mean von Mises stress,
+deformation with the rigid motion removed, strain energy). "Force" is the total squeeze force
+(both fingers together) everywhere in softgrasp; the per-finger quantity is the grip force (half
+of it).
 """
 
 from __future__ import annotations
@@ -112,4 +114,13 @@ def _run(args: argparse.Namespace) -> int:
         bar.close()
     path = trajectory.save(args.out)
     print(f"saved {len(trajectory)} frames to {path} ({time.perf_counter() - start:.1f} s)")
+    from softgrasp.metrics.damage import trajectory_damage
+
+    damage = trajectory_damage(trajectory, mesh.rest_positions, mesh.tets, len(trajectory) - 1,
+                               mesh.rest_volumes)
+    print(f"at the target force: peak von Mises stress {damage.peak_von_mises / 1e3:.3g} kPa "
+          f"(volume mean {damage.mean_von_mises / 1e3:.3g} kPa), deformation with the rigid "
+          f"motion removed {damage.max_deformation * 1e3:.3g} mm max "
+          f"({damage.mean_deformation * 1e3:.3g} mm mean), strain energy "
+          f"{damage.strain_energy * 1e3:.3g} mJ")
     return 0
