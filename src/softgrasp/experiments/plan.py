@@ -39,7 +39,12 @@ from softgrasp.experiments.config import (
     ShakeConfig,
     SqueezeConfig,
 )
-from softgrasp.experiments.evaluate import candidate_tasks, evaluate_grasp, grasp_payload
+from softgrasp.experiments.evaluate import (
+    candidate_tasks,
+    evaluate_grasp,
+    grasp_payload,
+    object_sources,
+)
 from softgrasp.experiments.force_sweep import plateau_onset
 from softgrasp.experiments.results import Analysis, FigureSpec, finite, ok_rows
 from softgrasp.experiments.runner import Task, run_tasks
@@ -69,9 +74,13 @@ PICKUP_COLUMNS = ("pickup_success", "pickup_reason", "pickup_sag_m")
 def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str = "gravity",
                 quality: float | None = None, seed: int = 0, workers: int = 0, steps: int = 10,
                 resolution: str = "coarse", max_stress: float | None = None,
-                max_deformation: float | None = None, pickup: bool = True,
-                base: ExperimentConfig | None = None) -> ExperimentConfig:
-    """The configuration of a planning run on a built-in object name or a tet mesh file."""
+                max_deformation: float | None = None, pickup: bool = True, grasps: str = "",
+                rolls: int = 4, base: ExperimentConfig | None = None) -> ExperimentConfig:
+    """The configuration of a planning run on a built-in object name or a tet mesh file.
+
+    ``grasps`` is a grasp file to score instead of sampling ``candidates``; ``rolls`` the rolls
+    per contact pair of the sampler.
+    """
     from softgrasp.objects import list_objects
 
     base = base or ExperimentConfig()
@@ -84,7 +93,8 @@ def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str
         shake=ShakeConfig(enabled=False, resolution=base.shake.resolution,
                           max_acceleration=base.shake.max_acceleration),
         plan=PlanConfig(metric=metric, top=top, quality=quality, max_stress=max_stress,
-                        max_deformation=max_deformation, pickup=pickup))
+                        max_deformation=max_deformation, pickup=pickup, grasps=str(grasps),
+                        rolls=rolls))
 
 
 def _squeeze_only(config: ExperimentConfig) -> ExperimentConfig:
@@ -96,8 +106,26 @@ def _squeeze_only(config: ExperimentConfig) -> ExperimentConfig:
 
 
 def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
-    """One task per candidate (the shake is off whatever the configuration says)."""
-    return candidate_tasks(_squeeze_only(config), run_dir)
+    """One task per candidate (the shake is off whatever the configuration says).
+
+    Candidates are sampled spread over the surface (distinct contact pairs first, then
+    ``plan.rolls`` rolls), or read from ``plan.grasps``.
+    """
+    config = _squeeze_only(config)
+    if not config.plan.grasps:
+        return candidate_tasks(config, run_dir, sampling={"order": "pairs_first",
+                                                          "roll_count": config.plan.rolls})
+    from softgrasp.io.grasps import read_grasps
+
+    (source, name), = object_sources(config)
+    poses = read_grasps(config.plan.grasps)
+    tasks = []
+    for index, pose in enumerate(poses):
+        task_id = f"{name}-g{index:03d}"
+        tasks.append(Task(task_id, grasp_payload(
+            config, source=source, resolution=config.resolution, grasp_index=index, pose=pose,
+            sampler_seed=-1, run_dir=run_dir, task_id=task_id, object_name=name)))
+    return tasks
 
 
 def min_force_for_quality(row: Mapping[str, Any], column: str, quality: float
