@@ -39,8 +39,10 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     print(f"softgrasp demo: plan grasps on {DEMO_OBJECT} ({args.candidates} candidates) into "
           f"{args.out}")
-    return _plan.run(argparse.Namespace(
-        mesh=DEMO_OBJECT, candidates=args.candidates, top=10, metric="gravity", quality=0.05,
-        out=args.out, steps=10, resolution="coarse", workers=args.workers, seed=0,
-        target_vertices=1500, max_stress=None, max_deformation=None, no_pickup=False,
-        no_progress=args.no_progress))
+    parser = argparse.ArgumentParser()
+    _plan.add_args(parser)   # plan's own defaults for every option not set here
+    plan_args = parser.parse_args([
+        DEMO_OBJECT, "--candidates", str(args.candidates), "--top", "10", "--quality", "0.05",
+        "--out", str(args.out), "--steps", "10", "--workers", str(args.workers), "--seed", "0",
+        *(["--no-progress"] if args.no_progress else [])])
+    return _plan.run(plan_args)

@@ -138,6 +138,9 @@ class PlanConfig:
             the target force is at most this [m] (None: no limit).
         pickup: Lift each of the ``top`` grasps in simulation (squeeze, then the pickup under
             gravity) and report whether it holds.
+        grasps: A grasp file (``softgrasp sample``'s ``.h5`` or ``.json``, poses in the mesh's
+            object frame) to score instead of sampling ("" = sample ``grasps_per_object``).
+        rolls: Rolls per contact pair when sampling (distinct pairs come first).
     """
 
     metric: str = "gravity"
@@ -146,6 +149,8 @@ class PlanConfig:
     max_stress: float | None = None
     max_deformation: float | None = None
     pickup: bool = True
+    grasps: str = ""
+    rolls: int = 4
 
 
 @dataclass(frozen=True)
@@ -232,6 +237,8 @@ class ExperimentConfig:
         if self.plan.metric not in PLAN_METRICS:
             raise InvalidConfigError(f"plan.metric must be one of {tuple(PLAN_METRICS)}, got "
                                      f"{self.plan.metric!r}")
+        if self.plan.rolls < 1:
+            raise InvalidConfigError(f"plan.rolls must be >= 1, got {self.plan.rolls}")
         if self.plan.top < 1 or self.timing.grasps_per_resolution < 1:
             raise InvalidConfigError("plan.top and timing.grasps_per_resolution must be >= 1")
         unknown = sorted(set(self.planning.metrics) - set(PLAN_METRICS))
