@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(ranking['grasps'])} grasps ranked by {ranking['column']} in "
           f"{time.perf_counter() - start:.1f} s; the best:")
     for entry in ranking["grasps"][:3]:
-        print(f"  #{entry['rank']} {entry['task_id']}: Q_sec {entry['q_sec_n']:.4g} N, "
+        print(f"  #{entry['rank']} {entry['task_id']}: Q_sec {entry['q_sec_bf_n']:.4g} N, "
               f"pose {[round(v, 4) for v in entry['pose']]}")
     # the closing check: a ranked grasp, the export, a mesh of about the asked size
     from softgrasp.io.grasps import read_grasps
