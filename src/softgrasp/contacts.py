@@ -337,7 +337,17 @@ class Trajectory:
             raise
         except Exception as error:  # corrupt files raise many types (OSError, zipfile, ValueError)
             raise TrajectoryFormatError(f"cannot read {path}: {error}") from error
-        return cls._from_flat(flat, path)
+        try:
+            return cls._from_flat(flat, path)
+        except TrajectoryFormatError:
+            raise
+        except (ValueError, TypeError, IndexError, KeyError, AttributeError) as error:
+            # a damaged file (non-numeric version, short datasets, bad metadata JSON, frames
+            # that fail ContactFrame's checks): name the file, not the array
+            raise TrajectoryFormatError(
+                f"{path} is not a valid softgrasp trajectory ({type(error).__name__}: "
+                f"{error}); write it again with Trajectory.save or `softgrasp squeeze`") \
+                from error
 
     def _to_flat(self) -> dict[str, NDArray]:
         counts = np.array([f.contact_count for f in self.frames], dtype=np.int64)

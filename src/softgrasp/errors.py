@@ -35,8 +35,35 @@ class InvalidGraspError(InvalidInputError):
     """A grasp pose or gripper is impossible (inside the object, never touching it, bad pose)."""
 
 
+class OutputPathError(InvalidInputError):
+    """An output path cannot be written (a folder where a file is wanted, a file where a folder
+    is wanted, no permission, a read-only file system); checked before any work starts."""
+
+
 class TrajectoryFormatError(SoftGraspError, ValueError):
     """A saved trajectory or result file cannot be read (missing field, wrong version, corrupt)."""
+
+
+class RunDirectoryError(SoftGraspError, ValueError):
+    """A run directory is not one, or one of its files is damaged (names the file and the fix)."""
+
+
+class RunLockedError(RunDirectoryError):
+    """Another process holds the run directory's lock.
+
+    Attributes:
+        pid: Process id of the holder (None when the lock file does not say).
+        host: Host name of the holder ("" when unknown).
+    """
+
+    def __init__(self, message: str, *, pid: int | None = None, host: str = ""):
+        super().__init__(message)
+        self.pid = pid
+        self.host = host
+
+
+class RunFailedError(SoftGraspError, RuntimeError):
+    """Every task of a run failed: there is nothing to analyse (the results table is written)."""
 
 
 class SolverDivergedError(SoftGraspError, RuntimeError):

@@ -10,7 +10,7 @@ import pytest
 import softgrasp
 
 PACKAGE = Path(softgrasp.__file__).parent
-BASE = {"errors", "tolerances", "_files", "_version", "_arrays"}
+BASE = {"errors", "tolerances", "_files", "_version", "_arrays", "_process"}
 
 # What each top-level part of softgrasp may import (besides itself and BASE); style-guide.md §3.1.
 ALLOWED = {
@@ -18,6 +18,7 @@ ALLOWED = {
     "_files": set(),
     "_version": set(),
     "_arrays": set(),
+    "_process": set(),
     "tolerances": set(),
     "geometry": set(),
     "contacts": set(),

@@ -223,6 +223,9 @@ def test_report_command_rebuilds_figures_and_page(tmp_path, capsys):
                                  partial=False)
     from softgrasp.errors import InvalidInputError
 
+    with pytest.raises(InvalidInputError, match="no such run directory"):
+        _report.run(missing)
+    (tmp_path / "nothing").mkdir()
     with pytest.raises(InvalidInputError, match="not a finished run"):
         _report.run(missing)
 

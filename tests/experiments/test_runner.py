@@ -79,16 +79,17 @@ def test_config_from_toml_rejects_unknown_keys_and_bad_types(tmp_path):
 
     path = tmp_path / "run.toml"
     path.write_text('name = "monotonicity"\nobjects = ["box"]\ngrasps_per_object = 3\n'
-                    "[material]\nyoungs_modulus = 200000\n[squeeze]\nforce_levels = [1, 2.5]\n")
+                    "[material]\nyoungs_modulus = 200000\n[squeeze]\nforce_levels = [1, 2.5]\n"
+                    "[shake]\nenabled = false\n")
     config = load_config(path)
     assert config.material.youngs_modulus == 2e5 and config.squeeze.force_levels == (1.0, 2.5)
     assert config.objects == ("box",) and config.shake.max_acceleration == 50.0
     assert json.loads(json.dumps(config.to_dict()))["squeeze"]["force_levels"] == [1.0, 2.5]
     with pytest.raises(InvalidConfigError, match=r"unknown key.*'youngs'"):
         config_from_dict({"material": {"youngs": 1.0}})
-    with pytest.raises(InvalidConfigError, match="grasps_per_object must be of type int"):
+    with pytest.raises(InvalidConfigError, match=r"grasps_per_object must be an integer \(type"):
         config_from_dict({"grasps_per_object": "many"})
-    with pytest.raises(InvalidConfigError, match="must be >= 1"):
+    with pytest.raises(InvalidConfigError, match=r"must be an integer in \[1, 10000\], got 0"):
         config_from_dict({"grasps_per_object": 0})
     path.write_text("name = [")
     with pytest.raises(InvalidConfigError, match="not valid TOML"):

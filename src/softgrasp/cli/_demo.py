@@ -20,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 
 from softgrasp.cli import _plan
+from softgrasp.cli._types import candidate_count, workers_or_zero
 
 DEMO_OBJECT = "builtin:box"
 
@@ -31,8 +32,10 @@ def example_trajectory_path() -> str:
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/demo"), help="run directory")
-    parser.add_argument("--candidates", type=int, default=50, help="grasp candidates")
-    parser.add_argument("--workers", type=int, default=0, help="worker processes (0: per core)")
+    parser.add_argument("--candidates", type=candidate_count, default=50,
+                        help="grasp candidates")
+    parser.add_argument("--workers", type=workers_or_zero, default=0,
+                        help="worker processes (0: per core)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 

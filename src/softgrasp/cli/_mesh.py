@@ -17,6 +17,7 @@ import time
 import warnings
 from pathlib import Path
 
+from softgrasp.cli._types import int_in, output_file, positive_float
 from softgrasp.errors import MeshQualityWarning, SoftGraspError
 
 
@@ -25,17 +26,19 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", required=True, type=Path,
                         help="output tet mesh (.msh .vtk .vtu .mesh .node .ele .tet)")
     size = parser.add_mutually_exclusive_group()
-    size.add_argument("--target-vertices", type=int, default=None, metavar="N",
+    size.add_argument("--target-vertices", type=int_in(50), default=None, metavar="N",
                       help="wanted vertex count when tetrahedralizing (None: 1500 unless "
                            "--edge-length is given)")
-    size.add_argument("--edge-length", type=float, default=None, metavar="H",
+    size.add_argument("--edge-length", type=positive_float, default=None, metavar="H",
                       help="target tet edge length [m] instead of a vertex count")
     parser.add_argument("--no-unit-check", action="store_true",
                         help="accept a bounding box over 1 m or under 5 mm (else an error that "
                              "suggests --scale)")
-    parser.add_argument("--scale", type=float, default=1.0,
+    parser.add_argument("--allow-disconnected", action="store_true",
+                        help="accept a mesh of several separate bodies (else an error)")
+    parser.add_argument("--scale", type=positive_float, default=1.0,
                         help="factor applied to the input coordinates (0.001: file in mm)")
-    parser.add_argument("--density", type=float, default=1000.0,
+    parser.add_argument("--density", type=positive_float, default=1000.0,
                         help="density for the printed mass [kg/m^3]")
     parser.add_argument("--method", choices=("auto", "ftetwild", "gmsh"), default="auto",
                         help="tetrahedralizer for surfaces and point clouds")
@@ -80,6 +83,7 @@ def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from softgrasp.errors import InvalidInputError
+    from softgrasp.geometry.mesh import check_solid
     from softgrasp.io import meshes
     from softgrasp.objects import list_objects, load_object
 
@@ -89,6 +93,11 @@ def _run(args: argparse.Namespace) -> int:
     if out_suffix not in meshes.TET_MESH_SUFFIXES:
         raise InvalidInputError(f"{args.output}: unknown output suffix {out_suffix!r}; use one "
                                 f"of {', '.join(sorted(meshes.TET_MESH_SUFFIXES))}")
+    output_file(args.output, "-o/--output")
+    if out_suffix in (".node", ".ele"):  # the pair: both files are written
+        output_file(args.output.with_suffix(".ele" if out_suffix == ".node" else ".node"),
+                    "-o/--output")
+    allow_disconnected = getattr(args, "allow_disconnected", False)
     source = Path(args.input)
     suffix = source.suffix.lower()
     size = {"target_vertices": args.target_vertices, "edge_length": args.edge_length}
@@ -105,7 +114,8 @@ def _run(args: argparse.Namespace) -> int:
         remesh = args.target_vertices is not None or args.edge_length is not None
         total = 4 if remesh else 3
         _stage(1, total, f"reading tet mesh {source}")
-        mesh = meshes.read_tet_mesh(source, scale=args.scale)
+        mesh = meshes.read_tet_mesh(source, scale=args.scale,
+                                    allow_disconnected=allow_disconnected)
         print(f"      {mesh.vertex_count} vertices, {mesh.tet_count} tets")
         if remesh:  # re-tetrahedralize its boundary at the requested size
             method = _method(args.method, meshes)
@@ -141,6 +151,7 @@ def _run(args: argparse.Namespace) -> int:
             f"{', '.join(meshes.SURFACE_SUFFIXES)}; point clouds: "
             f"{', '.join(meshes.POINT_CLOUD_SUFFIXES)}; objects: `softgrasp objects`)")
     _stage(total - 1, total, "checking mesh quality")
+    check_solid(mesh, allow_disconnected=allow_disconnected, source=str(args.output))
     quality = meshes.warn_if_poor(mesh, source=str(args.output))
     _stage(total, total, f"writing {args.output}")
     meshes.write_tet_mesh(args.output, mesh)

@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 
+from softgrasp.cli._types import int_in, positive_float
 from softgrasp.errors import InvalidInputError
 
 COLUMNS = (
@@ -25,10 +26,12 @@ HEADERS = {"step": "step", "time_s": "t[s]", "grip_force_n": "F[N]", "contacts_l
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("trajectory", help="trajectory file (.h5 or .npz)")
-    parser.add_argument("--target-force", type=float, default=None, metavar="N",
+    parser.add_argument("--target-force", type=positive_float, default=None, metavar="N",
                         help="only the first frame whose grip force reaches N newtons")
-    parser.add_argument("--friction", type=float, default=0.8, help="friction coefficient mu")
-    parser.add_argument("--edges", type=int, default=8, help="friction-cone edges K")
+    parser.add_argument("--friction", type=positive_float, default=0.8,
+                        help="friction coefficient mu")
+    parser.add_argument("--edges", type=int_in(3, 1024), default=8,
+                        help="friction-cone edges K")
     parser.add_argument("--budget", choices=("B1", "B2"), default="B1",
                         help="cone scaling: B1 per-contact measured forces (paper), B2 total force")
     parser.add_argument("--reference", choices=("contacts", "com"), default="contacts",

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from softgrasp.cli._types import positive_float
+
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mesh", action="store_true",
@@ -16,7 +18,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resolution", default="coarse",
                         choices=("coarse", "medium", "fine", "timing"),
                         help="resolution used with --mesh")
-    parser.add_argument("--density", type=float, default=1000.0,
+    parser.add_argument("--density", type=positive_float, default=1000.0,
                         help="density for the mass column [kg/m^3]")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
 

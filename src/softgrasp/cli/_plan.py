@@ -20,30 +20,44 @@ import argparse
 import time
 from pathlib import Path
 
+from softgrasp.cli._types import (
+    candidate_count,
+    int_in,
+    load_steps,
+    nonnegative_int,
+    output_dir,
+    positive_float,
+    remove_if_created,
+    workers_or_zero,
+)
+
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mesh", metavar="MESH_OR_SCAN",
                         help="built-in object (box, builtin:box), tet mesh, surface or scan")
-    parser.add_argument("--candidates", type=int, default=50, help="grasp candidates sampled")
-    parser.add_argument("--top", type=int, default=10, help="best grasps exported")
+    parser.add_argument("--candidates", type=candidate_count, default=50,
+                        help="grasp candidates sampled")
+    parser.add_argument("--top", type=candidate_count, default=10, help="best grasps exported")
     parser.add_argument("--metric", choices=("gravity", "gravity_b3", "epsilon", "volume"),
                         default="gravity",
                         help="ranking metric (gravity: Q_sec with budget B1; gravity_b3: B3)")
-    parser.add_argument("--quality", type=float, default=None, metavar="Q",
+    parser.add_argument("--quality", type=positive_float, default=None, metavar="Q",
                         help="report the smallest squeeze force reaching this quality")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default "
                         "runs/plan-<name>)")
-    parser.add_argument("--steps", type=int, default=10, help="load steps of the squeeze")
+    parser.add_argument("--steps", type=load_steps, default=10,
+                        help="load steps of the squeeze")
     parser.add_argument("--resolution", choices=("coarse", "medium", "fine", "timing"),
                         default="coarse", help="resolution of a built-in object")
-    parser.add_argument("--workers", type=int, default=0, help="worker processes (0: per core)")
-    parser.add_argument("--seed", type=int, default=0, help="grasp sampler seed")
-    parser.add_argument("--target-vertices", type=int, default=1500,
+    parser.add_argument("--workers", type=workers_or_zero, default=0,
+                        help="worker processes (0: per core)")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="grasp sampler seed")
+    parser.add_argument("--target-vertices", type=int_in(50), default=1500,
                         help="vertex count when a surface or scan is tetrahedralized")
-    parser.add_argument("--max-stress", type=float, default=None, metavar="PA",
+    parser.add_argument("--max-stress", type=positive_float, default=None, metavar="PA",
                         help="rank only grasps whose peak von Mises stress at the target force "
                              "is at most PA pascals")
-    parser.add_argument("--max-deformation", type=float, default=None, metavar="M",
+    parser.add_argument("--max-deformation", type=positive_float, default=None, metavar="M",
                         help="rank only grasps whose largest deformation (rigid motion removed) "
                              "at the target force is at most M metres")
     parser.add_argument("--no-pickup", action="store_true",
@@ -76,11 +90,13 @@ def _tet_mesh_source(text: str, out: Path, target_vertices: int) -> str:
         no_unit_check=False, scale=1.0, density=1000.0, method="auto",
         reconstruction="poisson", resolution="coarse")
     print(f"meshing {path} -> {target}")
-    buffer = io.StringIO()
-    with contextlib.redirect_stdout(buffer):
+    buffer, errors = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(errors):
         code = _mesh.run(mesh_args)
     if code != 0:
-        raise InvalidInputError(f"{path}: meshing failed:\n{buffer.getvalue()}")
+        reason = [line for line in errors.getvalue().splitlines() if ": error: " in line]
+        detail = reason[-1].split(": error: ", 1)[1] if reason else errors.getvalue().strip()
+        raise InvalidInputError(f"{path}: meshing failed: {detail}")
     return str(target.resolve())
 
 
@@ -94,14 +110,20 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     stem = Path(args.mesh.removeprefix("builtin:")).stem
     out = args.out or Path("runs") / f"plan-{stem}"
-    source = _tet_mesh_source(args.mesh, out, args.target_vertices)
-    config = plan_config(source, candidates=args.candidates, top=args.top, metric=args.metric,
-                         quality=args.quality, seed=args.seed, workers=args.workers,
-                         steps=args.steps, resolution=args.resolution,
-                         max_stress=args.max_stress, max_deformation=args.max_deformation,
-                         pickup=not args.no_pickup)
-    result = run_experiment(config, out, config_text=config_toml(config),
-                            progress=not args.no_progress)
+    output_dir(out, "--out")
+    created = not out.exists()
+    try:
+        source = _tet_mesh_source(args.mesh, out, args.target_vertices)
+        config = plan_config(source, candidates=args.candidates, top=args.top,
+                             metric=args.metric, quality=args.quality, seed=args.seed,
+                             workers=args.workers, steps=args.steps,
+                             resolution=args.resolution, max_stress=args.max_stress,
+                             max_deformation=args.max_deformation, pickup=not args.no_pickup)
+        result = run_experiment(config, out, config_text=config_toml(config),
+                                progress=not args.no_progress)
+    except BaseException:
+        remove_if_created(out, created)
+        raise
     report = write_run_report(result.run_dir)
     print_summary(load_analysis(result.run_dir), time.perf_counter() - start)
     print(f"top grasps: {result.run_dir / 'top_grasps.h5'} (DefGraspSim poses) and "

@@ -5,7 +5,8 @@ grasp's trajectory; writes ``figures/*.png|svg`` and ``report.html`` (no externa
 Never re-simulates and needs no trajectories (without them the 3D view shows the object at
 rest with the grasp poses); ``--partial`` first tables the grasps a stopped run has finished.
 The grasp shown first (3D view and force-space picture) is a plan's best grasp, else the
-successful grasp with the largest Q_sec, unless ``--grasp TASK_ID`` is given.
+successful grasp with the largest Q_sec, unless ``--grasp TASK_ID`` is given. Holds the run
+directory's lock while it writes, so it refuses a run that is still in progress.
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reanalyse", action="store_true",
                         help="rebuild analysis.json from results.csv first")
     parser.add_argument("--partial", action="store_true",
-                        help="a stopped (or still running) run: table and analyse the grasps "
-                             "finished so far first")
+                        help="a stopped run: table and analyse the grasps finished so far "
+                             "first (a run still in progress holds the lock: an error)")
 
 
 FIGURE_FUNCTIONS = {"metric_vs_ground_truth": "plot_metric_vs_ground_truth",
@@ -51,14 +52,46 @@ def draw_figures(run_dir: str | os.PathLike, figures) -> dict[str, Path]:
 def write_run_report(run_dir: str | os.PathLike, *, grasp: str | None = None,
                      reanalyse: bool = False) -> Path:
     """Figures and ``report.html`` of a run directory; returns the report's path."""
-    from softgrasp.experiments.report import report_sections
-    from softgrasp.experiments.results import load_analysis, read_results
-    from softgrasp.experiments.run import analyse_run
-    from softgrasp.plotting.report import Section, write_report
+    from softgrasp._files import locked_folder
 
     run_dir = Path(run_dir)
+    with locked_folder(run_dir, create=False):
+        return _write_locked(run_dir, grasp=grasp, reanalyse=reanalyse)
+
+
+def _check_inputs(run_dir: Path, rows, analysis) -> None:
+    """The run's files agree with each other (``--grasp`` is checked by the report)."""
+    import json
+
+    from softgrasp.errors import RunDirectoryError
+
+    if not rows:
+        raise RunDirectoryError(f"{run_dir / 'results.csv'} has no rows; finish the run with "
+                                "`softgrasp run`, or table a stopped one with --partial")
+    listed = run_dir / "tasks.json"
+    if listed.exists() and "tasks_finished" not in analysis.summary:
+        try:
+            total = len(json.loads(listed.read_text(encoding="utf-8")))
+        except (ValueError, TypeError, OSError) as error:
+            raise RunDirectoryError(f"{listed}: damaged ({error}); resume the run with "
+                                    "`softgrasp run` to rewrite it") from error
+        if total != len(rows):
+            raise RunDirectoryError(
+                f"{run_dir / 'results.csv'} has {len(rows)} rows but the run has {total} tasks "
+                f"(cut short, or the run was stopped); resume it with `softgrasp run`, or give "
+                f"--partial")
+
+
+def _write_locked(run_dir: Path, *, grasp: str | None, reanalyse: bool) -> Path:
+    from softgrasp.experiments.report import report_sections
+    from softgrasp.experiments.results import load_analysis, read_results
+    from softgrasp.experiments.run import analyse_run, check_run_files
+    from softgrasp.plotting.report import Section, write_report
+
+    check_run_files(run_dir)
     analysis = analyse_run(run_dir) if reanalyse else load_analysis(run_dir)
     rows = read_results(run_dir)
+    _check_inputs(run_dir, rows, analysis)
     title, contents, footer = report_sections(run_dir, rows, analysis=analysis, grasp=grasp)
     sections = []
     for content in contents:
@@ -73,6 +106,10 @@ def write_run_report(run_dir: str | os.PathLike, *, grasp: str | None = None,
 def run(args: argparse.Namespace) -> int:
     from softgrasp.errors import InvalidInputError
 
+    if not args.run_dir.is_dir():
+        raise InvalidInputError(f"{args.run_dir}: no such run directory" if not
+                                args.run_dir.exists() else f"{args.run_dir}: is a file, not a "
+                                "run directory")
     if args.partial:
         from softgrasp.experiments.run import tabulate_finished
 

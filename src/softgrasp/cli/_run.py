@@ -4,8 +4,10 @@ EXPERIMENT is a configuration file (``.toml``) or an experiment name, looked up 
 ``configs/<name>.toml`` (working directory, then the package's ``softgrasp/configs/``) or else
 the defaults. The run directory gets ``config.toml``, ``config.json``, ``environment.json``,
 ``results.csv`` (one row per grasp), ``trajectories/*.h5``, ``figures/`` and ``report.html``.
-Running again with the same configuration resumes: finished grasps are skipped. Flags override a
-few configuration fields.
+Running again with the same configuration resumes: finished grasps are skipped; a changed
+analysis section (or worker count) re-analyses the finished grasps without simulating them
+again. One run per directory at a time (a lock). Flags override a few configuration fields.
+Exit code 2 when the configuration is invalid or every grasp failed.
 """
 
 from __future__ import annotations
@@ -13,6 +15,14 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+
+from softgrasp.cli._types import (
+    candidate_count,
+    nonnegative_int,
+    output_dir,
+    positive_float,
+    workers_or_zero,
+)
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -23,15 +33,15 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="run directory (default: runs/<config name>-<seed>)")
     parser.add_argument("--objects", default=None, metavar="A,B",
                         help="comma-separated built-in objects (overrides the config)")
-    parser.add_argument("--grasps", type=int, default=None, metavar="N",
+    parser.add_argument("--grasps", type=candidate_count, default=None, metavar="N",
                         help="grasp candidates per object")
     parser.add_argument("--resolution", choices=("coarse", "medium", "fine", "timing"),
                         default=None, help="mesh resolution of the built-in objects")
-    parser.add_argument("--workers", type=int, default=None, metavar="W",
+    parser.add_argument("--workers", type=workers_or_zero, default=None, metavar="W",
                         help="worker processes (0: one per core)")
-    parser.add_argument("--seed", type=int, default=None, help="grasp sampler seed")
+    parser.add_argument("--seed", type=nonnegative_int, default=None, help="grasp sampler seed")
     parser.add_argument("--no-shake", action="store_true", help="skip the shake ground truth")
-    parser.add_argument("--shake-resolution", type=float, default=None, metavar="A",
+    parser.add_argument("--shake-resolution", type=positive_float, default=None, metavar="A",
                         help="bisection resolution of the shake [m/s^2] (overrides the config)")
     parser.add_argument("--ray", default=None, metavar="ADDRESS",
                         help="run the tasks on Ray (auto, local or ray://host:port; needs "
@@ -43,11 +53,17 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from softgrasp.cli._report import write_run_report
+    from softgrasp.errors import InvalidInputError
     from softgrasp.experiments.run import resolve_config, run_experiment
 
     config, text = resolve_config(args.experiment)
-    objects = tuple(o.strip() for o in args.objects.split(",") if o.strip()) \
-        if args.objects else None
+    objects = None
+    if args.objects is not None:
+        objects = tuple(o.strip() for o in args.objects.split(",") if o.strip())
+        if not objects:
+            raise InvalidInputError(f"--objects {args.objects!r} names no object; give "
+                                    "comma-separated built-in objects (softgrasp objects), or "
+                                    "leave the flag out for the configuration's objects")
     config = config.with_overrides(objects=objects, grasps_per_object=args.grasps,
                                    resolution=args.resolution, workers=args.workers,
                                    seed=args.seed)
@@ -59,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     config = dataclasses.replace(config, shake=shake)
     stem = Path(str(args.experiment)).stem
     out_dir = args.out_dir or Path("runs") / f"{stem}-seed{config.seed}"
+    output_dir(out_dir, "--out-dir")
     start = time.perf_counter()
     result = run_experiment(config, out_dir, config_text=text, ray_address=args.ray,
                             progress=not args.no_progress)

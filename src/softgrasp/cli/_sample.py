@@ -13,25 +13,35 @@ import time
 from pathlib import Path
 
 from softgrasp.cli._mesh import run_with_unit_check
+from softgrasp.cli._types import (
+    int_in,
+    nonnegative_int,
+    output_file,
+    positive_float,
+    positive_int,
+)
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mesh", help="tet mesh file or built-in object name")
-    parser.add_argument("-n", "--count", type=int, default=50, help="number of grasps")
+    parser.add_argument("-n", "--count", type=int_in(1, 100_000), default=50,
+                        help="number of grasps")
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help="grasp file to write (.h5 or .json)")
-    parser.add_argument("--seed", type=int, default=None,
+    parser.add_argument("--seed", type=nonnegative_int, default=None,
                         help="random seed (>= 0); fresh entropy, printed, when omitted")
-    parser.add_argument("--friction", type=float, default=0.8,
+    parser.add_argument("--friction", type=positive_float, default=0.8,
                         help="friction coefficient of the antipodal test")
-    parser.add_argument("--rolls", type=int, default=4,
+    parser.add_argument("--rolls", type=int_in(1, 360), default=4,
                         help="roll angles about the closing axis per contact pair")
-    parser.add_argument("--max-attempts", type=int, default=None,
+    parser.add_argument("--max-attempts", type=positive_int, default=None,
                         help="surface points drawn at most (None: 100 x count)")
     parser.add_argument("--no-unit-check", action="store_true",
                         help="accept a bounding box over 1 m or under 5 mm (else an error that "
                              "suggests --scale)")
-    parser.add_argument("--scale", type=float, default=1.0,
+    parser.add_argument("--allow-disconnected", action="store_true",
+                        help="accept a mesh of several separate bodies (else an error)")
+    parser.add_argument("--scale", type=positive_float, default=1.0,
                         help="factor applied to the mesh coordinates (0.001: file in mm)")
     parser.add_argument("--resolution", choices=("coarse", "medium", "fine", "timing"),
                         default="coarse", help="resolution when MESH is a built-in object")
@@ -53,6 +63,7 @@ def _run(args: argparse.Namespace) -> int:
                                 f"{' or '.join(GRASP_SUFFIXES)}, got {args.output.suffix!r}")
     if args.seed is not None and args.seed < 0:
         raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
+    output_file(args.output, "-o/--output")
     start = time.perf_counter()
     if not Path(args.mesh).exists() and args.mesh in list_objects():
         print(f"[1/3] built-in object {args.mesh} ({args.resolution})", flush=True)
@@ -61,7 +72,8 @@ def _run(args: argparse.Namespace) -> int:
             mesh = mesh.scaled(args.scale)
     else:
         print(f"[1/3] reading {args.mesh}", flush=True)
-        mesh = read_tet_mesh(args.mesh, scale=args.scale)
+        mesh = read_tet_mesh(args.mesh, scale=args.scale,
+                             allow_disconnected=args.allow_disconnected)
     print(f"      {mesh.vertex_count} vertices, {mesh.tet_count} tets", flush=True)
     print(f"[2/3] sampling {args.count} antipodal grasps (friction {args.friction:g}, "
           f"{args.rolls} rolls)", flush=True)

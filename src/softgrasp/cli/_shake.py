@@ -15,16 +15,18 @@ import time
 from pathlib import Path
 
 from softgrasp.cli import _squeeze
+from softgrasp.cli._types import int_in, positive_float
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     _squeeze.add_args(parser)
     parser.set_defaults(out=Path("grasp.h5"))
-    parser.add_argument("--max-acceleration", type=float, default=50.0, metavar="A",
+    parser.add_argument("--max-acceleration", type=positive_float, default=50.0, metavar="A",
                         help="acceleration cap [m/s^2] (DefGraspSim: 50)")
-    parser.add_argument("--resolution", type=float, default=0.5, metavar="DA",
+    parser.add_argument("--resolution", type=positive_float, default=0.5, metavar="DA",
                         help="bisection resolution of each failure acceleration [m/s^2]")
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), metavar="W",
+    parser.add_argument("--workers", type=int_in(1, 64), default=min(2, os.cpu_count() or 1),
+                        metavar="W",
                         help="processes for the direction chains (Linux; same answers for any "
                              "count)")
 
@@ -37,14 +39,12 @@ def shake_result_path(trajectory_path: Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from softgrasp.fem.material import Material
     from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings
     from softgrasp.sim.shake import run_shake
 
-    mesh = _squeeze._read_mesh(args.mesh)
-    material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
-    sim = Simulator(Scene(mesh, material, _squeeze._grasp(args)),
-                    SolverSettings(friction=args.friction))
+    out = Path(args.out)
+    mesh, material, grasp = _squeeze.check_arguments(args, (out, shake_result_path(out)))
+    sim = Simulator(Scene(mesh, material, grasp), SolverSettings(friction=args.friction))
     protocol = ProtocolSqueeze(target_force=args.force, steps=args.steps)
     force = protocol.force_levels(sim)[-1]
     print(f"shake {args.mesh}: {mesh.vertex_count} vertices; squeeze to {force:.3f} N in "

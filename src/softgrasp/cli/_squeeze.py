@@ -14,44 +14,91 @@ import sys
 import time
 from pathlib import Path
 
+from softgrasp.cli._types import (
+    finite_float,
+    load_steps,
+    nonnegative_int,
+    output_file,
+    positive_float,
+)
+
 BUILTIN_CYLINDER = "builtin:cylinder"
+TRAJECTORY_SUFFIXES = (".h5", ".hdf5", ".npz")
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mesh", metavar="MESH", help=f"tet mesh file or {BUILTIN_CYLINDER}")
     which = parser.add_mutually_exclusive_group(required=True)
-    which.add_argument("--pose", type=float, nargs=7, metavar=("PX", "PY", "PZ", "QW", "QX",
+    which.add_argument("--pose", type=finite_float, nargs=7, metavar=("PX", "PY", "PZ", "QW", "QX",
                                                                "QY", "QZ"),
                        help="grasp pose X_object_grasp: position [m], quaternion w-x-y-z")
     which.add_argument("--grasps", type=Path, metavar="FILE",
                        help="grasp file (HDF5 dataset 'poses' (N, 7), or .json)")
-    parser.add_argument("--index", type=int, default=0, metavar="I",
+    parser.add_argument("--index", type=nonnegative_int, default=0, metavar="I",
                         help="row of --grasps to simulate")
-    parser.add_argument("--force", type=float, default=None, metavar="F",
+    parser.add_argument("--force", type=positive_float, default=None, metavar="F",
                         help="target total squeeze force [N] (default: DefGraspSim's "
                              "F* = (1 + log10 E / 10) m g / mu)")
-    parser.add_argument("--steps", type=int, default=20, metavar="N", help="force load steps")
-    parser.add_argument("--youngs-modulus", type=float, default=2e5, metavar="E",
+    parser.add_argument("--steps", type=load_steps, default=20, metavar="N",
+                        help="force load steps")
+    parser.add_argument("--youngs-modulus", type=finite_float, default=2e5, metavar="E",
                         help="Young's modulus [Pa]")
-    parser.add_argument("--poisson-ratio", type=float, default=0.3, metavar="NU",
+    parser.add_argument("--poisson-ratio", type=finite_float, default=0.3, metavar="NU",
                         help="Poisson ratio")
-    parser.add_argument("--density", type=float, default=1000.0, metavar="RHO",
+    parser.add_argument("--density", type=finite_float, default=1000.0, metavar="RHO",
                         help="density [kg/m^3]")
-    parser.add_argument("--friction", type=float, default=0.8, metavar="MU",
+    parser.add_argument("--friction", type=positive_float, default=0.8, metavar="MU",
                         help="friction coefficient")
+    parser.add_argument("--allow-disconnected", action="store_true",
+                        help="accept a mesh of several separate bodies (else an error)")
     parser.add_argument("--out", type=Path, default=Path("run.h5"),
                         help="trajectory file (.h5 or .npz)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _read_mesh(name: str):
+def _read_mesh(name: str, *, allow_disconnected: bool = False):
+    import warnings
+
+    from softgrasp.errors import InvalidMeshError, MeshQualityWarning
     from softgrasp.geometry.primitives import cylinder_tet_mesh
 
     if name == BUILTIN_CYLINDER:
         return cylinder_tet_mesh(0.03, 0.10, edge_length=0.01)
     from softgrasp.io.meshes import read_tet_mesh
 
-    return read_tet_mesh(name)
+    with warnings.catch_warnings():
+        # a millimetre mesh squeezed as metres is always wrong: an error here, with the fix
+        warnings.filterwarnings("error", message=".*bounding box is",
+                                category=MeshQualityWarning)
+        try:
+            return read_tet_mesh(name, allow_disconnected=allow_disconnected)
+        except MeshQualityWarning as warning:
+            raise InvalidMeshError(
+                f"{warning}. This command has no --scale: convert the file first, e.g. "
+                f"`softgrasp mesh {name} -o {Path(name).stem}_m.msh --scale 0.001`") from None
+
+
+def check_arguments(args: argparse.Namespace, outputs: tuple[Path, ...]):
+    """Everything that can fail before the simulation: material, output files, mesh, grasp.
+
+    Returns (mesh, material, grasp).
+    """
+    from softgrasp.errors import InvalidInputError, InvalidMaterialError
+    from softgrasp.fem.material import Material
+
+    try:
+        material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
+    except InvalidMaterialError as error:
+        text = str(error)
+        for field, option in (("youngs_modulus", "--youngs-modulus"),
+                              ("poisson_ratio", "--poisson-ratio"), ("density", "--density")):
+            text = text.replace(f"Material.{field}", option)
+        raise InvalidInputError(text) from None
+    output_file(outputs[0], "--out", TRAJECTORY_SUFFIXES)
+    for extra in outputs[1:]:
+        output_file(extra, "--out")
+    mesh = _read_mesh(args.mesh, allow_disconnected=getattr(args, "allow_disconnected", False))
+    return mesh, material, _grasp(args)
 
 
 def _grasp(args: argparse.Namespace):
@@ -72,14 +119,12 @@ def _grasp(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from softgrasp.fem.material import Material
     from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings
 
-    mesh = _read_mesh(args.mesh)
-    material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
+    mesh, material, grasp = check_arguments(args, (args.out,))
     settings = SolverSettings(friction=args.friction)
     protocol = ProtocolSqueeze(target_force=args.force, steps=args.steps)
-    sim = Simulator(Scene(mesh, material, _grasp(args)), settings)
+    sim = Simulator(Scene(mesh, material, grasp), settings)
     levels = protocol.force_levels(sim)
     print(f"squeeze {args.mesh}: {mesh.vertex_count} vertices, {mesh.tet_count} tets, "
           f"target {levels[-1]:.3f} N in {len(levels)} steps")

@@ -1,4 +1,13 @@
-"""Experiment configuration: TOML in, a frozen dataclass that rejects unknown keys, JSON out."""
+"""Experiment configuration: TOML in, a frozen dataclass that rejects unknown keys, JSON out.
+
+Every value is checked when the configuration is built (types, finite numbers, ranges, counts,
+known names), so a typo is an error before a run directory exists. The sections split into the
+simulation part (what each grasp task computes: objects, seeds, material, squeeze, metrics,
+shake, timing) and the analysis part (:data:`ANALYSIS_SECTIONS`: tables, figures, ranking);
+a run directory is resumed whenever the simulation part matches
+(:meth:`ExperimentConfig.simulation_dict`), so changing an analysis setting re-analyses the
+finished grasps instead of simulating them again.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +22,43 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from softgrasp.errors import InvalidConfigError
+from softgrasp.errors import InvalidConfigError, InvalidMaterialError
+
+# Counts beyond these are typos, not experiments (``squeeze.steps = 1e19`` would run forever).
+MAX_LOAD_STEPS = 1000
+MAX_GRASPS_PER_OBJECT = 10_000
+MAX_WORKERS = 1024
+MAX_BOOTSTRAP = 1_000_000
+MAX_WINDOW = 1000
+MAX_SEED = 2**63 - 1
+
+RESOLUTIONS = ("coarse", "medium", "fine", "timing")
+"""Mesh resolutions of the built-in objects (:data:`softgrasp.objects.RESOLUTIONS`)."""
+
+
+def _check(condition: bool, message: str) -> None:
+    if not condition:
+        raise InvalidConfigError(message)
+
+
+def _finite(value: float) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _count(value: Any, key: str, low: int, high: int) -> None:
+    _check(isinstance(value, int) and not isinstance(value, bool) and low <= value <= high,
+           f"{key} must be an integer in [{low}, {high}], got {value!r}")
+
+
+def _positive(value: Any, key: str, unit: str = "") -> None:
+    _check(_finite(value) and value > 0,
+           f"{key} must be a finite number > 0{' ' + unit if unit else ''}, got {value!r}")
+
+
+def _choice(value: Any, key: str, choices: typing.Iterable[str]) -> None:
+    choices = tuple(choices)
+    _check(value in choices, f"{key} must be one of {', '.join(map(repr, choices))}, got "
+                             f"{value!r}")
 
 
 @dataclass(frozen=True)
@@ -23,6 +68,14 @@ class MaterialConfig:
     youngs_modulus: float = 2e5
     poisson_ratio: float = 0.3
     density: float = 1000.0
+
+    def __post_init__(self) -> None:
+        from softgrasp.fem.material import Material
+
+        try:  # the material's own range checks (one place)
+            Material(self.youngs_modulus, self.poisson_ratio, self.density)
+        except (InvalidMaterialError, TypeError) as error:
+            raise InvalidConfigError(f"[material] {error}") from error
 
 
 @dataclass(frozen=True)
@@ -41,6 +94,17 @@ class SqueezeConfig:
     steps: int = 20
     force_levels: tuple[float, ...] = ()
 
+    def __post_init__(self) -> None:
+        _count(self.steps, "squeeze.steps", 1, MAX_LOAD_STEPS)
+        if self.target_force is not None:
+            _positive(self.target_force, "squeeze.target_force", "N (or leave it out for "
+                      "DefGraspSim's F*)")
+        _check(len(self.force_levels) <= MAX_LOAD_STEPS,
+               f"squeeze.force_levels has {len(self.force_levels)} levels, more than "
+               f"{MAX_LOAD_STEPS}")
+        for level in self.force_levels:
+            _positive(level, "every squeeze.force_levels value", "N")
+
 
 @dataclass(frozen=True)
 class MetricsConfig:
@@ -52,6 +116,14 @@ class MetricsConfig:
     reference: str = "contacts"
     include_b3: bool = True
 
+    def __post_init__(self) -> None:
+        from softgrasp.wrench import BUDGETS, REFERENCES
+
+        _positive(self.friction, "metrics.friction")
+        _count(self.edge_count, "metrics.edge_count", 3, 1024)
+        _choice(self.budget, "metrics.budget", [b for b in BUDGETS if b != "B3"])
+        _choice(self.reference, "metrics.reference", REFERENCES)
+
 
 @dataclass(frozen=True)
 class ShakeConfig:
@@ -60,6 +132,10 @@ class ShakeConfig:
     enabled: bool = True
     resolution: float = 0.5
     max_acceleration: float = 50.0
+
+    def __post_init__(self) -> None:
+        _positive(self.resolution, "shake.resolution", "m/s^2")
+        _positive(self.max_acceleration, "shake.max_acceleration", "m/s^2")
 
 
 @dataclass(frozen=True)
@@ -86,6 +162,17 @@ class AnalysisConfig:
     p1_key: str = "force"
     plateau_fraction: float = 0.95
 
+    def __post_init__(self) -> None:
+        _count(self.bootstrap, "analysis.bootstrap", 0, MAX_BOOTSTRAP)
+        _check(_finite(self.confidence) and 0 < self.confidence < 1,
+               f"analysis.confidence must be in (0, 1), got {self.confidence!r}")
+        _count(self.seed, "analysis.seed", 0, MAX_SEED)
+        _count(self.window, "analysis.window", 1, MAX_WINDOW)
+        _choice(self.gs_ties, "analysis.gs_ties", ("average", "id"))
+        _choice(self.p1_key, "analysis.p1_key", ("force", "time"))
+        _check(_finite(self.plateau_fraction) and 0 < self.plateau_fraction <= 1,
+               f"analysis.plateau_fraction must be in (0, 1], got {self.plateau_fraction!r}")
+
 
 @dataclass(frozen=True)
 class SweepConfig:
@@ -99,6 +186,10 @@ class SweepConfig:
     object: str = ""
     grasps: tuple[int, ...] = ()
 
+    def __post_init__(self) -> None:
+        for index in self.grasps:
+            _count(index, "every sweep.grasps index", 0, MAX_GRASPS_PER_OBJECT - 1)
+
 
 @dataclass(frozen=True)
 class TimingConfig:
@@ -111,6 +202,16 @@ class TimingConfig:
 
     resolutions: tuple[str, ...] = ("coarse", "medium", "fine", "timing")
     grasps_per_resolution: int = 2
+
+    def __post_init__(self) -> None:
+        _check(len(self.resolutions) > 0, "timing.resolutions is empty; list at least one of "
+                                          f"{', '.join(RESOLUTIONS)}")
+        for resolution in self.resolutions:
+            _choice(resolution, "every timing.resolutions entry", RESOLUTIONS)
+        _check(len(set(self.resolutions)) == len(self.resolutions),
+               f"timing.resolutions repeats a resolution: {list(self.resolutions)}")
+        _count(self.grasps_per_resolution, "timing.grasps_per_resolution", 1,
+               MAX_GRASPS_PER_OBJECT)
 
 
 @dataclass(frozen=True)
@@ -137,6 +238,15 @@ class PlanConfig:
     max_deformation: float | None = None
     pickup: bool = True
 
+    def __post_init__(self) -> None:
+        _choice(self.metric, "plan.metric", PLAN_METRICS)
+        _count(self.top, "plan.top", 1, MAX_GRASPS_PER_OBJECT)
+        if self.quality is not None:
+            _positive(self.quality, "plan.quality", "(the ranking metric's unit)")
+        for name, unit in (("max_stress", "Pa"), ("max_deformation", "m")):
+            if getattr(self, name) is not None:
+                _positive(getattr(self, name), f"plan.{name}", f"{unit} (or absent)")
+
 
 @dataclass(frozen=True)
 class PlanningConfig:
@@ -155,6 +265,14 @@ class PlanningConfig:
     top: int = 10
     metrics: tuple[str, ...] = ("epsilon", "volume", "gravity", "gravity_b3")
     shake_levels: tuple[float, ...] = (2.5, 5.0, 10.0)
+
+    def __post_init__(self) -> None:
+        _count(self.top, "planning.top", 1, MAX_GRASPS_PER_OBJECT)
+        _check(len(self.metrics) > 0 and set(self.metrics) <= set(PLAN_METRICS),
+               f"planning.metrics must name metrics from {tuple(PLAN_METRICS)}, got "
+               f"{list(self.metrics)}")
+        for level in self.shake_levels:
+            _positive(level, "every planning.shake_levels value", "m/s^2")
 
 
 @dataclass(frozen=True)
@@ -192,52 +310,39 @@ class ExperimentConfig:
     planning: PlanningConfig = field(default_factory=PlanningConfig)
 
     def __post_init__(self) -> None:
-        if self.grasps_per_object < 1:
+        _choice(self.name, "name", EXPERIMENTS)
+        _check(isinstance(self.objects, tuple), f"objects must be a list, got {self.objects!r}")
+        from softgrasp.objects import list_objects
+
+        known = list_objects()
+        for name in self.objects:
+            _check(name in known, f"objects: unknown object {name!r}; built-in objects: "
+                                  f"{', '.join(known)} (see `softgrasp objects`)")
+        _check(len(set(self.objects)) == len(self.objects),
+               f"objects repeats an object: {list(self.objects)}")
+        _choice(self.resolution, "resolution", RESOLUTIONS)
+        _count(self.grasps_per_object, "grasps_per_object", 1, MAX_GRASPS_PER_OBJECT)
+        _count(self.seed, "seed", 0, MAX_SEED)
+        _count(self.workers, "workers", 0, MAX_WORKERS)
+        _check(isinstance(self.mesh, str), f"mesh must be a path, got {self.mesh!r}")
+        for section in ("material", "squeeze", "metrics", "shake", "analysis", "sweep",
+                        "timing", "plan", "planning"):
+            value = getattr(self, section)
+            expected = typing.get_type_hints(type(self))[section]
+            _check(isinstance(value, expected),
+                   f"[{section}] must be a {expected.__name__}, got {value!r}")
+        if self.sweep.object and self.objects and not self.mesh:
+            _check(self.sweep.object in self.objects,
+                   f"sweep.object {self.sweep.object!r} is not one of objects "
+                   f"{list(self.objects)}")
+        if self.name == "planning" and not self.shake.enabled:
+            raise InvalidConfigError("the planning experiment executes every grasp (pickup and "
+                                     "shake): set shake.enabled = true (and drop --no-shake)")
+        if self.shake.enabled and self.squeeze.force_levels and \
+                self.name in ("monotonicity", "timing", "planning"):  # others: shake off
             raise InvalidConfigError(
-                f"grasps_per_object must be >= 1, got {self.grasps_per_object}")
-        if self.workers < 0:
-            raise InvalidConfigError(f"workers must be >= 0, got {self.workers}")
-        if self.squeeze.steps < 1:
-            raise InvalidConfigError(f"squeeze.steps must be >= 1, got {self.squeeze.steps}")
-        if self.squeeze.target_force is not None and not self.squeeze.target_force > 0:
-            raise InvalidConfigError(
-                f"squeeze.target_force must be > 0 N or absent, got {self.squeeze.target_force}")
-        if any(not f > 0 for f in self.squeeze.force_levels):
-            raise InvalidConfigError("squeeze.force_levels must all be > 0 N")
-        if not self.shake.resolution > 0 or not self.shake.max_acceleration > 0:
-            raise InvalidConfigError("shake.resolution and shake.max_acceleration must be > 0")
-        if self.name not in EXPERIMENTS:
-            raise InvalidConfigError(f"name must be one of {EXPERIMENTS}, got {self.name!r}")
-        if self.metrics.budget not in ("B1", "B2", "B3"):
-            raise InvalidConfigError(f"metrics.budget must be B1, B2 or B3, got "
-                                     f"{self.metrics.budget!r}")
-        if self.analysis.gs_ties not in ("average", "id"):
-            raise InvalidConfigError("analysis.gs_ties must be 'average' or 'id'")
-        if self.analysis.p1_key not in ("force", "time"):
-            raise InvalidConfigError("analysis.p1_key must be 'force' or 'time'")
-        if self.analysis.bootstrap < 0 or not 0 < self.analysis.confidence < 1:
-            raise InvalidConfigError("analysis.bootstrap must be >= 0 and confidence in (0, 1)")
-        if not 0 < self.analysis.plateau_fraction <= 1:
-            raise InvalidConfigError("analysis.plateau_fraction must be in (0, 1]")
-        if self.plan.metric not in PLAN_METRICS:
-            raise InvalidConfigError(f"plan.metric must be one of {tuple(PLAN_METRICS)}, got "
-                                     f"{self.plan.metric!r}")
-        if self.plan.top < 1 or self.timing.grasps_per_resolution < 1:
-            raise InvalidConfigError("plan.top and timing.grasps_per_resolution must be >= 1")
-        unknown = sorted(set(self.planning.metrics) - set(PLAN_METRICS))
-        if unknown or not self.planning.metrics:
-            raise InvalidConfigError(f"planning.metrics must name metrics from "
-                                     f"{tuple(PLAN_METRICS)}, got {list(self.planning.metrics)}")
-        if self.planning.top < 1:
-            raise InvalidConfigError(f"planning.top must be >= 1, got {self.planning.top}")
-        if any(not (math.isfinite(a) and a > 0) for a in self.planning.shake_levels):
-            raise InvalidConfigError("planning.shake_levels must be accelerations > 0 m/s^2, "
-                                     f"got {list(self.planning.shake_levels)}")
-        for name in ("max_stress", "max_deformation"):
-            limit = getattr(self.plan, name)
-            if limit is not None and not (math.isfinite(limit) and limit > 0):
-                raise InvalidConfigError(f"plan.{name} must be a number > 0 (SI units: Pa, m) "
-                                         f"or absent, got {limit}")
+                "the shake ground truth needs a target force and steps, not explicit "
+                "squeeze.force_levels; set shake.enabled = false (or --no-shake)")
 
     @property
     def worker_count(self) -> int:
@@ -252,9 +357,52 @@ class ExperimentConfig:
         """A copy with top-level fields replaced (used by CLI flags)."""
         return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
 
+    def simulation_dict(self) -> dict[str, Any]:
+        """The values that decide what each grasp task computes: :meth:`to_dict` without the
+        analysis sections (:data:`ANALYSIS_SECTIONS`) and the execution fields
+        (:data:`EXECUTION_FIELDS`). Finished tasks of a run are reused when this matches."""
+        data = self.to_dict()
+        for name in (*ANALYSIS_SECTIONS, *EXECUTION_FIELDS):
+            data.pop(name)
+        return data
+
+    def check_metric_options(self) -> None:
+        """Evaluate the metrics once on a synthetic two-finger frame with these options, so an
+        option combination the metrics refuse is an error before any grasp is simulated.
+
+        Raises:
+            InvalidConfigError: naming the ``[metrics]`` section and the metrics' message.
+        """
+        import numpy as np
+
+        from softgrasp.contacts import ContactFrame
+        from softgrasp.errors import InvalidInputError
+        from softgrasp.metrics import frame_metrics
+
+        side = np.array([[0.0, -0.01, -0.01], [0.0, 0.01, -0.01], [0.0, 0.01, 0.01],
+                         [0.0, -0.01, 0.01]])
+        points = np.concatenate([side + [-0.02, 0, 0], side + [0.02, 0, 0]])
+        normals = np.repeat([[1.0, 0, 0], [-1.0, 0, 0]], 4, axis=0)
+        frame = ContactFrame(time=0.0, points=points, normals=normals,
+                             normal_forces=np.full(8, 0.5), finger_ids=np.repeat([0, 1], 4),
+                             object_com=np.zeros(3), object_mass=0.1, grip_force=2.0)
+        m = self.metrics
+        try:
+            frame_metrics(frame, torque_scale=0.05, friction=m.friction,
+                          edge_count=m.edge_count, budget=m.budget, reference=m.reference,
+                          include_b3=False)
+        except InvalidInputError as error:
+            raise InvalidConfigError(f"[metrics] {error}") from error
+
 
 EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan", "planning")
 """Experiment kinds (``name``)."""
+
+ANALYSIS_SECTIONS = ("analysis", "sweep", "plan", "planning")
+"""Sections that only change the analysis of finished grasps (tables, figures, ranking)."""
+
+EXECUTION_FIELDS = ("workers",)
+"""Fields that change how a run executes, not what it computes."""
 
 PLAN_METRICS = {"gravity": "q_sec_n", "gravity_b3": "q_sec_b3_n", "epsilon": "epsilon_n",
                 "volume": "volume_n6"}
@@ -294,10 +442,14 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
             raise InvalidConfigError(f"{key} must be a list, got {value!r}")
         return tuple(_coerce(args[0], v, f"{key}[]") for v in value)
     if hint is float and isinstance(value, int | float) and not isinstance(value, bool):
+        if not math.isfinite(value):
+            raise InvalidConfigError(f"{key} must be a finite number, got {value!r}")
         return float(value)
     if isinstance(value, hint) and not (hint is int and isinstance(value, bool)):
         return value
-    raise InvalidConfigError(f"{key} must be of type {hint.__name__}, got {value!r}")
+    hint_text = {"int": "an integer", "float": "a number", "str": "a string",
+                 "bool": "true or false"}.get(hint.__name__, hint.__name__)
+    raise InvalidConfigError(f"{key} must be {hint_text} (type {hint.__name__}), got {value!r}")
 
 
 def config_from_dict(data: dict[str, Any]) -> ExperimentConfig:
@@ -305,16 +457,60 @@ def config_from_dict(data: dict[str, Any]) -> ExperimentConfig:
     return _build(ExperimentConfig, dict(data), "")
 
 
-def load_config(path: str | os.PathLike) -> ExperimentConfig:
-    """Read a TOML experiment configuration."""
+def read_config_text(path: str | os.PathLike) -> str:
+    """The text of a TOML configuration file (UTF-8).
+
+    Raises:
+        InvalidConfigError: missing, a folder, unreadable, or not UTF-8.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise InvalidConfigError(f"{path}: is a folder, not a configuration file (.toml)")
     try:
-        data = tomllib.loads(path.read_text())
+        data = path.read_bytes()
     except FileNotFoundError as error:
         raise InvalidConfigError(f"no configuration file at {path}") from error
+    except OSError as error:
+        raise InvalidConfigError(f"{path}: cannot be read ({error.strerror or error})") \
+            from error
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise InvalidConfigError(f"{path}: is not UTF-8 text (byte {error.start}); save it as "
+                                 f"UTF-8") from error
+
+
+def parse_config(text: str, source: str = "configuration") -> ExperimentConfig:
+    """Build a configuration from TOML text given by a user.
+
+    Stricter than :func:`config_from_dict`: the experiment ``name`` must be given (an empty
+    file is an error, not the full default experiment) and ``objects``, when given, must name
+    at least one object (leave it out for all ten).
+
+    Raises:
+        InvalidConfigError: invalid TOML, no name, an empty object list, or any bad value.
+    """
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise InvalidConfigError(f"{path} is not valid TOML: {error}") from error
-    return config_from_dict(data)
+        raise InvalidConfigError(f"{source} is not valid TOML: {error}") from error
+    if "name" not in data:
+        raise InvalidConfigError(
+            f"{source} has no experiment name; add e.g. name = \"monotonicity\" (one of "
+            f"{', '.join(EXPERIMENTS)})")
+    if data.get("objects") == []:
+        raise InvalidConfigError(
+            f"{source}: objects = [] names no object; list built-in objects (`softgrasp "
+            f"objects`) or leave the key out for all ten")
+    try:
+        return config_from_dict(data)
+    except InvalidConfigError as error:
+        raise InvalidConfigError(f"{source}: {error}") from error
+
+
+def load_config(path: str | os.PathLike) -> ExperimentConfig:
+    """Read a TOML experiment configuration (see :func:`parse_config`)."""
+    return parse_config(read_config_text(path), str(path))
 
 
 def _toml_value(value: Any) -> str:
@@ -332,6 +528,8 @@ def _toml_value(value: Any) -> str:
 def config_toml(config: ExperimentConfig) -> str:
     """The resolved configuration as TOML that :func:`load_config` reads back (None is omitted)."""
     data = config.to_dict()
+    if not data["objects"]:
+        data.pop("objects")  # absent: all built-in objects (an empty list is refused)
     lines = [f"{k} = {_toml_value(v)}" for k, v in data.items()
              if not isinstance(v, dict) and v is not None]
     for key, table in data.items():

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.errors import RunDirectoryError
 from softgrasp.experiments.table import read_csv
 
 LIST_COLUMN_PREFIXES = ("curve_", "pose")
@@ -43,10 +44,17 @@ def parse_cell(column: str, text: str) -> Any:
 
 
 def read_results(path_or_run_dir: str | os.PathLike) -> list[dict[str, Any]]:
-    """Typed rows of ``results.csv`` (a file, a run directory, or a folder of parts)."""
+    """Typed rows of ``results.csv`` (a file, a run directory, or a folder of parts).
+
+    Raises:
+        RunDirectoryError: no such table, or a damaged one (empty file, a cut row).
+    """
     path = Path(path_or_run_dir)
     if path.is_dir() and (path / "results.csv").exists():
         path = path / "results.csv"
+    elif path.is_dir() and not any(path.glob("part-*.csv")):
+        raise RunDirectoryError(f"{path}: no results.csv; finish the run with `softgrasp run`, "
+                                f"or table a stopped one with `softgrasp report --partial`")
     return [{k: parse_cell(k, v) for k, v in row.items()} for row in read_csv(path)]
 
 
@@ -135,8 +143,24 @@ def _plain(value: Any) -> Any:
 
 
 def load_analysis(run_dir: str | os.PathLike) -> Analysis:
-    """The ``analysis.json`` of a run."""
-    return Analysis.from_json((Path(run_dir) / "analysis.json").read_text())
+    """The ``analysis.json`` of a run.
+
+    Raises:
+        RunDirectoryError: missing or damaged (with the command that rebuilds it).
+    """
+    path = Path(run_dir) / "analysis.json"
+    rebuild = f"rebuild it with `softgrasp report {Path(run_dir)} --reanalyse`"
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as error:
+        raise RunDirectoryError(f"{path}: no analysis of this run; {rebuild}") from error
+    except (OSError, UnicodeDecodeError) as error:
+        raise RunDirectoryError(f"{path}: cannot be read ({error}); {rebuild}") from error
+    try:
+        return Analysis.from_json(text)
+    except (ValueError, KeyError, TypeError, AttributeError) as error:
+        raise RunDirectoryError(f"{path}: damaged ({type(error).__name__}: {error}); "
+                                f"{rebuild}") from error
 
 
 def ok_rows(rows: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:

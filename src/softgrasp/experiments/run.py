@@ -14,8 +14,24 @@
 
 Figures and ``report.html`` are drawn from these files by the presentation layer
 (``softgrasp report RUN_DIR``, :mod:`softgrasp.cli._report`), since ``experiments`` must not
-import ``plotting``; ``softgrasp run`` does both. Restarting with the same configuration resumes:
-finished grasps are skipped. A different configuration in an existing run directory is an error.
+import ``plotting``; ``softgrasp run`` does both.
+
+Safety rules:
+
+- the whole configuration is checked (values, metric options, mesh files) before the run
+  directory is created, and a new run directory that fails before any grasp finished is
+  removed again;
+- one process at a time: the run holds an exclusive lock on the directory
+  (:func:`softgrasp._files.locked_folder`; a second run or report gets an error naming the
+  holder's pid and host);
+- temporary files of killed writers are deleted on start and skipped by every loader;
+- restarting with the same simulation settings resumes: finished grasps are skipped. A changed
+  analysis section or worker count (:meth:`ExperimentConfig.simulation_dict`) reuses every
+  finished grasp and only re-analyses. Other changes are refused while the directory holds a
+  successful grasp; a directory whose grasps all failed (or that has none) is reset for the
+  corrected configuration;
+- a run whose every grasp failed writes ``results.csv`` and raises
+  :class:`~softgrasp.errors.RunFailedError` (``softgrasp run`` exits with 2).
 
 ``ray_address`` runs the same tasks with Ray (``ray.remote`` over the same evaluate function,
 results written by the driver in the same format); it needs ``pip install softgrasp[ray]``.
@@ -35,8 +51,20 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from softgrasp._files import write_text_atomic
-from softgrasp.errors import InvalidConfigError
+from softgrasp._files import (
+    check_output_dir,
+    describe_os_error,
+    locked_folder,
+    remove_temporaries,
+    write_text_atomic,
+)
+from softgrasp.errors import (
+    InvalidConfigError,
+    InvalidMeshError,
+    MeshQualityWarning,
+    RunDirectoryError,
+    RunFailedError,
+)
 from softgrasp.experiments import force_sweep, monotonicity, plan, planning, timing
 from softgrasp.experiments.config import (
     ExperimentConfig,
@@ -44,11 +72,14 @@ from softgrasp.experiments.config import (
     config_json,
     config_toml,
     load_config,
+    parse_config,
+    read_config_text,
 )
-from softgrasp.experiments.evaluate import evaluate_grasp
+from softgrasp.experiments.evaluate import evaluate_grasp, load_mesh, object_sources
 from softgrasp.experiments.provenance import environment
 from softgrasp.experiments.results import Analysis, read_results
 from softgrasp.experiments.runner import (
+    STATUS_OK,
     Task,
     _run_one,
     load_results,
@@ -71,6 +102,12 @@ CONFIG_FOLDER = "configs"
 wheel has them too (read with :mod:`importlib.resources`)."""
 
 RAY_HINT = "the --ray path needs Ray: pip install softgrasp[ray]"
+
+RUN_OUTPUTS = ("tasks", "trajectories", "tasks.json", "results.csv", "analysis.json",
+               "ranking.json", "top_grasps.h5", "top_grasps.json", plan.PICKUP_DIR, "figures",
+               "report.html")
+"""What a run (and its report) writes besides the configuration: removed when a run directory
+without any successful grasp is reset for a corrected configuration."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,7 +139,7 @@ def shipped_configs() -> list[str]:
 def _load_shipped(name: str) -> tuple[ExperimentConfig, str]:
     entry = resources.files("softgrasp").joinpath(CONFIG_FOLDER).joinpath(f"{name}.toml")
     with resources.as_file(entry) as path:
-        return load_config(path), path.read_text()
+        return load_config(path), read_config_text(path)
 
 
 def resolve_config(experiment: str | os.PathLike) -> tuple[ExperimentConfig, str]:
@@ -113,11 +150,18 @@ def resolve_config(experiment: str | os.PathLike) -> tuple[ExperimentConfig, str
     (:func:`shipped_configs`); without either, the defaults of that experiment kind are used. A
     relative ``configs/<name>.toml`` that does not exist names the shipped configuration (the
     repository's ``configs/`` moved into the package).
+
+    Raises:
+        InvalidConfigError: an unreadable or invalid file, or an unknown name.
     """
     text = str(experiment)
+    if not text.strip():
+        raise InvalidConfigError("no experiment given; name one of "
+                                 f"{', '.join(EXPERIMENT_MODULES)} or a .toml file")
     path = Path(text)
-    if path.is_file():
-        return load_config(path), path.read_text()
+    if path.is_file() or path.is_dir():
+        source = read_config_text(path)
+        return parse_config(source, str(path)), source
     shipped = shipped_configs()
     if path.suffix == ".toml":
         if path.parent == Path("configs") and path.stem in shipped:
@@ -126,7 +170,8 @@ def resolve_config(experiment: str | os.PathLike) -> tuple[ExperimentConfig, str
         return load_config(path), ""  # raises: no such file
     local = Path.cwd() / "configs" / f"{text}.toml"
     if local.is_file():
-        return load_config(local), local.read_text()
+        source = read_config_text(local)
+        return parse_config(source, str(local)), source
     if text in shipped:
         return _load_shipped(text)
     if text not in EXPERIMENT_MODULES:
@@ -137,28 +182,118 @@ def resolve_config(experiment: str | os.PathLike) -> tuple[ExperimentConfig, str
     return config, config_toml(config)
 
 
+def validate_run(config: ExperimentConfig) -> None:
+    """Everything about ``config`` that can be checked before a run directory exists: the
+    metric options (one synthetic evaluation) and every object's mesh (read, or meshed into
+    the cache, once per process; the tasks reuse it).
+
+    Raises:
+        InvalidConfigError: a metric option the metrics refuse, an unknown object.
+        InvalidInputError: a mesh file that cannot be read or is not one solid body.
+    """
+    import warnings
+
+    config.check_metric_options()
+    resolutions = config.timing.resolutions if config.name == "timing" else (config.resolution,)
+    for source, _ in object_sources(config):
+        if config.mesh and not Path(source).is_file():
+            raise InvalidConfigError(f"mesh {source!r}: no such file; give a tet mesh file "
+                                     "(softgrasp mesh makes one) or leave mesh out")
+        for resolution in resolutions:
+            with warnings.catch_warnings():
+                # millimetres read as metres give a 40 m object: every grasp would fail
+                warnings.filterwarnings("error", message=".*bounding box is",
+                                        category=MeshQualityWarning)
+                try:
+                    load_mesh(source, resolution)
+                except MeshQualityWarning as warning:
+                    raise InvalidMeshError(
+                        f"{warning}. Convert the file first, e.g. `softgrasp mesh {source} -o "
+                        f"{Path(source).stem}_m.msh --scale 0.001`") from None
+
+
+def _read_json(path: Path, what: str) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as error:
+        raise RunDirectoryError(f"{path.parent} is not a run directory (no {path.name}); start "
+                                f"one with `softgrasp run`") from error
+    except (ValueError, UnicodeDecodeError) as error:
+        raise RunDirectoryError(f"{path}: {what} is damaged (not valid JSON: {error})") \
+            from error
+    except OSError as error:
+        raise RunDirectoryError(f"{path}: cannot be read ({describe_os_error(error)})") \
+            from error
+
+
+def _finished_statuses(run_dir: Path) -> list[str]:
+    """Statuses of the task results in ``run_dir/tasks`` (empty when there are none)."""
+    if not (run_dir / "tasks").is_dir():
+        return []
+    return [str(row.get("status")) for row in load_results(run_dir)]
+
+
+def _reset(run_dir: Path) -> None:
+    """Remove a failed run's outputs (the caller holds the lock)."""
+    import shutil
+
+    for name in RUN_OUTPUTS:
+        path = run_dir / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        elif path.exists() or path.is_symlink():
+            path.unlink()
+
+
 def prepare_run_dir(config: ExperimentConfig, run_dir: str | os.PathLike,
                     config_text: str | None = None) -> Path:
     """Create (or check, when resuming) the run directory and write its provenance files.
 
+    The caller should hold the directory's lock (:func:`run_experiment` does). Temporary files
+    of killed writers are removed.
+
     Raises:
-        InvalidConfigError: ``run_dir`` holds a run of a different configuration.
+        InvalidConfigError: ``run_dir`` holds successful grasps of a different simulation
+            configuration.
+        RunDirectoryError: a damaged run directory (garbage ``config.json`` beside finished
+            grasps, ``tasks`` a file, an unreadable task result).
     """
     run_dir = Path(run_dir)
-    resolved = config_json(config)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    remove_temporaries(run_dir)
+    tasks = run_dir / "tasks"
+    if tasks.exists() and not tasks.is_dir():
+        raise RunDirectoryError(f"{tasks} is a file, not a folder: {run_dir} is damaged or not "
+                                f"a softgrasp run directory; move the file away or pick another "
+                                f"--out-dir")
     existing = run_dir / "config.json"
     if existing.exists():
-        previous = config_from_dict(json.loads(existing.read_text()))
-        if config_json(previous) != resolved:
+        statuses = _finished_statuses(run_dir)
+        successful = statuses.count(STATUS_OK)
+        try:
+            previous = config_from_dict(_read_json(existing, "the run's configuration"))
+            same = previous.simulation_dict() == config.simulation_dict()
+        except (RunDirectoryError, InvalidConfigError) as error:
+            if successful:
+                raise RunDirectoryError(
+                    f"{error}; it describes the {successful} successful grasps in {tasks}: "
+                    f"restore it, or pick another --out-dir") from error
+            same = False
+        if not same and successful:
             raise InvalidConfigError(
-                f"{run_dir} holds a run with a different configuration; pick another --out-dir "
-                f"or delete it")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "tasks").mkdir(exist_ok=True)
+                f"{run_dir} holds {successful} successful grasps of a different configuration "
+                f"(simulation settings differ; analysis settings and workers may change); "
+                f"pick another --out-dir or delete it")
+        if not same:
+            if statuses:
+                logger.warning("%s: resetting a run whose %d grasps all failed, for the new "
+                               "configuration", run_dir, len(statuses))
+            _reset(run_dir)
+    tasks.mkdir(exist_ok=True)
     if config_text is None and (run_dir / "config.toml").exists():
-        config_text = (run_dir / "config.toml").read_text()
+        config_text = (run_dir / "config.toml").read_text(encoding="utf-8", errors="replace")
     write_text_atomic(run_dir / "config.toml", config_text or config_toml(config))
-    write_text_atomic(run_dir / "config.json", resolved + "\n")
+    write_text_atomic(run_dir / "config.json", config_json(config) + "\n")
     write_json_atomic(run_dir / "environment.json", environment())
     return run_dir
 
@@ -209,16 +344,54 @@ def run_tasks_ray(tasks: Sequence[Task], evaluate: Callable[[Task], Mapping[str,
     return load_results(run_dir, [t.task_id for t in tasks])
 
 
-def _run_config(run_dir: Path) -> ExperimentConfig:
-    """The resolved configuration a run directory was made with."""
-    return config_from_dict(json.loads((run_dir / "config.json").read_text()))
+def run_config(run_dir: str | os.PathLike) -> ExperimentConfig:
+    """The resolved configuration a run directory was made with (its ``config.json``).
+
+    Raises:
+        RunDirectoryError: no or a damaged ``config.json``.
+    """
+    path = Path(run_dir) / "config.json"
+    data = _read_json(path, "the run's configuration")
+    try:
+        return config_from_dict(data)
+    except (InvalidConfigError, TypeError, AttributeError) as error:
+        raise RunDirectoryError(f"{path}: not a softgrasp configuration ({error})") from error
+
+
+_run_config = run_config  # the old private name
+
+
+def check_run_files(run_dir: str | os.PathLike) -> None:
+    """Check the JSON files a report reads (``config.json``, ``environment.json``).
+
+    Raises:
+        RunDirectoryError: naming the damaged file.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunDirectoryError(f"{run_dir}: no such run directory")
+    run_config(run_dir)
+    if (run_dir / "environment.json").exists():
+        env = _read_json(run_dir / "environment.json", "the run's environment record")
+        if not isinstance(env, dict):
+            raise RunDirectoryError(f"{run_dir / 'environment.json'}: is damaged (not a JSON "
+                                    f"object)")
 
 
 def analyse_run(run_dir: str | os.PathLike, config: ExperimentConfig | None = None) -> Analysis:
     """(Re)build ``analysis.json`` of a run from its ``results.csv``."""
     run_dir = Path(run_dir)
-    config = _run_config(run_dir) if config is None else config
+    with locked_folder(run_dir, create=False):
+        return _analyse_locked(run_dir, config)
+
+
+def _analyse_locked(run_dir: Path, config: ExperimentConfig | None) -> Analysis:
+    config = run_config(run_dir) if config is None else config
     rows = read_results(run_dir)
+    if not rows:
+        raise RunDirectoryError(f"{run_dir / 'results.csv'} has no rows; finish the run with "
+                                f"`softgrasp run`, or table a stopped one with `softgrasp "
+                                f"report --partial`")
     analysis = EXPERIMENT_MODULES[config.name].analyse(rows, config)
     write_text_atomic(run_dir / "analysis.json", analysis.to_json())
     return analysis
@@ -231,22 +404,32 @@ def _write_results(run_dir: Path, rows: Sequence[Mapping[str, Any]]) -> None:
 
 
 def tabulate_finished(run_dir: str | os.PathLike) -> tuple[int, int]:
-    """Table and analysis of the grasps finished so far, for a run that was stopped (or is
-    still running): ``results.csv`` and ``analysis.json`` from ``tasks/*.json``, in task order.
+    """Table and analysis of the grasps finished so far, for a run that was stopped:
+    ``results.csv`` and ``analysis.json`` from ``tasks/*.json``, in task order. A run still in
+    progress holds the directory's lock, so this waits for no one: it is an error then.
 
     A partial analysis says so in its summary (``tasks_finished``, ``tasks_total``) and in its
     first paragraph. Resuming the run later rewrites both files. Returns (finished, total).
     """
     run_dir = Path(run_dir)
+    with locked_folder(run_dir, create=False):
+        return _tabulate_locked(run_dir)
+
+
+def _tabulate_locked(run_dir: Path) -> tuple[int, int]:
+    if not (run_dir / "config.json").exists() or not (run_dir / "tasks.json").exists():
+        raise RunDirectoryError(f"{run_dir} is not a run directory (no config.json and "
+                                "tasks.json); start it with `softgrasp run`")
+    config = run_config(run_dir)
+    listed = _read_json(run_dir / "tasks.json", "the run's task list")
     try:
-        ids = [t["task_id"] for t in json.loads((run_dir / "tasks.json").read_text())]
-        config = _run_config(run_dir)
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise InvalidConfigError(f"{run_dir} is not a run directory ({error}); start it with "
-                                 "`softgrasp run`") from error
+        ids = [str(t["task_id"]) for t in listed]
+    except (TypeError, KeyError) as error:
+        raise RunDirectoryError(f"{run_dir / 'tasks.json'}: is damaged (not a list of tasks "
+                                f"with task_id)") from error
     rows = load_results(run_dir, ids)
     if not rows:
-        raise InvalidConfigError(f"{run_dir}: no grasp has finished yet")
+        raise RunDirectoryError(f"{run_dir}: no grasp has finished yet")
     _write_results(run_dir, rows)
     analysis = EXPERIMENT_MODULES[config.name].analyse(read_results(run_dir), config)
     if len(rows) < len(ids):
@@ -276,8 +459,41 @@ def run_experiment(config: ExperimentConfig, out_dir: str | os.PathLike, *,
     """
     start = time.perf_counter()
     module = EXPERIMENT_MODULES[config.name]
-    run_dir = prepare_run_dir(config, out_dir, config_text)
+    run_dir = check_output_dir(out_dir, option="run directory")
+    validate_run(config)
+    created = not run_dir.exists()
+    with locked_folder(run_dir):
+        try:
+            return _run_locked(config, module, run_dir, start, config_text=config_text,
+                               ray_address=ray_address, evaluate=evaluate, progress=progress)
+        except BaseException as error:
+            if created and not isinstance(error, RunFailedError) and \
+                    not _has_task_results(run_dir):
+                _remove_created(run_dir)
+            raise
+
+
+def _has_task_results(run_dir: Path) -> bool:
+    folder = run_dir / "tasks"
+    return folder.is_dir() and any(p.suffix == ".json" and not p.name.startswith(".")
+                                   for p in folder.iterdir())
+
+
+def _remove_created(run_dir: Path) -> None:
+    """Remove a run directory this call created and that holds no result (a failed start)."""
+    import shutil
+
+    shutil.rmtree(run_dir, ignore_errors=True)
+
+
+def _run_locked(config: ExperimentConfig, module: ModuleType, run_dir: Path, start: float, *,
+                config_text: str | None, ray_address: str | None,
+                evaluate: Callable[[Task], Mapping[str, Any]], progress: bool) -> RunResult:
+    prepare_run_dir(config, run_dir, config_text)
     tasks = module.build_tasks(config, run_dir)
+    if not tasks:
+        raise InvalidConfigError(f"{config.name}: no grasp candidates were found on the "
+                                 "objects; check the meshes and metrics.friction")
     write_json_atomic(run_dir / "tasks.json", [{"task_id": t.task_id, **t.payload}
                                                for t in tasks])
     todo = sum(not task_path(run_dir, t.task_id).exists() for t in tasks)
@@ -289,6 +505,17 @@ def run_experiment(config: ExperimentConfig, out_dir: str | os.PathLike, *,
                                                                max(1, todo)),
                          progress=progress, description=config.name)
     _write_results(run_dir, rows)
+    if rows and not any(row.get("status") == STATUS_OK for row in rows):
+        for stale in ("analysis.json", "ranking.json", "top_grasps.h5", "top_grasps.json"):
+            (run_dir / stale).unlink(missing_ok=True)
+        counts: dict[str, int] = {}
+        for row in rows:
+            counts[str(row.get("status"))] = counts.get(str(row.get("status")), 0) + 1
+        first = rows[0]
+        raise RunFailedError(
+            f"every grasp failed ({', '.join(f'{k} {v}' for k, v in sorted(counts.items()))}; "
+            f"first: {first['task_id']}: {str(first.get('message', ''))[:200]}); the rows are "
+            f"in {run_dir / 'results.csv'}")
     typed = read_results(run_dir)
     analysis = module.analyse(typed, config)
     write_text_atomic(run_dir / "analysis.json", analysis.to_json())

@@ -2,7 +2,9 @@
 
 A run directory holds one JSON file per finished task under ``tasks/``. A task whose file exists
 is skipped on restart, so a killed run resumes without losing or repeating work. Each file is
-written to a temporary name and renamed, so a crash never leaves a half-written result.
+written to a temporary name and renamed, so a crash never leaves a half-written result; the
+temporary names are skipped by :func:`load_results`. Pool workers exit when their parent dies
+(:func:`softgrasp._process.die_with_parent`), so a killed run leaves no process behind.
 Errors softgrasp raises on purpose (:class:`~softgrasp.errors.SoftGraspError`, e.g. a diverged
 solver) are recorded as the task's ``status`` and the run goes on; anything else is a bug and
 stops the run.
@@ -20,8 +22,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from softgrasp._files import write_text_atomic
-from softgrasp.errors import InvalidConfigError, SoftGraspError, SolverDivergedError
+from softgrasp._files import is_temporary, write_text_atomic
+from softgrasp._process import die_with_parent
+from softgrasp.errors import (
+    InvalidConfigError,
+    RunDirectoryError,
+    SoftGraspError,
+    SolverDivergedError,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -78,11 +86,32 @@ def load_results(run_dir: str | os.PathLike, task_ids: Iterable[str] | None = No
     """The finished task results of a run: all, sorted by task id, or those of ``task_ids``
     that have finished, in that order."""
     folder = Path(run_dir) / "tasks"
-    rows = [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+    if folder.exists() and not folder.is_dir():
+        raise RunDirectoryError(f"{folder} is a file, not a folder: {Path(run_dir)} is damaged "
+                                f"or not a softgrasp run directory; move the file away")
+    rows = [_read_task(p) for p in sorted(folder.glob("*.json"))
+            if not is_temporary(p) and not p.name.startswith(".")]
     if task_ids is None:
         return rows
     by_id = {row["task_id"]: row for row in rows}
     return [by_id[i] for i in task_ids if i in by_id]
+
+
+def _read_task(path: Path) -> dict[str, Any]:
+    """One task result; a damaged file is an error that says how to re-run that task."""
+    fix = f"delete {path} to run that grasp again"
+    try:
+        row = json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as error:
+        raise RunDirectoryError(f"{path}: damaged task result (not valid JSON: {error}); "
+                                f"{fix}") from error
+    except OSError as error:
+        raise RunDirectoryError(f"{path}: cannot be read ({error.strerror or error}); {fix}") \
+            from error
+    if not isinstance(row, dict) or row.get("task_id") != path.stem:
+        raise RunDirectoryError(f"{path}: damaged task result (no task_id {path.stem!r}); "
+                                f"{fix}")
+    return row
 
 
 def run_tasks(tasks: Iterable[Task], evaluate: Callable[[Task], Mapping[str, Any]],
@@ -126,7 +155,8 @@ def run_tasks(tasks: Iterable[Task], evaluate: Callable[[Task], Mapping[str, Any
             for task in todo:
                 finish(_run_one(evaluate, task))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            with ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent,
+                                     initargs=(os.getpid(),)) as pool:
                 pending: set[Future] = {pool.submit(_run_one, evaluate, t) for t in todo}
                 while pending:
                     done, pending = wait(pending, return_when=FIRST_COMPLETED)

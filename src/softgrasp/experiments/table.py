@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from softgrasp._files import write_text_atomic
+from softgrasp.errors import RunDirectoryError
 
 
 def _cell(value: Any) -> str:
@@ -58,11 +59,37 @@ def write_csv_parts(folder: str | os.PathLike, rows: Sequence[Mapping[str, Any]]
 
 
 def read_csv(path_or_folder: str | os.PathLike) -> list[dict[str, str]]:
-    """Read one CSV file, or every ``part-*.csv`` in a folder as one table (strings)."""
+    """Read one CSV file, or every ``part-*.csv`` in a folder as one table (strings).
+
+    Raises:
+        RunDirectoryError: a missing or unreadable file, no header line (an empty file), or a
+            row with more or fewer cells than the header (a file cut short).
+    """
     path = Path(path_or_folder)
     files = sorted(path.glob("part-*.csv")) if path.is_dir() else [path]
     rows: list[dict[str, str]] = []
     for file in files:
-        with open(file, newline="") as stream:
-            rows.extend(csv.DictReader(stream))
+        rows.extend(_read_one(file))
     return rows
+
+
+def _read_one(file: Path) -> list[dict[str, str]]:
+    fix = "rebuild it from the task results with `softgrasp report RUN_DIR --partial`"
+    try:
+        with open(file, newline="", encoding="utf-8") as stream:
+            reader = csv.DictReader(stream)
+            if reader.fieldnames is None:
+                raise RunDirectoryError(f"{file}: empty table (no header line); {fix}")
+            rows = []
+            for row in reader:
+                if None in row or None in row.values():
+                    raise RunDirectoryError(
+                        f"{file}:{reader.line_num}: {len(row) - (None in row)} cells where "
+                        f"the header has {len(reader.fieldnames)} (the file is cut short or "
+                        f"damaged); {fix}")
+                rows.append(row)
+            return rows
+    except FileNotFoundError as error:
+        raise RunDirectoryError(f"{file}: no such table") from error
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise RunDirectoryError(f"{file}: cannot be read ({error}); {fix}") from error

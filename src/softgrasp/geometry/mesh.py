@@ -18,7 +18,9 @@ DEGENERATE_VOLUME_FRACTION = 1e-10
 # opposite vertex when the tet has positive volume.
 _TET_FACES = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
 
-
+# A point is strictly inside a tet when every barycentric coordinate exceeds this; points on a
+# shared face or edge of a conforming mesh have a coordinate of 0 (up to rounding).
+INSIDE_BARYCENTRIC = 1e-7
 
 @dataclass(frozen=True, eq=False)
 class TetMesh:
@@ -227,3 +229,119 @@ class TetMesh:
         if X.shape != (4, 4):
             raise InvalidMeshError(f"transform must have shape (4, 4), got {X.shape}")
         return replace(self, rest_positions=self.rest_positions @ X[:3, :3].T + X[:3, 3])
+
+
+def body_labels(mesh: TetMesh) -> NDArray[np.int64]:
+    """Connected body of each tet (tets sharing a vertex are connected), shape (tet_count,).
+
+    Labels are 0, 1, ... in order of each body's first tet.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    tets = mesh.tets
+    rows = np.repeat(tets[:, 0], 3)
+    cols = tets[:, 1:].ravel()
+    graph = coo_matrix((np.ones(len(rows)), (rows, cols)),
+                       shape=(mesh.vertex_count, mesh.vertex_count))
+    _, vertex_labels = connected_components(graph, directed=False)
+    labels = vertex_labels[tets[:, 0]]
+    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+    order = np.argsort(np.argsort(first))  # renumber by first appearance
+    return order[inverse.ravel()].astype(np.int64)
+
+
+def _folded_faces(mesh: TetMesh) -> NDArray[np.int64]:
+    """Pairs of tets (k, 2) that share a face and lie on the same side of it (they overlap).
+
+    Two positively oriented tets on opposite sides of a shared face list it with opposite
+    windings; on the same side, with the same winding.
+    """
+    faces = mesh._all_faces
+    smallest = np.argmin(faces, axis=1)
+    rows = np.arange(len(faces))
+    second, third = faces[rows, (smallest + 1) % 3], faces[rows, (smallest + 2) % 3]
+    winding = second < third
+    keys = np.sort(faces, axis=1)
+    order = np.lexsort(keys.T[::-1])
+    keys, winding = keys[order], winding[order]
+    same_key = (keys[1:] == keys[:-1]).all(axis=1)
+    folded = np.flatnonzero(same_key & (winding[1:] == winding[:-1]))
+    owners = order // 4
+    return np.stack([owners[folded], owners[folded + 1]], axis=1)
+
+
+def _points_inside_tets(mesh: TetMesh, points: NDArray[np.float64], skip: NDArray[np.int64]
+                        ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(point index, tet index) pairs with the point strictly inside the tet.
+
+    ``skip`` (p,) is a tet index to ignore for each point (its own tet, or -1).
+    """
+    from scipy.spatial import cKDTree
+
+    corners = mesh.rest_positions[mesh.tets]                         # (m, 4, 3)
+    centroids = corners.mean(axis=1)
+    radii = np.linalg.norm(corners - centroids[:, None], axis=2).max(axis=1)
+    pairs = cKDTree(points).sparse_distance_matrix(
+        cKDTree(centroids), float(radii.max()) * (1 + 1e-9), output_type="ndarray")
+    p, t = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    keep = (pairs["v"] <= radii[t] * (1 + 1e-9)) & (t != skip[p])
+    p, t = p[keep], t[keep]
+    if not len(p):
+        return p, t
+    edges = corners[:, 1:] - corners[:, :1]                          # (m, 3, 3) rows b-a ...
+    inverse = np.linalg.inv(np.transpose(edges, (0, 2, 1)))          # columns b-a, c-a, d-a
+    local = np.einsum("kij,kj->ki", inverse[t], points[p] - corners[t, 0])
+    barycentric = np.concatenate([1.0 - local.sum(axis=1, keepdims=True), local], axis=1)
+    inside = (barycentric > INSIDE_BARYCENTRIC).all(axis=1)
+    return p[inside], t[inside]
+
+
+def check_solid(mesh: TetMesh, *, allow_disconnected: bool = False, source: str = "mesh"
+                ) -> None:
+    """Check that ``mesh`` is one solid body whose tets do not overlap.
+
+    Finds tets that fold over a shared face and vertices or tet centroids that lie strictly
+    inside another tet (the volume there is counted twice). A crossing of two tets with no
+    vertex and no centroid inside the other is not found (rare; it needs slivers).
+
+    Args:
+        mesh: The mesh.
+        allow_disconnected: Accept several separate bodies (the simulator then squeezes them as
+            one object; overlaps are still errors).
+        source: Name used in messages (the file).
+
+    Raises:
+        InvalidMeshError: overlapping tets, or more than one body (naming the bodies' sizes).
+    """
+    folded = _folded_faces(mesh)
+    if len(folded):
+        a, b = folded[0]
+        raise InvalidMeshError(
+            f"{source}: {len(folded)} pairs of tets overlap across a shared face (first: tets "
+            f"{a} and {b}), so their volume is counted twice; remesh the object")
+    vertex_ids = np.arange(mesh.vertex_count)
+    points = np.concatenate([mesh.rest_positions, mesh.rest_positions[mesh.tets].mean(axis=1)])
+    skip = np.concatenate([np.full(mesh.vertex_count, -1), np.arange(mesh.tet_count)])
+    inside_point, inside_tet = _points_inside_tets(mesh, points, skip)
+    if len(inside_point):
+        point = int(inside_point[0])
+        what = (f"vertex {vertex_ids[point]}" if point < mesh.vertex_count
+                else f"the centre of tet {point - mesh.vertex_count}")
+        raise InvalidMeshError(
+            f"{source}: overlapping tets: {len(np.unique(inside_tet))} tets contain another "
+            f"tet's vertex or centre (first: {what} lies inside tet {int(inside_tet[0])}), so "
+            f"the volume there is counted twice (volume {mesh.volume * 1e6:.3f} cm^3); remesh "
+            f"the object, or merge the overlapping parts into one surface first")
+    labels = body_labels(mesh)
+    count = int(labels.max()) + 1
+    if count > 1 and not allow_disconnected:
+        volumes = np.bincount(labels, weights=mesh.rest_volumes)
+        sizes = np.bincount(labels)
+        shown = ", ".join(f"{sizes[k]} tets / {volumes[k] * 1e6:.3g} cm^3"
+                          for k in np.argsort(-volumes)[:4])
+        raise InvalidMeshError(
+            f"{source}: {count} disconnected bodies ({shown}{', ...' if count > 4 else ''}); "
+            f"softgrasp grasps one object: keep one body per file, or pass "
+            f"allow_disconnected=True (command line: --allow-disconnected) if the pieces are "
+            f"meant to be squeezed together")

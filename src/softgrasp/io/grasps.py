@@ -17,6 +17,7 @@ Writes are atomic (temporary file + ``os.replace``).
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -111,41 +112,66 @@ def read_grasps(path: str | os.PathLike) -> NDArray[np.float64]:
     if suffix not in GRASP_SUFFIXES:
         raise InvalidInputError(f"{path}: unknown grasp-file suffix {suffix!r}; expected one of "
                                 f"{', '.join(GRASP_SUFFIXES)}")
+    if path.is_dir():
+        raise InvalidInputError(f"{path}: is a folder, not a grasp file")
     if not path.is_file():
         raise InvalidInputError(f"{path}: no such file")
-    if suffix == ".json":
-        try:
-            document = json.loads(path.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise InvalidInputError(f"{path}: not valid JSON: {error}") from error
-        if isinstance(document, dict):
-            if "poses" not in document:
-                raise InvalidInputError(f"{path}: JSON object has no 'poses' key")
-            version = document.get("version", FILE_VERSION)
-            if version != FILE_VERSION:
-                raise InvalidInputError(f"{path}: grasp-file version {version} is not supported "
-                                        f"(this softgrasp reads version {FILE_VERSION})")
-            document = document["poses"]
-        try:
-            poses = np.asarray(document, dtype=float)
-        except (TypeError, ValueError) as error:
-            raise InvalidGraspError(f"{path}: 'poses' must be rows of 7 numbers: {error}") \
-                from error
-    else:
-        import h5py
-
-        try:
-            with h5py.File(path, "r") as handle:
-                if "poses" not in handle:
-                    raise InvalidInputError(
-                        f"{path}: no 'poses' dataset (found: {', '.join(handle.keys()) or 'none'})"
-                        f"; DefGraspSim grasp files store poses (N, 7)")
-                poses = np.asarray(handle["poses"][()], dtype=float)
-        except OSError as error:
-            raise InvalidInputError(f"{path}: not a readable HDF5 file: {error}") from error
+    poses = _read_json(path) if suffix == ".json" else _read_hdf5(path)
     if poses.size == 0:
         return np.zeros((0, 7))
     try:
         return _check_poses(poses)
     except InvalidGraspError as error:
         raise InvalidGraspError(f"{path}: {error}") from error
+
+
+def _read_json(path: Path) -> NDArray[np.float64]:
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise InvalidInputError(f"{path}: not valid JSON: {error}") from error
+    except OSError as error:
+        raise InvalidInputError(f"{path}: cannot be read ({error.strerror or error})") from error
+    if isinstance(document, dict):
+        if "poses" not in document:
+            raise InvalidInputError(f"{path}: JSON object has no 'poses' key")
+        version = document.get("version", FILE_VERSION)
+        if isinstance(version, bool) or version != FILE_VERSION:
+            raise InvalidInputError(f"{path}: grasp-file version {version!r} is not supported "
+                                    f"(this softgrasp reads version {FILE_VERSION})")
+        document = document["poses"]
+    try:
+        return np.asarray(document, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise InvalidGraspError(f"{path}: 'poses' must be rows of 7 numbers: {error}") from error
+
+
+def _read_hdf5(path: Path) -> NDArray[np.float64]:
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as handle:
+            if "poses" not in handle:
+                raise InvalidInputError(
+                    f"{path}: no 'poses' dataset (found: {', '.join(handle.keys()) or 'none'})"
+                    f"; DefGraspSim grasp files store poses (N, 7)")
+            item = handle["poses"]
+            if not isinstance(item, h5py.Dataset):
+                raise InvalidInputError(f"{path}: 'poses' is a group, not a dataset; "
+                                        f"DefGraspSim grasp files store poses (N, 7) float64")
+            if item.dtype.kind not in "fiu":
+                raise InvalidGraspError(f"{path}: 'poses' holds {item.dtype} values, not "
+                                        f"numbers; it must be (N, 7) float64")
+            version = handle.attrs.get("version")
+            if handle.attrs.get("format") is not None and version is not None:
+                try:
+                    number = float(np.asarray(version).item())
+                except (TypeError, ValueError):
+                    number = math.nan
+                if number != FILE_VERSION:
+                    raise InvalidInputError(
+                        f"{path}: grasp-file version {version!r} is not supported (this "
+                        f"softgrasp reads version {FILE_VERSION})")
+            return np.asarray(item[()], dtype=float)
+    except (OSError, KeyError) as error:  # KeyError: a dangling link
+        raise InvalidInputError(f"{path}: not a readable HDF5 file: {error}") from error

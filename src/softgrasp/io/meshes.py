@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from softgrasp._files import atomic_path
 from softgrasp.errors import InvalidInputError, InvalidMeshError, MeshQualityWarning
-from softgrasp.geometry.mesh import TetMesh
+from softgrasp.geometry.mesh import TetMesh, check_solid
 
 TET_MESH_SUFFIXES = {".msh": "gmsh", ".vtk": "vtk", ".vtu": "vtu", ".mesh": "medit",
                      ".node": "tetgen", ".ele": "tetgen", ".tet": "tet"}
@@ -217,27 +217,49 @@ def _suffix(path: Path) -> str:
 
 
 def _check_exists(path: Path) -> None:
+    if path.is_dir():
+        raise InvalidInputError(f"{path}: is a folder, not a mesh file")
     if not path.is_file():
         raise InvalidInputError(f"{path}: no such file")
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as error:
+        raise InvalidInputError(f"{path}: cannot be read ({error.strerror or error})") \
+            from error
+
+
+def _opened(path: Path):
+    """``path`` opened as text (undecodable bytes replaced: the parser reports the line)."""
+    try:
+        return open(path, encoding="utf-8", errors="replace")
+    except OSError as error:
+        raise InvalidInputError(f"{path}: cannot be read ({error.strerror or error})") \
+            from error
 
 
 # --------------------------------------------------------------------------------------------
 # Tet meshes
 # --------------------------------------------------------------------------------------------
 
-def read_tet_mesh(path: str | os.PathLike, *, scale: float = 1.0) -> TetMesh:
+def read_tet_mesh(path: str | os.PathLike, *, scale: float = 1.0,
+                  allow_disconnected: bool = False) -> TetMesh:
     """Read a tetrahedral mesh (see the module table for the formats).
 
     Only linear tets are used: surface triangles and other cells in the file are ignored,
-    vertices no tet uses are dropped, and tets are re-oriented positively.
+    vertices no tet uses are dropped, and tets are re-oriented positively. The tets must form
+    one solid body without overlaps (:func:`~softgrasp.geometry.mesh.check_solid`).
 
     Args:
         path: File to read; the suffix picks the format.
         scale: Factor applied to the coordinates (0.001 for a file in millimetres).
+        allow_disconnected: Accept several separate bodies in the file.
 
     Raises:
         InvalidInputError: unknown suffix, missing or unreadable file, no tets in the file.
-        InvalidMeshError: the tets do not form a valid mesh (degenerate, non-manifold).
+        InvalidMeshError: the tets do not form a valid mesh (degenerate, non-manifold,
+            overlapping, or several bodies without ``allow_disconnected``); the message starts
+            with the file name.
 
     Warns:
         MeshQualityWarning: the size suggests a unit mistake (see :func:`check_units`).
@@ -262,17 +284,56 @@ def read_tet_mesh(path: str | os.PathLike, *, scale: float = 1.0) -> TetMesh:
             _check_exists(path)
         positions, tets = _read_meshio(path, TET_MESH_SUFFIXES[suffix])
     positions = positions * scale
+    if not np.isfinite(positions).all():
+        bad = int((~np.isfinite(positions)).any(axis=1).sum())
+        raise InvalidMeshError(f"{path}: {bad} vertices have NaN or inf coordinates; fix the "
+                               f"exporter or drop them")
     check_units(positions, source=str(path), stacklevel=2)
-    return TetMesh.from_unoriented(positions, tets, drop_unused=True)
+    try:
+        mesh = TetMesh.from_unoriented(positions, tets, drop_unused=True)
+        check_solid(mesh, allow_disconnected=allow_disconnected, source=str(path))
+    except InvalidMeshError as error:
+        message = str(error)
+        raise InvalidMeshError(message if message.startswith(str(path)) else
+                               f"{path}: {message}") from error
+    return mesh
+
+
+def _check_tetgen_headers(path: Path) -> None:
+    """meshio 5.3.5's TetGen reader loops forever on a file without a header line (empty, or
+    only blank and ``#`` lines): check both files of the pair first."""
+    for part in (path.with_suffix(".node"), path.with_suffix(".ele")):
+        with _opened(part) as handle:
+            if not any(line.strip() and not line.lstrip().startswith("#") for line in handle):
+                raise InvalidInputError(f"{part}: empty TetGen file (no header line); write the "
+                                        f"mesh again")
 
 
 def _read_meshio(path: Path, file_format: str) -> tuple[NDArray, NDArray]:
     import meshio
 
+    if path.stat().st_size == 0:
+        raise InvalidInputError(f"{path}: empty file; write the mesh again")
+    if file_format == "tetgen":
+        _check_tetgen_headers(path)
+    import contextlib
+    import io
+
+    reader = {"gmsh": meshio.gmsh, "vtk": meshio.vtk, "vtu": meshio.vtu, "medit": meshio.medit,
+              "tetgen": meshio.tetgen}[file_format]
+    chatter = io.StringIO()  # meshio prints its notices; they go into the message instead
     try:
-        data = meshio.read(path, file_format=file_format)
-    except (meshio.ReadError, ValueError, KeyError, IndexError, OSError) as error:
-        raise InvalidInputError(f"{path}: cannot read as {file_format}: {error}") from error
+        # the format's own reader raises; meshio.read would print and call sys.exit(1)
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+            data = reader.read(str(path))
+    except (Exception, SystemExit) as error:  # noqa: BLE001 - meshio's parsers raise anything
+        reason = (error.strerror if isinstance(error, OSError) and error.strerror else
+                  str(error) if not isinstance(error, SystemExit) else "malformed file")
+        said = " ".join(chatter.getvalue().split())
+        reason = reason or said or "no details"
+        raise InvalidInputError(f"{path}: cannot read as {file_format} "
+                                f"({type(error).__name__}: {reason[:200]}); check the file is "
+                                f"a complete {file_format} tet mesh") from error
     blocks = [block.data for block in data.cells if block.type == "tetra"]
     if not blocks:
         types = sorted({block.type for block in data.cells}) or ["none"]
@@ -289,7 +350,7 @@ def _read_meshio(path: Path, file_format: str) -> tuple[NDArray, NDArray]:
 def _read_tet_text(path: Path) -> tuple[NDArray, NDArray]:
     positions: list[list[float]] = []
     tets: list[list[int]] = []
-    with open(path, encoding="utf-8", errors="replace") as handle:
+    with _opened(path) as handle:
         for number, line in enumerate(handle, start=1):
             fields = line.split()
             if not fields or fields[0].startswith("#"):
@@ -526,7 +587,29 @@ def read_point_cloud(path: str | os.PathLike, *, scale: float = 1.0
     path = Path(path)
     scale = _check_scale(scale)
     suffix = _suffix(path)
+    if suffix not in POINT_CLOUD_SUFFIXES:
+        raise InvalidInputError(f"{path}: unknown point-cloud suffix {suffix!r}; expected one "
+                                f"of {', '.join(POINT_CLOUD_SUFFIXES)}")
     _check_exists(path)
+    try:
+        points, normals = _read_points(path, suffix)
+    except InvalidInputError:
+        raise
+    except (ValueError, IndexError, KeyError, AttributeError, TypeError) as error:
+        raise InvalidInputError(f"{path}: cannot read as a {suffix} point cloud "
+                                f"({type(error).__name__}: {error})") from error
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+        raise InvalidInputError(f"{path}: expected points (p, 3) with p >= 1, got shape "
+                                f"{points.shape}")
+    if not np.isfinite(points).all():
+        raise InvalidInputError(f"{path}: {int((~np.isfinite(points)).any(axis=1).sum())} "
+                                f"points have NaN or inf coordinates; drop them first")
+    points = points * scale
+    check_units(points, source=str(path), stacklevel=2)
+    return points, normals
+
+
+def _read_points(path: Path, suffix: str) -> tuple[NDArray, NDArray | None]:
     normals = None
     if suffix == ".xyz":
         try:
@@ -556,16 +639,7 @@ def read_point_cloud(path: str | os.PathLike, *, scale: float = 1.0
         if {"nx", "ny", "nz"} <= names:
             normals = np.stack([np.asarray(columns[k], dtype=float).ravel()
                                 for k in ("nx", "ny", "nz")], axis=1)
-    else:
-        raise InvalidInputError(f"{path}: unknown point-cloud suffix {suffix!r}; expected one "
-                                f"of {', '.join(POINT_CLOUD_SUFFIXES)}")
-    points = np.asarray(points, dtype=float)
-    if not np.isfinite(points).all():
-        raise InvalidInputError(f"{path}: {int((~np.isfinite(points)).any(axis=1).sum())} "
-                                f"points have NaN or inf coordinates; drop them first")
-    points = points * scale
-    check_units(points, source=str(path), stacklevel=2)
-    return points, normals
+    return np.asarray(points, dtype=float), normals
 
 
 def _read_pcd_ascii(path: Path) -> tuple[NDArray, NDArray | None]:

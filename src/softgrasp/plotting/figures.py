@@ -1,6 +1,7 @@
 """Figures from result tables (matplotlib only here; never re-runs a simulation).
 
-Every function takes plain arrays or rows, draws one figure, and writes it as PNG and SVG.
+Every function takes plain arrays or rows, draws one figure, and writes it as PNG and SVG
+(each atomically: a kill never leaves a half-written figure under its final name).
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from softgrasp._files import atomic_path
 
 METRIC_LABELS = {"epsilon": "epsilon", "volume": "volume$^{1/6}$", "q_sec": "Q (ours, Q_sec)",
                  "q_dir": "Q_dir"}
@@ -34,8 +37,10 @@ def _save(fig, out_stem: str | os.PathLike) -> list[Path]:
     paths = []
     for suffix in (".png", ".svg"):
         path = stem.with_suffix(suffix)
-        fig.savefig(path, dpi=130, bbox_inches="tight",  # no date: regenerated files match
-                    metadata={"Date": None} if suffix == ".svg" else None)
+        with atomic_path(path) as temporary:  # the temporary keeps the suffix: same format
+            fig.savefig(temporary, dpi=130, bbox_inches="tight", format=suffix[1:],
+                        metadata={"Date": None} if suffix == ".svg" else None)  # no date:
+            # regenerated files match
         paths.append(path)
     _pyplot().close(fig)
     return paths

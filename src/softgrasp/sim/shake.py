@@ -500,6 +500,9 @@ class _ForkedChains:
 
 def _chain_child(chain: Callable[[range], list], indices: range, sender) -> None:
     """Body of a forked chain process: run the chain, send (outcome, payload) back."""
+    from softgrasp._process import die_with_parent
+
+    die_with_parent()  # a killed parent (or pool worker) takes its chains with it
     try:
         cpu = time.process_time()
         found = chain(indices, False)
