@@ -82,6 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+SIMULATING = ("demo", "squeeze", "shake", "plan", "run")
+"""Sub-commands that run the simulator: they get its reproducible thread counts."""
+
+
 def _one_line(text: object) -> str:
     """A message on one line (libraries put newlines in theirs)."""
     return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
@@ -127,6 +131,10 @@ def main(argv: list[str] | None = None) -> int:
         return exit_.code if isinstance(exit_.code, int) else 2
     level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if args.command in SIMULATING:
+        from softgrasp.sim.threads import configure_threads
+
+        configure_threads()  # one ipctk and one MKL thread (docs/engine.md#threads)
     with warnings.catch_warnings():
         _show_warning.command = args.command  # type: ignore[attr-defined]
         warnings.showwarning = _show_warning
