@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import logging
 import os
 import re
 import shutil
@@ -475,7 +476,7 @@ def _surface(kind: str, suffix: str):
 
 
 SURFACE_MATCH = {"empty": r"surf\.", "garbage": r"surf\.", "open": r"surf\..*not watertight",
-                 "millimetres": r"surf\..*bounding box.*--scale",
+                 "millimetres": r"surf\..*across.*--scale",
                  "flat": r"surf\..*(zero volume|watertight|faces)"}
 for _suffix in SURFACE_FORMATS:
     for _kind in SURFACE_MATCH:
@@ -505,8 +506,8 @@ _CLOUDS = {
     "pcd-no-xyz": ("c.pcd", b"FIELDS a b c\nDATA ascii\n1 2 3\n4 5 6\n", r"c\.pcd.*x, y, z"),
     "pcd-short-rows": ("c.pcd", b"FIELDS x y z nx\nDATA ascii\n1 2\n3 4\n", r"c\.pcd"),
     "ply-points-too-few": ("c.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                           b"property float y\nproperty float z\nend_header\n0 0 0\n0.01 0 0\n"
-                           b"0 0.01 0\n", r"at least 100 points"),
+                           b"property float y\nproperty float z\nend_header\n0 0 0\n0.03 0 0\n"
+                           b"0 0.03 0\n", r"at least 100 points"),
 }
 for _name, (_file, _data, _match) in _CLOUDS.items():
     case(f"mesh-cloud-{_name}", "mesh",
@@ -636,7 +637,10 @@ for _name, (_make, _match) in _TRAJECTORIES.items():
     case(f"metrics-trajectory-{_name}", "metrics", lambda t, m=_make: ["metrics", m(t)], _match)
 case("metrics-target-force-never-reached", "metrics",
      lambda t: ["metrics", trajectory_file(t), "--target-force", "1e6"],
-     r"no frame .* reaches 1000000")
+     r"no frame .* reaches a squeeze force of 1000000")
+case("metrics-grip-force-never-reached", "metrics",
+     lambda t: ["metrics", trajectory_file(t), "--grip-force", "1e6"],
+     r"no frame .* reaches a grip force of 1000000.*--grip-force")
 
 # Configurations (run).
 _CONFIGS = {
@@ -811,6 +815,88 @@ _NUMBERS = {
     "demo-candidates-zero": ("demo", ["--candidates", "0", "--out", "demo"], r"--candidates"),
     "demo-workers-negative": ("demo", ["--workers", "-3", "--out", "demo"], r"--workers"),
 }
+# The options of scans (units, pose, meshing, sampler widths, plan's sampler): bad values.
+_NUMBERS.update({
+    "mesh-scale-nan": ("mesh", ["box", "-o", "out.msh", "--scale", "nan"], r"--scale.*finite"),
+    "mesh-scale-negative": ("mesh", ["box", "-o", "out.msh", "--scale", "-0.001"],
+                            r"--scale.*> 0.*-0\.001"),
+    "mesh-scale-inf": ("mesh", ["box", "-o", "out.msh", "--scale", "inf"], r"--scale.*finite"),
+    "mesh-scale-text": ("mesh", ["box", "-o", "out.msh", "--scale", "mm"], r"--scale.*'mm'"),
+    "mesh-builtin-scale-huge": ("mesh", ["box", "-o", "out.msh", "--scale", "100"],
+                                r"box x 100.*over 0\.5 m.*--assume-metres"),
+    "mesh-up-unknown": ("mesh", ["box", "-o", "out.msh", "--up", "w"],
+                        r"--up.*invalid choice.*'w'"),
+    "mesh-up-sign-only": ("mesh", ["box", "-o", "out.msh", "--up", "-"], r"--up"),
+    "mesh-target-vertices-below": ("mesh", ["box", "-o", "out.msh", "--target-vertices", "49"],
+                                   r"--target-vertices.*\[50, 200000\].*'49'"),
+    "mesh-target-vertices-huge": ("mesh", ["box", "-o", "out.msh", "--target-vertices",
+                                           "10000000"], r"--target-vertices.*\[50, 200000\]"),
+    "mesh-target-vertices-text": ("mesh", ["box", "-o", "out.msh", "--target-vertices", "many"],
+                                  r"--target-vertices.*integer.*'many'"),
+    "mesh-target-vertices-float": ("mesh", ["box", "-o", "out.msh", "--target-vertices",
+                                            "1.5e3"], r"--target-vertices.*integer"),
+    "mesh-size-both": ("mesh", ["box", "-o", "out.msh", "--target-vertices", "300",
+                                "--edge-length", "0.01"], r"--edge-length.*not allowed with"),
+    "mesh-edge-length-nan": ("mesh", ["box", "-o", "out.msh", "--edge-length", "nan"],
+                             r"--edge-length.*finite"),
+    "mesh-edge-length-zero": ("mesh", ["box", "-o", "out.msh", "--edge-length", "0"],
+                              r"--edge-length.*> 0"),
+    "mesh-max-surface-error-zero": ("mesh", ["box", "-o", "out.msh", "--max-surface-error", "0"],
+                                    r"--max-surface-error.*> 0"),
+    "mesh-max-surface-error-over-one": ("mesh", ["box", "-o", "out.msh", "--max-surface-error",
+                                                 "2"], r"--max-surface-error.*\(0, 1\]"),
+    "mesh-max-surface-error-nan": ("mesh", ["box", "-o", "out.msh", "--max-surface-error",
+                                            "nan"], r"--max-surface-error.*finite"),
+    "mesh-close-holes-negative": ("mesh", ["box", "-o", "out.msh", "--close-holes", "-1"],
+                                  r"--close-holes.*'-1'"),
+    "mesh-close-holes-two": ("mesh", ["box", "-o", "out.msh", "--close-holes", "2"],
+                             r"--close-holes.*>= 3"),
+    "mesh-close-holes-text": ("mesh", ["box", "-o", "out.msh", "--close-holes", "all"],
+                              r"--close-holes.*'all'"),
+    "mesh-method-unknown": ("mesh", ["box", "-o", "out.msh", "--method", "tetgen"],
+                            r"--method.*invalid choice.*'tetgen'"),
+    "mesh-reconstruction-unknown": ("mesh", ["box", "-o", "out.msh", "--reconstruction",
+                                             "alpha"], r"--reconstruction.*invalid choice"),
+    "sample-scale-zero": ("sample", ["box", "-o", "g.h5", "--scale", "0"], r"--scale.*> 0"),
+    "sample-builtin-scale-tiny": ("sample", ["box", "-o", "g.h5", "--scale", "0.01"],
+                                  r"box x 0\.01.*under 10 mm.*--assume-metres"),
+    "sample-min-width-negative": ("sample", ["box", "-o", "g.h5", "--min-width", "-0.001"],
+                                  r"--min-width.*\[0, 0\.08\)"),
+    "sample-min-width-wider-than-gripper": ("sample", ["box", "-o", "g.h5", "--min-width",
+                                                       "0.1"], r"--min-width.*80 mm"),
+    "sample-min-width-nan": ("sample", ["box", "-o", "g.h5", "--min-width", "nan"],
+                             r"--min-width.*finite"),
+    "sample-rolls-huge": ("sample", ["box", "-o", "g.h5", "--rolls", "100000"], r"--rolls"),
+    "squeeze-scale-nan": ("squeeze", [*_CYL, "--scale", "nan"], r"--scale.*finite"),
+    "squeeze-builtin-scale-tiny": ("squeeze", [*_CYL, "--scale", "0.001"],
+                                   r"cylinder x 0\.001.*under 10 mm.*--scale"),
+    "shake-scale-negative": ("shake", [*_CYL, "--scale", "-1"], r"--scale"),
+    "plan-scale-negative": ("plan", ["box", "--scale", "-1", "--out", "plan"], r"--scale"),
+    "plan-builtin-scale-huge": ("plan", ["box", "--scale", "100", "--out", "plan"],
+                                r"box x 100.*over 0\.5 m"),
+    "plan-up-unknown": ("plan", ["box", "--up", "sideways", "--out", "plan"],
+                        r"--up.*invalid choice.*'sideways'"),
+    "plan-rolls-zero": ("plan", ["box", "--rolls", "0", "--out", "plan"], r"--rolls.*'0'"),
+    "plan-rolls-huge": ("plan", ["box", "--rolls", "1000", "--out", "plan"],
+                        r"--rolls.*\[1, 360\]"),
+    "plan-edge-length-zero": ("plan", ["box", "--edge-length", "0", "--out", "plan"],
+                              r"--edge-length"),
+    "plan-max-surface-error-nan": ("plan", ["box", "--max-surface-error", "nan", "--out",
+                                            "plan"], r"--max-surface-error"),
+    "plan-close-holes-two": ("plan", ["box", "--close-holes", "2", "--out", "plan"],
+                             r"--close-holes"),
+    "plan-youngs-negative": ("plan", ["box", "--youngs-modulus", "-2e5", "--out", "plan"],
+                             r"--youngs-modulus.*-200000"),
+    "plan-poisson-half": ("plan", ["box", "--poisson-ratio", "0.5", "--out", "plan"],
+                          r"--poisson-ratio"),
+    "plan-friction-zero": ("plan", ["box", "--friction", "0", "--out", "plan"], r"--friction"),
+    "metrics-grip-force-zero": ("metrics", ["x.npz", "--grip-force", "0"], r"--grip-force"),
+    "metrics-grip-force-nan": ("metrics", ["x.npz", "--grip-force", "nan"],
+                               r"--grip-force.*finite"),
+    "metrics-target-and-grip-force": ("metrics", ["x.npz", "--target-force", "1",
+                                                  "--grip-force", "1"],
+                                      r"--grip-force.*not allowed with.*--target-force"),
+})
 _NUMBER_OUTPUTS = {"squeeze": ("t.h5",), "shake": ("t.h5", "t.shake.json"),
                    "mesh": ("out.msh", "out.obj"), "sample": ("g.h5", "g.txt"), "plan": ("plan",),
                    "run": ("run",), "demo": ("demo",), "objects": (), "metrics": ()}
@@ -827,6 +913,72 @@ for _name, (_command, _argv, _match) in _NUMBERS.items():
         return [command, *[str(t / a) if a in ("out.msh", "out.obj", "g.h5", "g.txt", "plan",
                                                 "run", "demo", "t.txt") else a for a in argv]]
     case(f"args-{_name}", _command, _build, _match, _NUMBER_OUTPUTS[_command])
+
+
+# Scan inputs: a --scale that makes a file implausible, two bodies from one surface, plan's
+# grasp file (plan --grasps, and plan.grasps in a configuration).
+case("sample-file-scale-huge", "sample",
+     lambda t: ["sample", write_mesh(t, "box.msh"), "-o", str(t / "g.h5"), "--scale", "1000"],
+     r"box\.msh.*over 0\.5 m.*--scale", ("g.h5",))
+case("squeeze-file-scale-tiny", "squeeze",
+     lambda t: ["squeeze", write_mesh(t, "box.msh"), "--pose", *POSE, "--scale", "0.01",
+                "--out", str(t / "t.h5")], r"box\.msh.*under 10 mm.*--scale", ("t.h5",))
+case("plan-file-scale-huge", "plan",
+     lambda t: ["plan", write_mesh(t, "box.msh"), "--scale", "1000", "--out", str(t / "plan"),
+                "--candidates", "2", "--workers", "1"], r"box\.msh.*over 0\.5 m", ("plan",))
+
+
+def two_spheres(tmp: Path, name: str = "two.obj") -> str:
+    """One surface file holding two separate closed spheres (two bodies once meshed)."""
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.02)
+    other = sphere.copy()
+    other.apply_translation([0.06, 0.0, 0.0])
+    path = tmp / name
+    trimesh.util.concatenate([sphere, other]).export(path)
+    return str(path)
+
+
+case("mesh-surface-two-bodies", "mesh",
+     lambda t: ["mesh", two_spheres(t), "-o", str(t / "out.msh"), "--edge-length", "0.008"],
+     r"two\.obj.*2 disconnected bodies.*--allow-disconnected", ("out.msh",))
+for _name in ("h5-empty", "h5-garbage", "h5-no-poses", "h5-poses-group", "h5-short-rows",
+              "h5-nan-row", "h5-not-unit-quaternion", "json-invalid", "json-version-2",
+              "json-ragged", "json-a-number"):
+    case(f"plan-grasps-{_name}", "plan",
+         lambda t, m=_GRASPS[_name][0]: ["plan", "builtin:box", "--grasps", m(t), "--out",
+                                         str(t / "plan"), "--workers", "1"],
+         _GRASPS[_name][1], ("plan",))
+case("plan-grasps-missing", "plan",
+     lambda t: ["plan", "builtin:box", "--grasps", str(t / "nosuch.h5"), "--out",
+                str(t / "plan")], r"nosuch\.h5.*no such file", ("plan",))
+case("plan-grasps-folder", "plan",
+     lambda t: ["plan", "builtin:box", "--grasps", str(_mkdir(t / "g.json")), "--out",
+                str(t / "plan")], r"g\.json.*folder", ("plan",))
+case("plan-grasps-suffix", "plan",
+     lambda t: ["plan", "builtin:box", "--grasps", write_bytes(t, "g.txt", b"1 2 3"), "--out",
+                str(t / "plan")], r"g\.txt.*suffix", ("plan",))
+
+_PLAN_TOML = 'name = "plan"\nobjects = ["box"]\ngrasps_per_object = 1\nworkers = 1\n'
+_PLAN_CONFIGS = {
+    "rolls-zero": ("[plan]\nrolls = 0\n", r"plan\.rolls.*got 0"),
+    "rolls-text": ('[plan]\nrolls = "four"\n', r"plan\.rolls.*integer"),
+    "grasps-number": ("[plan]\ngrasps = 5\n", r"plan\.grasps.*string"),
+    "grasps-missing": ('[plan]\ngrasps = "nosuch.h5"\n', r"nosuch\.h5.*no such file"),
+    "grasps-two-objects": ('[plan]\ngrasps = "g.json"\n', r"plan\.grasps.*one object"),
+    "grasps-garbage": ('[plan]\ngrasps = "g.h5"\n', r"g\.h5.*HDF5"),
+}
+for _name, (_text, _match) in _PLAN_CONFIGS.items():
+    def _build(t, name=_name, text=_text):
+        head = _PLAN_TOML
+        if name == "grasps-two-objects":
+            grasp_json(t, GOOD_POSES, "g.json")
+            head = head.replace('["box"]', '["box", "tall_cylinder"]')
+        if name == "grasps-garbage":
+            write_bytes(t, "g.h5", GARBAGE)
+        return ["run", toml(t, head + text, base=False), "--out-dir", str(t / "run")]
+    case(f"run-config-plan-{_name}", "run", _build, _match, ("run",))
 
 
 # Output paths: unwritable folder, a folder where a file goes, a file where a folder goes.
@@ -1001,6 +1153,10 @@ def guard(simulate: str | None) -> Iterator[None]:
         evaluate.default_simulate, protocols.ProtocolSqueeze.run = saved
 
 
+PROGRESS_COMMANDS = ("mesh", "squeeze", "shake", "plan", "run", "demo")
+"""Commands with a progress bar on stderr: run with ``--no-progress``, so that stderr holds only
+what the judge reads (the bar is erased on a terminal, its frames stay in a captured stream)."""
+
 CASE_TIMEOUT_S = 120
 """A case still running after this is stopped and judged a traceback (a hang)."""
 
@@ -1020,10 +1176,17 @@ def run_case(item: Case, folder: Path) -> Outcome:
     from softgrasp.cli import main
 
     argv = item.build(folder)
+    if item.command in PROGRESS_COMMANDS and "--no-progress" not in argv:
+        argv.append("--no-progress")
     out, err = io.StringIO(), io.StringIO()
     outcome = Outcome(code=None, stdout="", stderr="")
     previous = signal.signal(signal.SIGALRM, _alarm)
     signal.alarm(CASE_TIMEOUT_S)
+    # main()'s logging.basicConfig binds to the stderr of the first case; without handlers it
+    # binds to this case's, so warnings logged as lines are judged too
+    root = logging.getLogger()
+    saved_logging = (root.handlers[:], root.level)
+    root.handlers.clear()
     try:
         with guard(item.simulate), contextlib.chdir(folder), contextlib.redirect_stdout(out), \
                 contextlib.redirect_stderr(err):
@@ -1040,6 +1203,8 @@ def run_case(item: Case, folder: Path) -> Outcome:
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, previous)
+        root.handlers[:] = saved_logging[0]
+        root.setLevel(saved_logging[1])
         restore_writable()
     outcome.stdout, outcome.stderr = out.getvalue(), err.getvalue()
     return outcome

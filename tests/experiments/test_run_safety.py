@@ -152,3 +152,46 @@ def test_figures_are_written_atomically(tmp_path, monkeypatch):
     paths = figures.plot_timing([400, 1500], {"squeeze": [1.0, 2.0]}, tmp_path / "figures" / "t")
     assert [p.name for p in paths] == ["t.png", "t.svg"]
     assert paths[0].read_bytes()[:4] == b"\x89PNG" and b"<svg" in paths[1].read_bytes()
+
+
+def test_a_plans_grasp_file_and_rolls_are_simulation_settings(tmp_path):
+    """plan.grasps and plan.rolls pick the candidates: a resume with other values must not reuse
+    the grasps; the rest of [plan] (ranking) is analysis and may change."""
+    from softgrasp.experiments.plan import plan_config
+    from softgrasp.io.grasps import write_grasps
+
+    def plan(**changes):
+        config = plan_config("box", candidates=3, steps=3, workers=1, pickup=False)
+        return dataclasses.replace(config, plan=dataclasses.replace(config.plan, **changes))
+
+    assert plan(rolls=2).simulation_dict() != plan().simulation_dict()
+    assert plan(grasps="g.h5").simulation_dict() != plan().simulation_dict()
+    assert plan(top=2, metric="epsilon").simulation_dict() == plan().simulation_dict()
+    other = dataclasses.replace(small(), plan=dataclasses.replace(small().plan, rolls=2))
+    assert other.simulation_dict() == small().simulation_dict()   # only a plan samples so
+
+    run_dir, log = tmp_path / "run", tmp_path / "calls.txt"
+    run_experiment(plan(), run_dir, evaluate=logged(log), progress=False)
+    assert run_experiment(plan(top=2), run_dir, evaluate=logged(log),
+                          progress=False).tasks_run == 0
+    with pytest.raises(InvalidConfigError, match="successful grasps of a different"):
+        run_experiment(plan(rolls=2), run_dir, evaluate=logged(log), progress=False)
+    grasps = tmp_path / "g.json"
+    write_grasps(grasps, [[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+    with pytest.raises(InvalidConfigError, match="successful grasps of a different"):
+        run_experiment(plan(grasps=str(grasps)), run_dir, evaluate=logged(log),
+                       progress=False)
+
+
+def test_a_plans_grasp_file_is_checked_before_the_run_directory(tmp_path):
+    from softgrasp.errors import InvalidInputError
+    from softgrasp.experiments.plan import plan_config
+
+    (tmp_path / "g.json").write_text('{"poses": [[0, 0.1')
+    config = plan_config("box", candidates=3, steps=3, workers=1, pickup=False,
+                         grasps=str(tmp_path / "g.json"))
+    with pytest.raises(InvalidInputError, match=r"g\.json.*JSON"):
+        run_experiment(config, tmp_path / "run", evaluate=fake_evaluate, progress=False)
+    assert not (tmp_path / "run").exists()
+    with pytest.raises(InvalidConfigError, match=r"plan\.grasps.*one object"):
+        dataclasses.replace(config, objects=("box", "tall_cylinder"))

@@ -1,10 +1,13 @@
 """Squeeze a soft object at one grasp pose (quasi-static FEM + IPC) and save the trajectory.
 
-MESH is a tet mesh file (.msh, .vtk, .vtu, .mesh, ...) in metres, object frame z up, or
-``builtin:cylinder`` (R = 3 cm, H = 10 cm, 10 mm elements). The gripper closes to first contact,
-then ramps the total squeeze force (both fingers) to --force in --steps load steps; one line is
-printed per load step, and at the end the damage measures at the target force (peak and
-volume-mean von Mises stress, deformation with the rigid motion removed, strain energy).
+MESH is a tet mesh file (.msh, .vtk, .vtu, .mesh, ...) in its object frame, z up (as written by
+``softgrasp mesh``), or a built-in object (``cylinder``, ``box``, ``builtin:box``, ...; see
+``softgrasp objects``; the coarse resolution). The gripper closes to first contact, then ramps
+the squeeze force to --force in --steps load steps; one line is printed per load step, and at
+the end the damage measures at the target force (peak and volume-mean von Mises stress,
+deformation with the rigid motion removed, strain energy). "Force" is the total squeeze force
+(both fingers together) everywhere in softgrasp; the per-finger quantity is the grip force (half
+of it).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+from softgrasp.cli._mesh import add_unit_args
 from softgrasp.cli._types import (
     finite_float,
     load_steps,
@@ -22,12 +26,12 @@ from softgrasp.cli._types import (
     positive_float,
 )
 
-BUILTIN_CYLINDER = "builtin:cylinder"
 TRAJECTORY_SUFFIXES = (".h5", ".hdf5", ".npz")
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("mesh", metavar="MESH", help=f"tet mesh file or {BUILTIN_CYLINDER}")
+    parser.add_argument("mesh", metavar="MESH",
+                        help="tet mesh file or built-in object (e.g. cylinder, builtin:box)")
     which = parser.add_mutually_exclusive_group(required=True)
     which.add_argument("--pose", type=finite_float, nargs=7, metavar=("PX", "PY", "PZ", "QW", "QX",
                                                                "QY", "QZ"),
@@ -37,8 +41,8 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--index", type=nonnegative_int, default=0, metavar="I",
                         help="row of --grasps to simulate")
     parser.add_argument("--force", type=positive_float, default=None, metavar="F",
-                        help="target total squeeze force [N] (default: DefGraspSim's "
-                             "F* = (1 + log10 E / 10) m g / mu)")
+                        help="target squeeze force [N], the total of both fingers (default: "
+                             "DefGraspSim's F* = (1 + log10 E / 10) m g / mu)")
     parser.add_argument("--steps", type=load_steps, default=20, metavar="N",
                         help="force load steps")
     parser.add_argument("--youngs-modulus", type=finite_float, default=2e5, metavar="E",
@@ -53,29 +57,36 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="accept a mesh of several separate bodies (else an error)")
     parser.add_argument("--out", type=Path, default=Path("run.h5"),
                         help="trajectory file (.h5 or .npz)")
+    add_unit_args(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _read_mesh(name: str, *, allow_disconnected: bool = False):
-    import warnings
+def _read_mesh(name: str, args: argparse.Namespace | None = None):
+    """A built-in object (coarse) or a tet mesh file, with --scale and the size check."""
+    from softgrasp.cli._sample import read_object
 
-    from softgrasp.errors import InvalidMeshError, MeshQualityWarning
-    from softgrasp.geometry.primitives import cylinder_tet_mesh
+    return read_object(name, resolution="coarse", scale=getattr(args, "scale", 1.0),
+                       assume_metres=getattr(args, "assume_metres", False),
+                       allow_disconnected=getattr(args, "allow_disconnected", False))
 
-    if name == BUILTIN_CYLINDER:
-        return cylinder_tet_mesh(0.03, 0.10, edge_length=0.01)
-    from softgrasp.io.meshes import read_tet_mesh
 
-    with warnings.catch_warnings():
-        # a millimetre mesh squeezed as metres is always wrong: an error here, with the fix
-        warnings.filterwarnings("error", message=".*bounding box is",
-                                category=MeshQualityWarning)
-        try:
-            return read_tet_mesh(name, allow_disconnected=allow_disconnected)
-        except MeshQualityWarning as warning:
-            raise InvalidMeshError(
-                f"{warning}. This command has no --scale: convert the file first, e.g. "
-                f"`softgrasp mesh {name} -o {Path(name).stem}_m.msh --scale 0.001`") from None
+def material_from_args(args: argparse.Namespace):
+    """The material of --youngs-modulus, --poisson-ratio and --density.
+
+    Raises:
+        InvalidInputError: a value the material refuses, naming the option.
+    """
+    from softgrasp.errors import InvalidInputError, InvalidMaterialError
+    from softgrasp.fem.material import Material
+
+    try:
+        return Material(args.youngs_modulus, args.poisson_ratio, args.density)
+    except InvalidMaterialError as error:
+        text = str(error)
+        for field, option in (("youngs_modulus", "--youngs-modulus"),
+                              ("poisson_ratio", "--poisson-ratio"), ("density", "--density")):
+            text = text.replace(f"Material.{field}", option)
+        raise InvalidInputError(text) from None
 
 
 def check_arguments(args: argparse.Namespace, outputs: tuple[Path, ...]):
@@ -83,21 +94,11 @@ def check_arguments(args: argparse.Namespace, outputs: tuple[Path, ...]):
 
     Returns (mesh, material, grasp).
     """
-    from softgrasp.errors import InvalidInputError, InvalidMaterialError
-    from softgrasp.fem.material import Material
-
-    try:
-        material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
-    except InvalidMaterialError as error:
-        text = str(error)
-        for field, option in (("youngs_modulus", "--youngs-modulus"),
-                              ("poisson_ratio", "--poisson-ratio"), ("density", "--density")):
-            text = text.replace(f"Material.{field}", option)
-        raise InvalidInputError(text) from None
+    material = material_from_args(args)
     output_file(outputs[0], "--out", TRAJECTORY_SUFFIXES)
     for extra in outputs[1:]:
         output_file(extra, "--out")
-    mesh = _read_mesh(args.mesh, allow_disconnected=getattr(args, "allow_disconnected", False))
+    mesh = _read_mesh(args.mesh, args)
     return mesh, material, _grasp(args)
 
 
@@ -117,6 +118,13 @@ def _grasp(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    from softgrasp.cli._mesh import warnings_to_log
+
+    with warnings_to_log("squeeze"):   # warnings as log lines, not through the bar
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings

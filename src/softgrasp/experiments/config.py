@@ -31,6 +31,7 @@ MAX_WORKERS = 1024
 MAX_BOOTSTRAP = 1_000_000
 MAX_WINDOW = 1000
 MAX_SEED = 2**63 - 1
+MAX_ROLLS = 360
 
 RESOLUTIONS = ("coarse", "medium", "fine", "timing")
 """Mesh resolutions of the built-in objects (:data:`softgrasp.objects.RESOLUTIONS`)."""
@@ -229,6 +230,9 @@ class PlanConfig:
             the target force is at most this [m] (None: no limit).
         pickup: Lift each of the ``top`` grasps in simulation (squeeze, then the pickup under
             gravity) and report whether it holds.
+        grasps: A grasp file (``softgrasp sample``'s ``.h5`` or ``.json``, poses in the mesh's
+            object frame) to score instead of sampling ("" = sample ``grasps_per_object``).
+        rolls: Rolls per contact pair when sampling (distinct pairs come first).
     """
 
     metric: str = "gravity"
@@ -237,6 +241,8 @@ class PlanConfig:
     max_stress: float | None = None
     max_deformation: float | None = None
     pickup: bool = True
+    grasps: str = ""
+    rolls: int = 4
 
     def __post_init__(self) -> None:
         _choice(self.metric, "plan.metric", PLAN_METRICS)
@@ -246,6 +252,9 @@ class PlanConfig:
         for name, unit in (("max_stress", "Pa"), ("max_deformation", "m")):
             if getattr(self, name) is not None:
                 _positive(getattr(self, name), f"plan.{name}", f"{unit} (or absent)")
+        _check(isinstance(self.grasps, str), f"plan.grasps must be a grasp file path (or \"\"), "
+                                             f"got {self.grasps!r}")
+        _count(self.rolls, "plan.rolls", 1, MAX_ROLLS)
 
 
 @dataclass(frozen=True)
@@ -335,6 +344,11 @@ class ExperimentConfig:
             _check(self.sweep.object in self.objects,
                    f"sweep.object {self.sweep.object!r} is not one of objects "
                    f"{list(self.objects)}")
+        if self.name == "plan" and self.plan.grasps:
+            count = 1 if self.mesh else len(self.objects)
+            _check(count == 1, f"plan.grasps scores the grasps of one object, but the plan has "
+                               f"{count or 'all'} objects; give one object (or mesh), or leave "
+                               f"plan.grasps out to sample candidates")
         if self.name == "planning" and not self.shake.enabled:
             raise InvalidConfigError("the planning experiment executes every grasp (pickup and "
                                      "shake): set shake.enabled = true (and drop --no-shake)")
@@ -360,10 +374,13 @@ class ExperimentConfig:
     def simulation_dict(self) -> dict[str, Any]:
         """The values that decide what each grasp task computes: :meth:`to_dict` without the
         analysis sections (:data:`ANALYSIS_SECTIONS`) and the execution fields
-        (:data:`EXECUTION_FIELDS`). Finished tasks of a run are reused when this matches."""
+        (:data:`EXECUTION_FIELDS`), but with the plan fields that pick its candidates
+        (:data:`PLAN_CANDIDATE_FIELDS`). Finished tasks of a run are reused when this matches."""
         data = self.to_dict()
         for name in (*ANALYSIS_SECTIONS, *EXECUTION_FIELDS):
             data.pop(name)
+        if self.name == "plan":  # its grasp file and rolls decide which candidates are simulated
+            data["plan"] = {key: getattr(self.plan, key) for key in PLAN_CANDIDATE_FIELDS}
         return data
 
     def check_metric_options(self) -> None:
@@ -400,6 +417,10 @@ EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan", "planning")
 
 ANALYSIS_SECTIONS = ("analysis", "sweep", "plan", "planning")
 """Sections that only change the analysis of finished grasps (tables, figures, ranking)."""
+
+PLAN_CANDIDATE_FIELDS = ("grasps", "rolls")
+"""Fields of the ``plan`` section that decide a plan's tasks (kept by
+:meth:`ExperimentConfig.simulation_dict`)."""
 
 EXECUTION_FIELDS = ("workers",)
 """Fields that change how a run executes, not what it computes."""

@@ -182,16 +182,25 @@ def resolve_config(experiment: str | os.PathLike) -> tuple[ExperimentConfig, str
     return config, config_toml(config)
 
 
-def validate_run(config: ExperimentConfig) -> None:
+def validate_run(config: ExperimentConfig, *, assume_metres: bool = False) -> None:
     """Everything about ``config`` that can be checked before a run directory exists: the
-    metric options (one synthetic evaluation) and every object's mesh (read, or meshed into
-    the cache, once per process; the tasks reuse it).
+    metric options (one synthetic evaluation), every object's mesh (read, or meshed into
+    the cache, once per process; the tasks reuse it) and a plan's grasp file.
+
+    Args:
+        config: The configuration.
+        assume_metres: Accept a mesh file whose size looks like a unit mistake
+            (:func:`~softgrasp.io.meshes.size_problem`; ``plan --assume-metres``).
 
     Raises:
         InvalidConfigError: a metric option the metrics refuse, an unknown object.
-        InvalidInputError: a mesh file that cannot be read or is not one solid body.
+        InvalidInputError: a mesh file that cannot be read or is not one solid body; a grasp
+            file that cannot be read.
+        InvalidMeshError: a mesh file in another unit than metres (the message has the fix).
     """
     import warnings
+
+    from softgrasp.io.meshes import size_problem
 
     config.check_metric_options()
     resolutions = config.timing.resolutions if config.name == "timing" else (config.resolution,)
@@ -200,16 +209,21 @@ def validate_run(config: ExperimentConfig) -> None:
             raise InvalidConfigError(f"mesh {source!r}: no such file; give a tet mesh file "
                                      "(softgrasp mesh makes one) or leave mesh out")
         for resolution in resolutions:
-            with warnings.catch_warnings():
-                # millimetres read as metres give a 40 m object: every grasp would fail
-                warnings.filterwarnings("error", message=".*bounding box is",
+            with warnings.catch_warnings():  # the size is checked below, as an error
+                warnings.filterwarnings("ignore", message=".*if read as metres",
                                         category=MeshQualityWarning)
-                try:
-                    load_mesh(source, resolution)
-                except MeshQualityWarning as warning:
-                    raise InvalidMeshError(
-                        f"{warning}. Convert the file first, e.g. `softgrasp mesh {source} -o "
-                        f"{Path(source).stem}_m.msh --scale 0.001`") from None
+                mesh = load_mesh(source, resolution)
+            # millimetres read as metres give a 40 m object: every grasp would fail
+            problem = "" if assume_metres or not config.mesh else size_problem(
+                mesh.rest_positions, source=source)
+            if problem:
+                raise InvalidMeshError(
+                    f"{problem}; or convert the file first, e.g. `softgrasp mesh {source} -o "
+                    f"{Path(source).stem}_m.msh --scale 0.001`")
+    if config.name == "plan" and config.plan.grasps:
+        from softgrasp.io.grasps import read_grasps
+
+        read_grasps(config.plan.grasps)  # readable, with poses (N, 7)
 
 
 def _read_json(path: Path, what: str) -> Any:
@@ -446,7 +460,7 @@ def _tabulate_locked(run_dir: Path) -> tuple[int, int]:
 def run_experiment(config: ExperimentConfig, out_dir: str | os.PathLike, *,
                    config_text: str | None = None, ray_address: str | None = None,
                    evaluate: Callable[[Task], Mapping[str, Any]] = evaluate_grasp,
-                   progress: bool = True) -> RunResult:
+                   progress: bool = True, assume_metres: bool = False) -> RunResult:
     """Run (or resume) an experiment into ``out_dir`` and analyse it.
 
     Args:
@@ -456,11 +470,13 @@ def run_experiment(config: ExperimentConfig, out_dir: str | os.PathLike, *,
         ray_address: Run the tasks with Ray at this address instead of local processes.
         evaluate: The per-task function (tests pass a fake); must be picklable for workers > 1.
         progress: Show a progress bar with the time left.
+        assume_metres: Accept a mesh file whose size looks like a unit mistake
+            (:func:`validate_run`).
     """
     start = time.perf_counter()
     module = EXPERIMENT_MODULES[config.name]
     run_dir = check_output_dir(out_dir, option="run directory")
-    validate_run(config)
+    validate_run(config, assume_metres=assume_metres)
     created = not run_dir.exists()
     with locked_folder(run_dir):
         try:
