@@ -24,42 +24,56 @@ import time
 from pathlib import Path
 
 from softgrasp.cli._mesh import RESOLUTIONS, add_meshing_args, add_unit_args
+from softgrasp.cli._types import (
+    candidate_count,
+    finite_float,
+    int_in,
+    load_steps,
+    nonnegative_int,
+    output_dir,
+    positive_float,
+    remove_if_created,
+    workers_or_zero,
+)
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mesh", metavar="MESH_OR_SCAN",
                         help="built-in object (box, builtin:box), tet mesh, surface or scan")
-    parser.add_argument("--candidates", type=int, default=50, help="grasp candidates sampled")
+    parser.add_argument("--candidates", type=candidate_count, default=50,
+                        help="grasp candidates sampled")
     parser.add_argument("--grasps", type=Path, default=None, metavar="FILE",
                         help="score the grasps of this file (softgrasp sample's .h5 or .json, in "
                              "the mesh's frame) instead of sampling")
-    parser.add_argument("--rolls", type=int, default=4,
+    parser.add_argument("--rolls", type=int_in(1, 360), default=4,
                         help="rolls per contact pair when sampling (after one per distinct pair)")
-    parser.add_argument("--top", type=int, default=10, help="best grasps exported")
+    parser.add_argument("--top", type=candidate_count, default=10, help="best grasps exported")
     parser.add_argument("--metric", choices=("gravity", "gravity_b3", "epsilon", "volume"),
                         default="gravity",
                         help="ranking metric (gravity: Q_sec with budget B1; gravity_b3: B3)")
-    parser.add_argument("--quality", type=float, default=None, metavar="Q",
+    parser.add_argument("--quality", type=positive_float, default=None, metavar="Q",
                         help="report the smallest squeeze force reaching this quality")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default "
                         "runs/plan-<name>)")
-    parser.add_argument("--steps", type=int, default=10, help="load steps of the squeeze")
-    parser.add_argument("--youngs-modulus", type=float, default=2e5, metavar="E",
+    parser.add_argument("--steps", type=load_steps, default=10,
+                        help="load steps of the squeeze")
+    parser.add_argument("--youngs-modulus", type=finite_float, default=2e5, metavar="E",
                         help="Young's modulus of the object [Pa]")
-    parser.add_argument("--poisson-ratio", type=float, default=0.3, metavar="NU",
+    parser.add_argument("--poisson-ratio", type=finite_float, default=0.3, metavar="NU",
                         help="Poisson ratio of the object")
-    parser.add_argument("--density", type=float, default=1000.0, metavar="RHO",
+    parser.add_argument("--density", type=finite_float, default=1000.0, metavar="RHO",
                         help="density of the object [kg/m^3]")
-    parser.add_argument("--friction", type=float, default=0.8, metavar="MU",
+    parser.add_argument("--friction", type=positive_float, default=0.8, metavar="MU",
                         help="friction coefficient (sampler, simulation and metrics)")
     parser.add_argument("--resolution", choices=RESOLUTIONS, default="coarse",
                         help="resolution of a built-in object")
-    parser.add_argument("--workers", type=int, default=0, help="worker processes (0: per core)")
-    parser.add_argument("--seed", type=int, default=0, help="grasp sampler seed")
-    parser.add_argument("--max-stress", type=float, default=None, metavar="PA",
+    parser.add_argument("--workers", type=workers_or_zero, default=0,
+                        help="worker processes (0: per core)")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="grasp sampler seed")
+    parser.add_argument("--max-stress", type=positive_float, default=None, metavar="PA",
                         help="rank only grasps whose peak von Mises stress at the target force "
                              "is at most PA pascals")
-    parser.add_argument("--max-deformation", type=float, default=None, metavar="M",
+    parser.add_argument("--max-deformation", type=positive_float, default=None, metavar="M",
                         help="rank only grasps whose largest deformation (rigid motion removed) "
                              "at the target force is at most M metres")
     parser.add_argument("--no-pickup", action="store_true",
@@ -105,11 +119,11 @@ def _tet_mesh_source(args: argparse.Namespace, out: Path) -> str:
 
 
 def _check_options(args: argparse.Namespace) -> None:
-    """Bad numbers are errors before anything runs."""
+    """Bad numbers and a bad grasp file are errors before anything runs."""
+    from softgrasp.cli._squeeze import material_from_args
     from softgrasp.errors import InvalidInputError
-    from softgrasp.fem.material import Material
 
-    Material(args.youngs_modulus, args.poisson_ratio, args.density)   # raises on bad values
+    material_from_args(args)   # raises on bad values, naming the option
     if not (args.friction > 0 and args.friction < float("inf")):
         raise InvalidInputError(f"--friction must be > 0, got {args.friction}")
     if args.rolls < 1:
@@ -137,21 +151,28 @@ def run(args: argparse.Namespace) -> int:
     _check_options(args)
     stem = Path(args.mesh.removeprefix("builtin:")).stem
     out = args.out or Path("runs") / f"plan-{stem}"
+    output_dir(out, "--out")
+    created = not out.exists()
     base = ExperimentConfig(
         material=MaterialConfig(youngs_modulus=args.youngs_modulus,
                                 poisson_ratio=args.poisson_ratio, density=args.density),
         metrics=MetricsConfig(friction=args.friction))
-    with warnings_to_log("plan"):
-        source = _tet_mesh_source(args, out)
-        config = plan_config(source, candidates=args.candidates, top=args.top,
-                             metric=args.metric, quality=args.quality, seed=args.seed,
-                             workers=args.workers, steps=args.steps, resolution=args.resolution,
-                             max_stress=args.max_stress, max_deformation=args.max_deformation,
-                             pickup=not args.no_pickup,
-                             grasps=str(args.grasps.resolve()) if args.grasps else "",
-                             rolls=args.rolls, base=base)
-        result = run_experiment(config, out, config_text=config_toml(config),
-                                progress=not args.no_progress)
+    try:
+        with warnings_to_log("plan"):
+            source = _tet_mesh_source(args, out)
+            config = plan_config(source, candidates=args.candidates, top=args.top,
+                                 metric=args.metric, quality=args.quality, seed=args.seed,
+                                 workers=args.workers, steps=args.steps,
+                                 resolution=args.resolution, max_stress=args.max_stress,
+                                 max_deformation=args.max_deformation, pickup=not args.no_pickup,
+                                 grasps=str(args.grasps.resolve()) if args.grasps else "",
+                                 rolls=args.rolls, base=base)
+            result = run_experiment(config, out, config_text=config_toml(config),
+                                    progress=not args.no_progress,
+                                    assume_metres=args.assume_metres)
+    except BaseException:
+        remove_if_created(out, created)   # a failed start leaves nothing under --out
+        raise
     report = write_run_report(result.run_dir)
     print_summary(load_analysis(result.run_dir), time.perf_counter() - start)
     print(f"top grasps: {result.run_dir / 'top_grasps.h5'} (DefGraspSim poses) and "

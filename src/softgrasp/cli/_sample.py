@@ -16,26 +16,49 @@ import time
 from pathlib import Path
 
 from softgrasp.cli._mesh import RESOLUTIONS, add_unit_args, run_with_unit_check
+from softgrasp.cli._types import (
+    finite_float,
+    int_in,
+    nonnegative_int,
+    output_file,
+    positive_float,
+    positive_int,
+)
+
+
+def grasp_width(text: str) -> float:
+    """A contact-pair width [m] in [0, the gripper's opening)."""
+    from softgrasp.geometry.gripper import GripperGeometry
+
+    value = finite_float(text)
+    opening = GripperGeometry().max_opening
+    if not 0 <= value < opening:
+        raise argparse.ArgumentTypeError(f"must be a width in [0, {opening:g}) m (the gripper "
+                                         f"opens {opening * 1e3:g} mm), got {text!r}")
+    return value
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mesh", help="tet mesh file or built-in object name")
-    parser.add_argument("-n", "--count", type=int, default=50, help="number of grasps")
+    parser.add_argument("-n", "--count", type=int_in(1, 100_000), default=50,
+                        help="number of grasps")
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help="grasp file to write (.h5 or .json)")
-    parser.add_argument("--seed", type=int, default=None,
+    parser.add_argument("--seed", type=nonnegative_int, default=None,
                         help="random seed (>= 0); fresh entropy, printed, when omitted")
-    parser.add_argument("--friction", type=float, default=0.8,
+    parser.add_argument("--friction", type=positive_float, default=0.8,
                         help="friction coefficient of the antipodal test")
-    parser.add_argument("--rolls", type=int, default=4,
+    parser.add_argument("--rolls", type=int_in(1, 360), default=4,
                         help="roll angles about the closing axis per contact pair (used after "
                              "one per distinct pair)")
-    parser.add_argument("--min-width", type=float, default=None, metavar="M",
+    parser.add_argument("--min-width", type=grasp_width, default=None, metavar="M",
                         help="narrowest contact pair [m] (default 0.01: thinner features get "
                              "one or two elements across)")
-    parser.add_argument("--max-attempts", type=int, default=None,
+    parser.add_argument("--max-attempts", type=positive_int, default=None,
                         help="surface points drawn at most (None: 100 x count)")
     add_unit_args(parser)
+    parser.add_argument("--allow-disconnected", action="store_true",
+                        help="accept a mesh of several separate bodies (else an error)")
     parser.add_argument("--resolution", choices=RESOLUTIONS, default="coarse",
                         help="resolution when MESH is a built-in object")
 
@@ -44,8 +67,10 @@ def run(args: argparse.Namespace) -> int:
     return run_with_unit_check("sample", _run, args)
 
 
-def read_object(text: str, *, resolution: str, scale: float, assume_metres: bool):
-    """A built-in object or a tet mesh file (scaled), size-checked unless ``assume_metres``."""
+def read_object(text: str, *, resolution: str, scale: float, assume_metres: bool,
+                allow_disconnected: bool = False):
+    """A built-in object or a tet mesh file (scaled), size-checked unless ``assume_metres``;
+    a file must hold one solid body unless ``allow_disconnected``."""
     import warnings
 
     from softgrasp.io.meshes import read_tet_mesh, require_plausible_size
@@ -54,10 +79,15 @@ def read_object(text: str, *, resolution: str, scale: float, assume_metres: bool
     name = None if Path(text).exists() else resolve_builtin(text)
     if name is not None:
         mesh = load_builtin(name, resolution)
-        return mesh.scaled(scale) if scale != 1.0 else mesh
+        if scale == 1.0:
+            return mesh
+        mesh = mesh.scaled(scale)
+        if not assume_metres:   # a built-in is in metres: a scale can only make it implausible
+            require_plausible_size(mesh.rest_positions, source=f"{text} x {scale:g}")
+        return mesh
     with warnings.catch_warnings():   # the reader's unit warning: checked here instead
         warnings.filterwarnings("ignore", message=".*across.*if read as metres")
-        mesh = read_tet_mesh(text, scale=scale)
+        mesh = read_tet_mesh(text, scale=scale, allow_disconnected=allow_disconnected)
     if not assume_metres:
         require_plausible_size(mesh.rest_positions, source=text)
     return mesh
@@ -73,10 +103,12 @@ def _run(args: argparse.Namespace) -> int:
                                 f"{' or '.join(GRASP_SUFFIXES)}, got {args.output.suffix!r}")
     if args.seed is not None and args.seed < 0:
         raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
+    output_file(args.output, "-o/--output")
     start = time.perf_counter()
     print(f"[1/3] reading {args.mesh}", flush=True)
     mesh = read_object(args.mesh, resolution=args.resolution, scale=args.scale,
-                       assume_metres=args.assume_metres)
+                       assume_metres=args.assume_metres,
+                       allow_disconnected=args.allow_disconnected)
     print(f"      {mesh.vertex_count} vertices, {mesh.tet_count} tets", flush=True)
     min_width = MIN_GRASP_WIDTH if args.min_width is None else args.min_width
     print(f"[2/3] sampling {args.count} antipodal grasps (friction {args.friction:g}, distinct "

@@ -86,6 +86,9 @@ class ForkedCalls:
 
 def _child(function: Callable[[Any], Any], argument: Any, sender) -> None:
     """Body of a forked child: run the work, send (outcome, payload) back."""
+    from softgrasp._process import die_with_parent
+
+    die_with_parent()  # a killed parent (or pool worker) takes its children with it
     try:
         cpu = time.process_time()
         result = function(argument)
