@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from softgrasp.cli._types import int_in, output_file, positive_float
 from softgrasp.errors import SoftGraspError
 
 RESOLUTIONS = ("coarse", "medium", "fine", "timing")
@@ -39,7 +40,7 @@ RESOLUTIONS = ("coarse", "medium", "fine", "timing")
 
 def add_unit_args(parser: argparse.ArgumentParser) -> None:
     """--scale and --assume-metres."""
-    parser.add_argument("--scale", type=float, default=1.0,
+    parser.add_argument("--scale", type=positive_float, default=1.0,
                         help="factor taking the input coordinates to metres (0.001: file in mm, "
                              "0.01: in cm)")
     parser.add_argument("--assume-metres", "--no-unit-check", dest="assume_metres",
@@ -50,23 +51,25 @@ def add_unit_args(parser: argparse.ArgumentParser) -> None:
 
 def add_meshing_args(parser: argparse.ArgumentParser, *, target_default: int | None) -> None:
     """The options of the surface/scan -> tet mesh pipeline."""
+    from softgrasp.objects.meshing import MIN_TARGET_VERTICES
     from softgrasp.objects.pose import UP_CHOICES
 
     size = parser.add_mutually_exclusive_group()
-    size.add_argument("--target-vertices", type=int, default=target_default, metavar="N",
+    size.add_argument("--target-vertices", type=int_in(MIN_TARGET_VERTICES, MAX_TARGET_VERTICES),
+                      default=target_default, metavar="N",
                       help="wanted vertex count when tetrahedralizing (1500 when neither this "
                            "nor --edge-length is given)")
-    size.add_argument("--edge-length", type=float, default=None, metavar="H",
+    size.add_argument("--edge-length", type=positive_float, default=None, metavar="H",
                       help="tet edge length [m] instead of a vertex count")
     parser.add_argument("--method", choices=("auto", "gmsh", "ftetwild"), default="auto",
                         help="tetrahedralizer: gmsh (reproducible; auto), or fTetWild (the "
                              "paper's, not reproducible)")
-    parser.add_argument("--max-surface-error", type=float, default=None, metavar="FRACTION",
+    parser.add_argument("--max-surface-error", type=fraction, default=None, metavar="FRACTION",
                         help="largest accepted deviation of the tet surface from the input, as "
                              "a fraction of the object's size (default 0.02 = 2 %%)")
     parser.add_argument("--allow-slivers", action="store_true",
                         help="keep slivers that cannot be repaired (a warning, not an error)")
-    parser.add_argument("--close-holes", type=int, default=0, metavar="EDGES",
+    parser.add_argument("--close-holes", type=hole_edges, default=0, metavar="EDGES",
                         help="fill holes of up to EDGES boundary edges first (0: the surface "
                              "must be closed)")
     parser.add_argument("--reconstruction", choices=("poisson", "ball_pivoting"),
@@ -74,6 +77,28 @@ def add_meshing_args(parser: argparse.ArgumentParser, *, target_default: int | N
     parser.add_argument("--up", choices=UP_CHOICES, default=None,
                         help="input axis that points up; default: the most probable stable "
                              "resting pose for surfaces and scans, as is for tet meshes")
+
+
+MAX_TARGET_VERTICES = 200_000
+"""Upper bound of --target-vertices: the FEM of a bigger mesh takes hours per grasp (a typo)."""
+
+
+def fraction(text: str) -> float:
+    """A finite number in (0, 1] (a fraction of the object's size)."""
+    value = positive_float(text)
+    if value > 1:
+        raise argparse.ArgumentTypeError(f"must be a fraction in (0, 1] (0.02 = 2 %), got "
+                                         f"{text!r}")
+    return value
+
+
+def hole_edges(text: str) -> int:
+    """0 (no hole filling) or a boundary-edge count >= 3 (a hole has at least 3 edges)."""
+    value = int_in(0)(text)
+    if value in (1, 2):
+        raise argparse.ArgumentTypeError(f"must be 0 (the surface must be closed) or >= 3 "
+                                         f"boundary edges, got {text!r}")
+    return value
 
 
 @contextlib.contextmanager
@@ -99,7 +124,9 @@ def run_with_unit_check(command: str, body, args: argparse.Namespace) -> int:
         try:
             return body(args)
         except SoftGraspError as error:
-            print(f"softgrasp {command}: error: {error}", file=sys.stderr)
+            from softgrasp.cli import failure_message
+
+            print(f"softgrasp {command}: error: {failure_message(error)}", file=sys.stderr)
             return 2
 
 
@@ -157,7 +184,24 @@ class Meshed:
 
 
 def make_tet_mesh(args: argparse.Namespace, stages: Stages) -> Meshed:
-    """The ``mesh`` pipeline on ``args.input`` (also used by ``plan``), stage by stage."""
+    """The ``mesh`` pipeline on ``args.input`` (also used by ``plan``), stage by stage.
+
+    The result is one solid body (:func:`~softgrasp.geometry.mesh.check_solid`) unless
+    ``args.allow_disconnected``.
+
+    Raises:
+        InvalidInputError, InvalidMeshError: a bad input or option, naming it and the fix.
+    """
+    from softgrasp.geometry.mesh import check_solid
+
+    meshed = _make_tet_mesh(args, stages)
+    if meshed.report is not None:  # tetrahedralized here (a tet mesh as read: the reader checks)
+        check_solid(meshed.mesh, allow_disconnected=getattr(args, "allow_disconnected", False),
+                    source=str(args.input))
+    return meshed
+
+
+def _make_tet_mesh(args: argparse.Namespace, stages: Stages) -> Meshed:
     import numpy as np
 
     from softgrasp.errors import InvalidInputError
@@ -176,6 +220,9 @@ def make_tet_mesh(args: argparse.Namespace, stages: Stages) -> Meshed:
         mesh = load_builtin(name, args.resolution)
         if args.scale != 1.0:
             mesh = mesh.scaled(args.scale)
+            if not args.assume_metres:   # a built-in is in metres: --scale makes it implausible
+                meshes.require_plausible_size(mesh.rest_positions,
+                                              source=f"{name} x {args.scale:g}")
         return Meshed(mesh, args.scale, builtin=name)
     suffix = source.suffix.lower()
     options = dict(method=args.method, allow_slivers=args.allow_slivers,
@@ -195,7 +242,9 @@ def make_tet_mesh(args: argparse.Namespace, stages: Stages) -> Meshed:
         warnings.filterwarnings("ignore", message=".*across.*if read as metres")
         if suffix in meshes.TET_MESH_SUFFIXES:
             stages.stage(f"reading tet mesh {source}")
-            mesh = meshes.read_tet_mesh(source, scale=args.scale)
+            mesh = meshes.read_tet_mesh(
+                source, scale=args.scale,
+                allow_disconnected=getattr(args, "allow_disconnected", False))
             stages.line(f"      {mesh.vertex_count} vertices, {mesh.tet_count} tets")
             size_check(mesh.rest_positions)
             report = None
@@ -274,7 +323,9 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="output tet mesh (.msh .vtk .vtu .mesh .node .ele .tet)")
     add_meshing_args(parser, target_default=None)
     add_unit_args(parser)
-    parser.add_argument("--density", type=float, default=1000.0,
+    parser.add_argument("--allow-disconnected", action="store_true",
+                        help="accept a mesh of several separate bodies (else an error)")
+    parser.add_argument("--density", type=positive_float, default=1000.0,
                         help="density for the printed mass [kg/m^3]")
     parser.add_argument("--resolution", choices=RESOLUTIONS, default="coarse",
                         help="resolution when INPUT is a built-in object")
@@ -295,6 +346,10 @@ def _run(args: argparse.Namespace) -> int:
     if out_suffix not in meshes.TET_MESH_SUFFIXES:
         raise InvalidInputError(f"{args.output}: unknown output suffix {out_suffix!r}; use one "
                                 f"of {', '.join(sorted(meshes.TET_MESH_SUFFIXES))}")
+    output_file(args.output, "-o/--output")
+    if out_suffix in (".node", ".ele"):  # the pair: both files are written
+        output_file(args.output.with_suffix(".ele" if out_suffix == ".node" else ".node"),
+                    "-o/--output")
     start = time.perf_counter()
     stages = Stages(_stage_count(args), enabled=not args.no_progress)
     done = False

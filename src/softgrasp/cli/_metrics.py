@@ -16,6 +16,7 @@ import argparse
 import json
 import sys
 
+from softgrasp.cli._types import int_in, positive_float
 from softgrasp.errors import InvalidInputError
 from softgrasp.experiments.config import METRIC_BUDGETS, MetricsConfig
 
@@ -42,14 +43,16 @@ def headers(budget: str) -> dict[str, str]:
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("trajectory", help="trajectory file (.h5 or .npz)")
     which = parser.add_mutually_exclusive_group()
-    which.add_argument("--target-force", type=float, default=None, metavar="N",
+    which.add_argument("--target-force", type=positive_float, default=None, metavar="N",
                        help="only the first frame whose squeeze force (both fingers) reaches N "
                             "newtons")
-    which.add_argument("--grip-force", type=float, default=None, metavar="N",
+    which.add_argument("--grip-force", type=positive_float, default=None, metavar="N",
                        help="only the first frame whose grip force (mean per finger) reaches N "
                             "newtons")
-    parser.add_argument("--friction", type=float, default=0.8, help="friction coefficient mu")
-    parser.add_argument("--edges", type=int, default=8, help="friction-cone edges K")
+    parser.add_argument("--friction", type=positive_float, default=0.8,
+                        help="friction coefficient mu")
+    parser.add_argument("--edges", type=int_in(3, 1024), default=8,
+                        help="friction-cone edges K")
     parser.add_argument("--budget", choices=METRIC_BUDGETS, default=MetricsConfig().budget,
                         help="cone scaling (docs/metrics.md#budgets): BF (default, "
                              "mesh-converged), B1 (the paper's, measured forces; always shown as "
