@@ -133,15 +133,16 @@ def test_auc_bootstrap_and_random_choice_by_hand():
 
 
 def hand_rows():
-    """Two objects x 4 candidates: the metric q_sec_n orders them, epsilon the reverse."""
+    """Two objects x 4 candidates: the metric Q_sec (BF, uncapped) orders them, epsilon the
+    reverse."""
     rows = []
     truth = {"a": [(True, 12.0), (True, 4.0), (False, 0.0), (True, 1.0)],
              "b": [(True, 6.0), (False, 0.0), (True, 3.0), (False, 0.0)]}
     for obj, outcomes in truth.items():
         for i, (held, accel) in enumerate(outcomes):
             rows.append({"task_id": f"{obj}-g{i:03d}", "status": "ok", "object": obj,
-                         "grasp_index": i, "q_sec_n": 1.0 - 0.1 * i, "q_sec_b3_n": 1.0,
-                         "epsilon_n": 0.1 * i, "volume_n6": math.nan,
+                         "grasp_index": i, "q_sec_bf_uncapped_n": 1.0 - 0.1 * i,
+                         "q_sec_b3_n": 1.0, "epsilon_bf_n": 0.1 * i, "volume_bf_n6": math.nan,
                          "pickup_success": held, "linear_instability_m_s2": accel,
                          "min_failure_accel_m_s2": accel / 2})
     rows.append({"task_id": "b-g004", "status": "diverged", "object": "b", "grasp_index": 4})
@@ -153,8 +154,8 @@ def test_planning_analysis_by_hand():
         top=2, metrics=("gravity", "epsilon"), shake_levels=(2.5, 5.0)))
     analysis = planning.analyse(hand_rows(), config)
     wide = {r["chosen_by"]: r for r in analysis.tables[0][1]}
-    by_q = wide["top 2 by gravity resistance Q_sec, B1"]
-    by_eps = wide["top 2 by epsilon (Ferrari-Canny), B1"]
+    by_q = wide["top 2 by Q_sec uncapped, BF"]
+    by_eps = wide["top 2 by epsilon (Ferrari-Canny), BF"]
     table = {(r["chosen_by"], r["level"]): r["success_rate"] for r in analysis.summary["table"]}
     q, eps = by_q["chosen_by"], by_eps["chosen_by"]
     # Q picks a-g000, a-g001 (held 12, 4) and b-g000, b-g001 (held 6, dropped)
@@ -169,8 +170,8 @@ def test_planning_analysis_by_hand():
     # AUC for pickup: a: held scores .9 1.0 .7 vs dropped .8 -> (1 + 1 + 0) / 3; b: (1, .8)
     # vs (.9, .7) -> (1 + 1 + 0 + 1) / 4
     aucs = {(r["object"], r["metric"]): r["auc"] for r in analysis.tables[3][1]}
-    assert aucs[("a", "gravity resistance Q_sec, B1")] == pytest.approx(2 / 3)
-    assert aucs[("b", "gravity resistance Q_sec, B1")] == pytest.approx(3 / 4)
+    assert aucs[("a", "Q_sec uncapped, BF")] == pytest.approx(2 / 3)
+    assert aucs[("b", "Q_sec uncapped, BF")] == pytest.approx(3 / 4)
     assert by_q["auc"] == pytest.approx((2 / 3 + 3 / 4) / 2) and by_q["auc_objects"] == 2
     assert analysis.summary["failed"] == 1 and analysis.summary["executed"] == 8
     strict_loads(analysis.to_json())

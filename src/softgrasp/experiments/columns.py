@@ -168,7 +168,11 @@ COLUMNS: dict[str, Column] = {
     "kendall_ci_low": Column("Kendall 95 % low", "", "Lower bootstrap bound."),
     "kendall_ci_high": Column("Kendall 95 % high", "", "Upper bootstrap bound."),
     # force sweep tables
-    "budget": Column("budget", "", "Contact force budget of the metric (B1 paper, B3)."),
+    "budget": Column("budget", "", "Contact force budget of the metrics: BF (default), B1 (the "
+                     "paper's), B3 (docs/metrics.md#budgets)."),
+    "q_sec_bf_at_max_n": Column("Q_sec (BF) at the largest force", "N", "Q_sec, BF, at the "
+                                "largest squeeze force of the sweep."),
+    "plateau_onset_bf_n": Column("plateau onset (BF)", "N", "Plateau onset of Q_sec (BF)."),
     "q_sec_b1_at_max_n": Column("Q_sec (B1) at the largest force", "N", "Q_sec, B1, at the "
                                 "largest squeeze force of the sweep."),
     "q_sec_b3_at_max_n": Column("Q_sec (B3) at the largest force", "N", "Q_sec, B3, at the "
@@ -227,6 +231,53 @@ COLUMNS: dict[str, Column] = {
     "candidates": Column("candidates", "", "Grasp candidates per object.", digits=0),
 }
 """Column name -> how it is shown. One line per column."""
+
+_BUDGETS = {  # budget tag in column names -> (label, glossary text)
+    "bf": ("BF", "budget BF, the default: each contact's cone scaled by sqrt(F_j n_j lambda_i) "
+                 "for its finger's total force F_j and n_j contacts, L1 union; mesh-converged "
+                 "(docs/metrics.md#default-budget)"),
+    "b1": ("B1", _B1 + "; shrinks like F/n with the contact count n"),
+    "bn": ("BN", "budget BN: n times B1"),
+    "b0": ("B0", "budget B0: unit cones"),
+    "b2": ("B2", "budget B2: every cone scaled by the total normal force"),
+}
+
+
+def _budget_columns() -> dict[str, Column]:
+    """The metric columns of every budget (the budget is in the name: q_sec_bf_n, q_sec_b1_n;
+    ``budget_columns.metric_column``); the plain short headers belong to the default, BF."""
+    out = {}
+    for tag, (name, text) in _BUDGETS.items():
+        dot = "" if tag == "bf" else f".{name}"
+        out.update({
+            f"q_sec_{tag}_n": Column(f"gravity resistance Q_sec, {name}", "N", "Largest gravity "
+                                     f"load the grasp resists in every direction, torque "
+                                     f"included ({text}); capped at m g r_K.",
+                                     short=f"Q_sec{dot}"),
+            f"q_dir_{tag}_n": Column(f"gravity resistance Q_dir, {name}", "N", "Q read along "
+                                     "the 16 gravity directions: min_j min(s*(d_j), m g) "
+                                     f"({text}).", short=f"Q_dir{dot}"),
+            f"q_sec_{tag}_uncapped_n": Column(f"Q_sec uncapped, {name}", "N", "Q_sec without "
+                                              "the m g r_K cap: keeps ranking grasps that hold "
+                                              "more than their weight.",
+                                              short=f"Q_sec{dot}.uncapped"),
+            f"q_dir_{tag}_uncapped_n": Column(f"Q_dir uncapped, {name}", "N", "min_j s*(d_j) "
+                                              "without the m g cap."),
+            f"q_proj_{tag}_n": Column(f"Q_proj, {name}", "N", "Ablation: Q of the force-space "
+                                      "projection (ignores torque)."),
+            f"q_sec_{tag}_over_weight": Column(f"Q_sec as a fraction of the weight, {name}", "",
+                                               f"Q_sec ({name}) / (m g).", short=f"Q/mg{dot}"),
+            f"epsilon_{tag}_n": Column(f"epsilon (Ferrari-Canny), {name}", "N", "Radius of the "
+                                       "largest ball around the origin inside the grasp wrench "
+                                       f"space ({text}); 0 without force closure.",
+                                       short=f"eps{dot}"),
+            f"volume_{tag}_n6": Column(f"GWS volume, {name}", "N^6", "6D volume of the grasp "
+                                       f"wrench space ({text}).", short=f"vol{dot}"),
+        })
+    return out
+
+
+COLUMNS.update(_budget_columns())
 
 PATTERNS: tuple[tuple[re.Pattern[str], Column], ...] = (
     (re.compile(r"radial_load_\d\d_n"), Column("radial load s*(d_j)", "N", "Largest load along "
