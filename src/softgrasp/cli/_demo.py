@@ -20,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 
 from softgrasp.cli import _plan
+from softgrasp.cli._types import candidate_count, workers_or_zero
 
 DEMO_OBJECT = "builtin:box"
 
@@ -31,16 +32,20 @@ def example_trajectory_path() -> str:
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/demo"), help="run directory")
-    parser.add_argument("--candidates", type=int, default=50, help="grasp candidates")
-    parser.add_argument("--workers", type=int, default=0, help="worker processes (0: per core)")
+    parser.add_argument("--candidates", type=candidate_count, default=50,
+                        help="grasp candidates")
+    parser.add_argument("--workers", type=workers_or_zero, default=0,
+                        help="worker processes (0: per core)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
     print(f"softgrasp demo: plan grasps on {DEMO_OBJECT} ({args.candidates} candidates) into "
           f"{args.out}")
-    return _plan.run(argparse.Namespace(
-        mesh=DEMO_OBJECT, candidates=args.candidates, top=10, metric="gravity", quality=0.05,
-        out=args.out, steps=10, resolution="coarse", workers=args.workers, seed=0,
-        target_vertices=1500, max_stress=None, max_deformation=None, no_pickup=False,
-        no_progress=args.no_progress))
+    parser = argparse.ArgumentParser()
+    _plan.add_args(parser)   # plan's own defaults for every option not set here
+    plan_args = parser.parse_args([
+        DEMO_OBJECT, "--candidates", str(args.candidates), "--top", "10", "--quality", "0.05",
+        "--out", str(args.out), "--steps", "10", "--workers", str(args.workers), "--seed", "0",
+        *(["--no-progress"] if args.no_progress else [])])
+    return _plan.run(plan_args)

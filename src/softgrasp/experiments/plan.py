@@ -4,7 +4,8 @@ mesh (built-in object or tet mesh file) -> ``candidates`` antipodal grasps (defa
 squeeze to the target force with metrics at every load step (no shake) -> the damage measures
 at the target force (:mod:`softgrasp.metrics.damage`) -> grasps over ``plan.max_stress`` or
 ``plan.max_deformation`` are excluded -> rank the rest by ``metric`` (``gravity`` = Q_sec with
-the configured budget, ``gravity_b3``, ``epsilon`` or ``volume``) -> with ``plan.pickup`` the top
+the configured budget (BF by default) without the weight cap, ``gravity_b1`` the paper's B1,
+``gravity_b3``, ``epsilon`` or ``volume``) -> with ``plan.pickup`` the top
 ``top`` grasps are squeezed again and lifted under gravity (the shake test's pickup), which says
 whether each holds -> the top ``top`` as a DefGraspSim grasp file (``top_grasps.h5``, dataset
 ``poses``) and as JSON (``top_grasps.json`` poses, ``ranking.json`` with scores, strict JSON).
@@ -31,26 +32,41 @@ from typing import Any
 import numpy as np
 
 from softgrasp._files import write_text_atomic
+from softgrasp.experiments.budget_columns import curve_of, metric_column, plan_column
 from softgrasp.experiments.columns import column, format_value, is_missing, strict
 from softgrasp.experiments.config import (
-    PLAN_METRICS,
     ExperimentConfig,
     PlanConfig,
     ShakeConfig,
     SqueezeConfig,
 )
-from softgrasp.experiments.evaluate import candidate_tasks, evaluate_grasp, grasp_payload
+from softgrasp.experiments.evaluate import (
+    candidate_tasks,
+    evaluate_grasp,
+    grasp_payload,
+    object_sources,
+)
 from softgrasp.experiments.force_sweep import plateau_onset
 from softgrasp.experiments.results import Analysis, FigureSpec, finite, ok_rows
 from softgrasp.experiments.runner import Task, run_tasks
 from softgrasp.experiments.table import write_csv
 
-CURVE_OF = {"q_sec_n": "curve_q_sec_n", "q_sec_b3_n": "curve_q_sec_b3_n",
-            "epsilon_n": "curve_epsilon_n", "volume_n6": "curve_volume_n6"}
 
-RANKED_COLUMNS = ("q_sec_n", "q_sec_over_weight", "q_sec_b3_n", "epsilon_n", "volume_n6",
-                  "peak_von_mises_pa", "max_deformation_m", "plateau_onset_n")
-"""Columns of the ranked table after the ranking metric (which comes first and once)."""
+def ranked_columns(budget: str) -> tuple[str, ...]:
+    """Columns of the ranked table after the ranking metric (which comes first and once): Q_sec
+    of the run's budget (capped, uncapped, over the weight), the paper's Q_sec (B1), Q_sec (B3),
+    epsilon and volume of the run's budget, the damage measures, the plateau onset."""
+    tag = budget.lower()
+    return tuple(dict.fromkeys((
+        metric_column("q_sec", budget), metric_column("q_sec", budget, uncapped=True),
+        f"q_sec_{tag}_over_weight", metric_column("q_sec", "B1"), "q_sec_b3_n",
+        metric_column("epsilon", budget), metric_column("volume", budget),
+        "peak_von_mises_pa", "max_deformation_m", "plateau_onset_n")))
+
+
+def ranking_column(config: ExperimentConfig) -> str:
+    """The result column ``config.plan.metric`` ranks by (``budget_columns.plan_column``)."""
+    return plan_column(config.plan.metric, config.metrics.budget)
 
 KEPT_COLUMNS = ("object", "grasp_index", "weight_n", "target_force_n", "mean_von_mises_pa",
                 "mean_deformation_m", "strain_energy_j", "q_dir_b3_uncapped_n")
@@ -69,9 +85,13 @@ PICKUP_COLUMNS = ("pickup_success", "pickup_reason", "pickup_sag_m")
 def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str = "gravity",
                 quality: float | None = None, seed: int = 0, workers: int = 0, steps: int = 10,
                 resolution: str = "coarse", max_stress: float | None = None,
-                max_deformation: float | None = None, pickup: bool = True,
-                base: ExperimentConfig | None = None) -> ExperimentConfig:
-    """The configuration of a planning run on a built-in object name or a tet mesh file."""
+                max_deformation: float | None = None, pickup: bool = True, grasps: str = "",
+                rolls: int = 4, base: ExperimentConfig | None = None) -> ExperimentConfig:
+    """The configuration of a planning run on a built-in object name or a tet mesh file.
+
+    ``grasps`` is a grasp file to score instead of sampling ``candidates``; ``rolls`` the rolls
+    per contact pair of the sampler.
+    """
     from softgrasp.objects import list_objects
 
     base = base or ExperimentConfig()
@@ -84,7 +104,8 @@ def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str
         shake=ShakeConfig(enabled=False, resolution=base.shake.resolution,
                           max_acceleration=base.shake.max_acceleration),
         plan=PlanConfig(metric=metric, top=top, quality=quality, max_stress=max_stress,
-                        max_deformation=max_deformation, pickup=pickup))
+                        max_deformation=max_deformation, pickup=pickup, grasps=str(grasps),
+                        rolls=rolls))
 
 
 def _squeeze_only(config: ExperimentConfig) -> ExperimentConfig:
@@ -96,15 +117,33 @@ def _squeeze_only(config: ExperimentConfig) -> ExperimentConfig:
 
 
 def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
-    """One task per candidate (the shake is off whatever the configuration says)."""
-    return candidate_tasks(_squeeze_only(config), run_dir)
+    """One task per candidate (the shake is off whatever the configuration says).
+
+    Candidates are sampled spread over the surface (distinct contact pairs first, then
+    ``plan.rolls`` rolls), or read from ``plan.grasps``.
+    """
+    config = _squeeze_only(config)
+    if not config.plan.grasps:
+        return candidate_tasks(config, run_dir, sampling={"order": "pairs_first",
+                                                          "roll_count": config.plan.rolls})
+    from softgrasp.io.grasps import read_grasps
+
+    (source, name), = object_sources(config)
+    poses = read_grasps(config.plan.grasps)
+    tasks = []
+    for index, pose in enumerate(poses):
+        task_id = f"{name}-g{index:03d}"
+        tasks.append(Task(task_id, grasp_payload(
+            config, source=source, resolution=config.resolution, grasp_index=index, pose=pose,
+            sampler_seed=-1, run_dir=run_dir, task_id=task_id, object_name=name)))
+    return tasks
 
 
 def min_force_for_quality(row: Mapping[str, Any], column: str, quality: float
                           ) -> tuple[float, float]:
     """Smallest (total squeeze force, mean finger grip force) [N] at which ``column``'s curve
     reaches ``quality``; (NaN, NaN) if it never does."""
-    values = finite(row.get(CURVE_OF[column]) or [])
+    values = finite(row.get(curve_of(column)) or [])
     forces = finite(row.get("curve_force_n") or [])
     grips = finite(row.get("curve_grip_force_n") or [])
     reached = np.flatnonzero(np.isfinite(values) & (values >= quality))
@@ -180,16 +219,16 @@ def rank_rows(rows: Sequence[Mapping[str, Any]], column: str,
 def ranking(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> list[dict[str, Any]]:
     """The ranking table: every scored grasp within the limits with its rank, scores, damage,
     force to quality, the pickup outcome (if lifted) and its pose."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     out = []
     for rank, row in enumerate(rank_rows(rows, column, config.plan), start=1):
         entry: dict[str, Any] = {"rank": rank, "task_id": row["task_id"],
                                  column: float(row[column])}
-        for name in RANKED_COLUMNS:
+        for name in ranked_columns(config.metrics.budget):
             if name != column and name in row:
                 entry[name] = row[name]
         entry["plateau_onset_n"] = plateau_onset(row.get("curve_force_n") or [],
-                                                 row.get(CURVE_OF[column]) or [],
+                                                 row.get(curve_of(column)) or [],
                                                  config.analysis.plateau_fraction)
         if config.plan.quality is not None:
             total, grip = min_force_for_quality(row, column, config.plan.quality)
@@ -208,7 +247,7 @@ def ranking(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> list
 def excluded(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
              ) -> list[dict[str, Any]]:
     """Scored grasps left out of the ranking by a limit, with the limit and their measures."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     out = []
     for row in scored_rows(rows, column):
         over = limit_violations(row, config.plan)
@@ -224,7 +263,7 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
              ) -> list[dict[str, Any]]:
     """Candidates without a score and why: a failed simulation (its message) or a ranking
     metric that is undefined at the target force."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     out = []
     for row in rows:
         if row.get("status", "ok") != "ok":
@@ -246,7 +285,7 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
 def sentence(entry: Mapping[str, Any], config: ExperimentConfig) -> str:
     """One plain sentence about a ranked grasp (its pickup, quality against the weight, force
     to the asked quality, damage)."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     weight = _number(entry, "weight_n")
     force = _number(entry, "target_force_n")
     parts = []
@@ -302,13 +341,13 @@ def _shown(entry: Mapping[str, Any]) -> dict[str, Any]:
 def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Analysis:
     """The ranking (top ``plan.top`` tabled, one sentence each), exclusions by limit, failed
     candidates, and the best grasps' quality against force."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     table = ranking(rows, config)
     top = table[:config.plan.top]
     over = excluded(rows, config)
     failed = failures(rows, config)
     by_id = {r["task_id"]: r for r in rows}
-    curves = {f"#{e['rank']} {e['task_id']}": finite(by_id[e["task_id"]][CURVE_OF[column]])
+    curves = {f"#{e['rank']} {e['task_id']}": finite(by_id[e["task_id"]][curve_of(column)])
               .tolist() for e in top[:3]}
     forces = finite(by_id[top[0]["task_id"]]["curve_force_n"]).tolist() if top else []
     label = column_label(column)
@@ -478,7 +517,7 @@ def finish(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
         entry["sentence"] = sentence(entry, config)
     top = table[:config.plan.top]
     written["ranking"] = write_text_atomic(run_dir / "ranking.json", json.dumps(strict(
-        {"metric": config.plan.metric, "column": PLAN_METRICS[config.plan.metric],
+        {"metric": config.plan.metric, "column": ranking_column(config),
          "quality": config.plan.quality,
          "limits": {name: getattr(config.plan, name) for name in LIMITS},
          "grasps": table, "excluded": excluded(rows, config),

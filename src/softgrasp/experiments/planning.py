@@ -38,8 +38,9 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.experiments.budget_columns import plan_column
 from softgrasp.experiments.columns import column
-from softgrasp.experiments.config import PLAN_METRICS, ExperimentConfig
+from softgrasp.experiments.config import ExperimentConfig
 from softgrasp.experiments.evaluate import candidate_tasks
 from softgrasp.experiments.plan import object_of
 from softgrasp.experiments.results import Analysis, FigureSpec, group_by, ok_rows
@@ -149,7 +150,7 @@ def choosers(config: ExperimentConfig) -> dict[str, str | None]:
     """Chooser label -> metric column (None: random choice, or every candidate)."""
     out: dict[str, str | None] = {}
     for key in config.planning.metrics:
-        name = PLAN_METRICS[key]
+        name = plan_column(key, config.metrics.budget)
         out[f"top {config.planning.top} by {column(name).label}"] = name
     out[f"{config.planning.top} chosen at random"] = None
     out[EVERY] = None
@@ -214,7 +215,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         wide_rows.append(wide)
     auc_rows, auc_means = [], {}
     for key in config.planning.metrics:
-        name = PLAN_METRICS[key]
+        name = plan_column(key, config.metrics.budget)
         values = []
         for obj, group in by_object.items():
             scored = [r for r in group if math.isfinite(_number(r, name))]
@@ -276,8 +277,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                "auc": {name: {"mean": mean, "objects": count}
                        for name, (mean, count) in auc_means.items()}}
     parameters = {
-        "top": config.planning.top, "metrics": [PLAN_METRICS[k] for k in
-                                                config.planning.metrics],
+        "top": config.planning.top, "metrics": [plan_column(k, config.metrics.budget)
+                                                for k in config.planning.metrics],
         "random_choice": f"{config.planning.top} per object without replacement, seed "
                          f"(analysis.seed={a.seed}, object index)",
         "success_pickup": "pickup_success", "success_shake": "pickup_success and "

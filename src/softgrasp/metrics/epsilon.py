@@ -1,7 +1,11 @@
-"""Ferrari–Canny epsilon, hull volume and force closure of an L1 GWS (``metrics-spec.md`` §4.1)."""
+"""Ferrari–Canny epsilon, hull volume and force closure of an L1 GWS.
+
+Definitions and algorithm: ``docs/metrics.md#epsilon``.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from dataclasses import dataclass
@@ -43,7 +47,8 @@ class HullResult:
     Attributes:
         epsilon: Ferrari–Canny epsilon [N] (min facet distance) if force closure, else 0;
             NaN when qhull failed.
-        volume: 6D hull volume [N^6]; 0 without a full-dimensional hull; NaN when qhull failed.
+        volume: 6D hull volume [N^6]; 0 without a full-dimensional hull; NaN when qhull failed;
+            inf when it passes the float range (wrenches above about 2.4e51 N).
         force_closure: Origin strictly inside a full-dimensional hull.
         status: Why (see :class:`HullStatus`).
         affine_rank: Affine rank of the wrenches (0..6).
@@ -51,7 +56,8 @@ class HullResult:
         facet_normals: Unit outward facet normals a_k, shape (facet_count, 6), or None.
         facet_offsets: b_k [N]: the hull is {w : a_k . w <= b_k}; b_k > 0 means the origin is
             on the inner side; shape (facet_count,), or None.
-        joggled: The hull came from the ``QJ`` retry after a precision error (spec §4.1 step 7).
+        joggled: The hull came from the ``QJ`` retry after a precision error (step 4 of
+            docs/metrics.md#epsilon).
         qhull_options: Options of the accepted hull: ``"Q0"`` (fast path), ``"Qx"`` (scipy's
             default for 6D) or ``"QJ"``; empty without a hull.
     """
@@ -71,6 +77,24 @@ class HullResult:
     def has_facets(self) -> bool:
         """Whether a full-dimensional hull (and hence facets) exists."""
         return self.facet_normals is not None
+
+    def scaled(self, factor: float) -> HullResult:
+        """The result for the wrenches times ``factor`` > 0, exactly: the same facets, epsilon,
+        offsets and scale times ``factor``, volume times ``factor**6`` (inf past the float
+        range). This is how a budget that rescales B1 (``docs/metrics.md#budgets``) reuses B1's
+        hull instead of building its own.
+        """
+        c = float(factor)
+        if not (math.isfinite(c) and c > 0):
+            raise InvalidInputError(f"scale factor must be finite and > 0, got {factor}")
+        offsets = None
+        if self.facet_offsets is not None:
+            offsets = c * self.facet_offsets
+            offsets.flags.writeable = False
+        with np.errstate(over="ignore"):
+            volume = float(np.float64(self.volume) * np.float64(c) ** 6)
+        return dataclasses.replace(self, epsilon=c * self.epsilon, volume=volume,
+                                   scale=c * self.scale, facet_offsets=offsets)
 
 
 def affine_rank(points: NDArray, *, rank_tol: float) -> int:
@@ -119,7 +143,7 @@ def hull_metrics(
     joggle_retry: bool = True,
     fast: bool = True,
 ) -> HullResult:
-    """Epsilon, volume and force closure of conv(wrenches) (spec §4.1).
+    """Epsilon, volume and force closure of conv(wrenches) (docs/metrics.md#epsilon).
 
     Steps: scale by sigma = max |W|; affine-rank check (rank < 6 returns RANK_DEFICIENT with
     epsilon = V = 0, never a joggled sliver); qhull (``Qt`` always on, no ``QJ``); force closure
@@ -181,9 +205,12 @@ def hull_metrics(
     normals.flags.writeable = False
     physical_offsets = sigma * offsets
     physical_offsets.flags.writeable = False
+    with np.errstate(over="ignore", under="ignore"):
+        # numpy, not Python floats: sigma**6 overflows above ~2.4e51 N (inf, not OverflowError)
+        volume = float(np.float64(hull.volume) * np.float64(sigma) ** 6)
     return HullResult(
         epsilon=epsilon,
-        volume=float(hull.volume) * sigma**6,
+        volume=volume,
         force_closure=status is HullStatus.FORCE_CLOSURE,
         status=status,
         affine_rank=rank,
