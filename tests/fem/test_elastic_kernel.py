@@ -283,15 +283,25 @@ def reference_pattern(model: ElasticModel):
     return indptr, unique % n_dof, inverse.reshape(-1, 144)
 
 
+def slots(model: ElasticModel):
+    """The CSR slot of every entry (12 i + k) of every tet's block, from the model's ranks."""
+    indptr, _, rank = model._pattern
+    tets = np.asarray(model.mesh.tets, dtype=np.int64)
+    i = np.arange(144) // 12
+    k = np.arange(144) % 12
+    a = tets[:, i // 3]                                          # (m, 144) row vertex
+    return indptr[3 * a + i % 3] + 3 * rank[:, 4 * (i // 3) + k // 3] + k % 3
+
+
 @pytest.mark.parametrize("mesh_fixture", ["cube_mesh", "grid_mesh", "single_tet_mesh"])
 def test_hessian_pattern_is_the_set_of_dof_pairs_sharing_a_tet(mesh_fixture, request):
     mesh = request.getfixturevalue(mesh_fixture)
     model = ElasticModel(mesh)
-    indptr, indices, scatter = model._pattern
+    indptr, indices, rank = model._pattern
     expected = reference_pattern(model)
     np.testing.assert_array_equal(indptr, expected[0])
     np.testing.assert_array_equal(indices, expected[1])
-    np.testing.assert_array_equal(scatter, expected[2])
+    np.testing.assert_array_equal(slots(model), expected[2])
     assert model.hessian_pattern[0] is indptr and not indices.flags.writeable
 
 
@@ -303,8 +313,10 @@ def test_hessian_pattern_of_an_unstructured_mesh():
     inverse = np.argsort(order)
     shuffled = TetMesh(mesh.rest_positions[order], inverse[np.asarray(mesh.tets)])
     model = ElasticModel(shuffled)
-    for got, expected in zip(model._pattern, reference_pattern(model), strict=True):
-        np.testing.assert_array_equal(got, expected)
+    indptr, indices, expected = reference_pattern(model)
+    np.testing.assert_array_equal(model.hessian_pattern[0], indptr)
+    np.testing.assert_array_equal(model.hessian_pattern[1], indices)
+    np.testing.assert_array_equal(slots(model), expected)
 
 
 def test_hessian_data_is_the_matrix_data(grid_model):

@@ -366,11 +366,13 @@ def energy_gradient(positions, tets, dm_inv, volumes, lam, mu, alpha, psi0):
 
 @njit(cache=True)
 def energy_gradient_hessian(
-    positions, tets, dm_inv, volumes, lam, mu, alpha, psi0, project, scatter, nnz
+    positions, tets, dm_inv, volumes, lam, mu, alpha, psi0, project, indptr, rank, nnz
 ):
     """Energy [J], gradient [N] (n, 3) and the CSR data (nnz,) of the global Hessian [N/m].
 
-    ``scatter`` (m, 144) maps entry (i, k) of tet e's row-major 12x12 block to its CSR slot.
+    Entry (3 a_l + r, 3 b_l + c) of tet e's 12x12 block goes to CSR slot
+    ``indptr[3 a + r] + 3 rank[e, 4 a_l + b_l] + c`` (a, b the tet's vertices a_l, b_l; see
+    :func:`hessian_pattern`), added in element order, then row-major within the block.
     """
     grad = np.zeros(positions.shape)
     data = np.zeros(nnz)
@@ -386,9 +388,15 @@ def energy_gradient_hessian(
         _first_piola(f, lam, mu, alpha, cof, p)
         _add_gradient(tets, e, p, dm_inv[e], volumes[e], grad)
         _tet_hessian(f, dm_inv[e], volumes[e], lam, mu, alpha, project, h12, mats, vecs, wv)
-        for i in range(12):
-            for k in range(12):
-                data[scatter[e, 12 * i + k]] += h12[i, k]
+        for al in range(4):
+            a = tets[e, al]
+            for r in range(3):
+                row = indptr[3 * a + r]
+                i = 3 * al + r
+                for bl in range(4):
+                    slot = row + 3 * rank[e, 4 * al + bl]
+                    for c in range(3):
+                        data[slot + c] += h12[i, 3 * bl + c]
     return total, grad, data
 
 
@@ -448,12 +456,12 @@ def jacobians(positions, tets, dm_inv):
 
 @njit(cache=True)
 def hessian_pattern(tets, vertex_count):
-    """CSR (indptr, indices) of the 3n x 3n Hessian of a tet mesh and the (m, 144) scatter map.
+    """CSR (indptr, indices) of the 3n x 3n Hessian of a tet mesh and the (m, 16) ranks.
 
     The vertex adjacency (vertices sharing a tet, each row sorted) expanded to 3x3 blocks:
     row 3a + r holds columns 3b + c for every neighbour b of a and c = 0, 1, 2. Entry
     (i, k) = (3 a_l + r, 3 b_l + c) of tet e (local nodes a_l, b_l) sits in row 3a + r at
-    3 rank(b in a's neighbours) + c.
+    3 rank(b in a's neighbours) + c; ``rank[e, 4 a_l + b_l]`` holds that rank.
     """
     n = vertex_count
     m = tets.shape[0]
@@ -507,7 +515,7 @@ def hessian_pattern(tets, vertex_count):
             for p in range(degree[v]):
                 for c in range(3):
                     indices[row + 3 * p + c] = 3 * neighbours[vptr[v] + p] + c
-    scatter = np.empty((m, 144), dtype=np.int64)
+    rank = np.empty((m, 16), dtype=np.int32)
     for e in range(m):
         for al in range(4):
             a = tets[e, al]
@@ -521,9 +529,5 @@ def hessian_pattern(tets, vertex_count):
                         lo = mid + 1
                     else:
                         hi = mid
-                rank = lo - vptr[a]
-                for r in range(3):
-                    base = indptr[3 * a + r] + 3 * rank
-                    for c in range(3):
-                        scatter[e, 12 * (3 * al + r) + 3 * bl + c] = base + c
-    return indptr, indices, scatter
+                rank[e, 4 * al + bl] = lo - vptr[a]
+    return indptr, indices, rank

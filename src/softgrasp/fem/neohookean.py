@@ -1,8 +1,8 @@
 """Stable Neo-Hookean elasticity on linear tets: energy, gradient, PSD-projected Hessian, stresses.
 
 :class:`ElasticModel` precomputes everything that depends only on the rest mesh (inverse rest edge
-matrices, rest volumes, the CSR pattern of the global Hessian and the scatter map from element
-blocks into it), so a Newton iteration costs one numba pass over the tets. DOFs are row-major:
+matrices, rest volumes, the CSR pattern of the global Hessian and where each element block's
+entries sit in it), so a Newton iteration costs one numba pass over the tets. DOFs are row-major:
 vertex i's x, y, z are entries 3i, 3i+1, 3i+2 (as in ipctk); ``gradient.reshape(-1)`` gives the
 flat vector.
 
@@ -83,15 +83,17 @@ class ElasticModel:
     # -- sparsity pattern --------------------------------------------------------------------
 
     @cached_property
-    def _pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int64]]:
-        """CSR (indptr, indices) of the 3n x 3n Hessian and the (m, 144) scatter map.
+    def _pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]:
+        """CSR (indptr, indices) of the 3n x 3n Hessian and the (m, 16) vertex-pair ranks.
 
         The sorted row-major CSR of all DOF pairs that share a tet, built from the vertex
         adjacency (16 vertex pairs per tet instead of 144 DOF pairs, no global sort) by
-        :func:`~softgrasp.fem._snh_kernels.hessian_pattern`.
+        :func:`~softgrasp.fem._snh_kernels.hessian_pattern`. Entry (3 a_l + r, 3 b_l + c) of
+        tet e's block sits at ``indptr[3 a + r] + 3 rank[e, 4 a_l + b_l] + c``: 16 small
+        integers per tet locate its 144 entries.
         """
-        indptr, indices, scatter = _k.hessian_pattern(self._tets, self.mesh.vertex_count)
-        return _readonly(indptr), _readonly(indices), _readonly(scatter)
+        indptr, indices, rank = _k.hessian_pattern(self._tets, self.mesh.vertex_count)
+        return _readonly(indptr), _readonly(indices), _readonly(rank)
 
     @property
     def hessian_pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
@@ -176,10 +178,10 @@ class ElasticModel:
         """:meth:`energy_gradient_hessian` without the matrix object: energy [J], gradient [N]
         (vertex_count, 3) and the Hessian's CSR data [N/m], shape (:attr:`hessian_nnz`,), in
         the fixed :attr:`hessian_pattern` (a new array the caller may modify)."""
-        _, indices, scatter = self._pattern
+        indptr, indices, rank = self._pattern
         value, grad, data = _k.energy_gradient_hessian(
             self._x(positions), self._tets, self.dm_inv, self.rest_volumes, *self._params,
-            self._psi0, bool(project), scatter, len(indices),
+            self._psi0, bool(project), indptr, rank, len(indices),
         )
         return float(value), grad, data
 
