@@ -44,28 +44,35 @@ class SolverDivergedError(SoftGraspError, RuntimeError):
 
     Attributes:
         step: Load-step index at which the solve failed.
-        residual: Last Newton residual (max-norm of the step or gradient, see the message).
+        residual: Last Newton residual: the total unbalanced force [N] (see the message).
         iterations: Newton iterations spent in that step.
+        stage: What was being solved, in words (e.g. "settle on the platform",
+            "squeeze step 3"); None names it by the step index.
     """
 
-    def __init__(self, message: str, *, step: int, residual: float, iterations: int):
+    def __init__(self, message: str, *, step: int, residual: float, iterations: int,
+                 stage: str | None = None):
+        where = f"step {step}" if stage is None else stage
         super().__init__(
-            f"{message} (step {step}, residual {residual:.3e} after {iterations} Newton iterations)"
+            f"{message} ({where}, residual {residual:.3e} after {iterations} Newton iterations)"
         )
         self.step = step
         self.residual = residual
         self.iterations = iterations
+        self.stage = stage
 
     # Keep the keyword-only fields when pickled across processes.
-    def __reduce__(self) -> tuple[object, tuple[str, int, float, int]]:
-        return (_rebuild_diverged, (self.args[0], self.step, self.residual, self.iterations))
+    def __reduce__(self) -> tuple[object, tuple[str, int, float, int, str | None]]:
+        return (_rebuild_diverged, (self.args[0], self.step, self.residual, self.iterations,
+                                    self.stage))
 
 
-def _rebuild_diverged(message: str, step: int, residual: float, iterations: int
-                      ) -> SolverDivergedError:
+def _rebuild_diverged(message: str, step: int, residual: float, iterations: int,
+                      stage: str | None = None) -> SolverDivergedError:
     error = SolverDivergedError.__new__(SolverDivergedError)
     RuntimeError.__init__(error, message)
     error.step, error.residual, error.iterations = step, residual, iterations
+    error.stage = stage
     return error
 
 

@@ -81,10 +81,13 @@ def test_weak_grasp_fails_pickup_and_records_zeros(cylinder):
 
 
 def test_a_grasp_that_fails_at_once_records_zero_and_is_deterministic(cylinder):
+    # 1 N: the fingers keep about 0.37 N each once gravity is off (the weight's Poisson bulge
+    # relaxes; at 0.2 N they lose contact and there is no grasp to test), so the friction
+    # capacity 2 mu F_N ~ 0.15 N holds 0.5 m/s^2 at most, below the first level asked.
     values = []
     for _ in range(2):
-        sim = squeezed(cylinder, force=0.2, friction=0.2, steps=2)
-        result = run_shake(sim, squeeze_force=0.2, pickup=False, directions=[[0.0, 0.0, 1.0]],
+        sim = squeezed(cylinder, force=1.0, friction=0.2, steps=2)
+        result = run_shake(sim, squeeze_force=1.0, pickup=False, directions=[[0.0, 0.0, 1.0]],
                            max_acceleration=10.0, resolution=2.0)
         values.append(result)
     first, second = values

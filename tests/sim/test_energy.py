@@ -42,7 +42,7 @@ def test_total_energy_gradient_matches_central_differences(single_thread_squeeze
     assert problem.contact.collision_count(problem.collision_positions(q)) > 0
     for _ in range(3):
         direction = rng.standard_normal(q.shape)
-        h = 1e-8
+        h = 1e-9  # the default barrier's pressure rises over ~1 um of gap (engine.md#barrier-rule)
         fd = (problem.energy(q + h * direction) - problem.energy(q - h * direction)) / (2 * h)
         exact = float(gradient @ direction)
         assert fd == pytest.approx(exact, rel=1e-5, abs=1e-9)  # measured: ~1e-6 (h limited)
@@ -62,10 +62,10 @@ def test_rest_state_is_stress_free(small_box):
 
 
 def test_object_settles_on_platform(small_box):
-    sim = make_sim(small_box, settings=SolverSettings(newton_tolerance=1e-8))
+    sim = make_sim(small_box, settings=SolverSettings(residual_tolerance=1e-6))
     sim.step(DisplacementDrive(0.0))
     report = sim.contact_report()
     weight = sim.object_mass * 9.80665
     assert report.ground_normal.sum(axis=0)[2] == pytest.approx(weight, rel=0.01)
-    gap = sim.state.positions[:, 2].min() - sim.scene.platform_height
-    assert 0 < gap < sim.settings.dhat
+    gap = sim.state.positions[:, 2].min() - sim.model.platform_height
+    assert 0 < gap < sim.model.dhat

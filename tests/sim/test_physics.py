@@ -28,7 +28,7 @@ def test_cube_between_frictionless_plates_matches_linear_elasticity():
                   gravity=np.zeros(3), platform=False)
     # Flat-on-flat tessellated contact converges linearly (docs/engine.md#contact-meshes): tight
     # tolerance.
-    sim = Simulator(scene, SolverSettings(friction=0.0, newton_tolerance=1e-8,
+    sim = Simulator(scene, SolverSettings(friction=0.0, residual_tolerance=1e-4,
                                           max_newton_iterations=300))
     sim.check_initial_configuration()
     sim.approach()

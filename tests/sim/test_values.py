@@ -56,21 +56,21 @@ def same_result(a, b) -> None:
 
 # ---------------------------------------------------------------------- settings split
 def test_solver_settings_split_into_build_time_and_per_solve_parts():
-    settings = SolverSettings(dhat=1e-4, friction=0.5, newton_tolerance=1e-7,
+    settings = SolverSettings(dhat=1e-4, friction=0.5, residual_tolerance=1e-5,
                               friction_lag_passes=3, max_motion=0.01)
     assert settings.model_settings == ModelSettings(dhat=1e-4, friction=0.5)
-    assert settings.solve_options == SolveOptions(newton_tolerance=1e-7, friction_lag_passes=3,
+    assert settings.solve_options == SolveOptions(residual_tolerance=1e-5, friction_lag_passes=3,
                                                   max_motion=0.01)
     assert SolverSettings.combine(settings.model_settings, settings.solve_options) == settings
 
 
 def test_a_build_time_setting_cannot_be_changed_on_a_built_simulator(small_box):
     sim = make_sim(small_box)
-    sim.settings = dataclasses.replace(sim.settings, newton_tolerance=1e-7)   # per solve: fine
-    assert sim.options.newton_tolerance == 1e-7
+    sim.settings = dataclasses.replace(sim.settings, residual_tolerance=1e-5)   # per solve: fine
+    assert sim.options.residual_tolerance == 1e-5
     with pytest.raises(InvalidConfigError, match="dhat.*build-time"):
         sim.settings = dataclasses.replace(sim.settings, dhat=1e-4)
-    assert sim.model.settings.dhat == 2e-4
+    assert sim.model.settings.dhat is None
 
 
 @pytest.mark.parametrize("options, name", [

@@ -221,7 +221,12 @@ class SimModel:
         object_mass: Their sum [kg].
         surface_ids: Object surface vertex ids (the first collision vertices), shape (k,).
         closing_axis: Closing direction of finger 0, object frame, unit (3,).
+        contact_parameters: The resolved contact layer (d^, kappa, reference pressure, approach
+            gap; ``docs/engine.md#barrier-rule``).
+        dhat: d^ [m] actually used.
         barrier_stiffness: kappa [Pa] actually used.
+        platform_height: z of the platform plane [m] (object frame; used when the scene has
+            a platform).
         hessian_shift: Levenberg shift added to the Hessian's diagonal, ``hessian_shift`` times
             the lumped masses (the object's mass for s), shape (3 vertex_count + 1,).
         contact: The ipctk adapter (private type); it holds no evolving state.
@@ -254,14 +259,19 @@ class SimModel:
         surface_faces = remap[mesh.surface_faces]
         self.closing_axis = scene.grasp.closing_axis
         finger_open = scene.finger_surfaces_object(scene.gripper.geometry.max_opening)
+        material = scene.material
+        self.contact_parameters = self.settings.resolve_contact(
+            edge_length=scene.surface_edge_length, youngs_modulus=material.youngs_modulus,
+            density=material.density, volume=mesh.volume)
+        self.dhat = self.contact_parameters.dhat
+        self.barrier_stiffness = self.contact_parameters.barrier_stiffness
+        self.platform_height = scene.platform_height(self.contact_parameters.approach_gap)
         plane = None
         if scene.platform:
-            plane = (np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, scene.platform_height]))
-        self.barrier_stiffness = self.settings.resolved_barrier_stiffness(
-            scene.material.youngs_modulus)
+            plane = (np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, self.platform_height]))
         self.contact = _ipc.ContactModel(
             mesh.rest_positions[self.surface_ids], surface_faces, finger_open,
-            plane=plane, dhat=self.settings.dhat, barrier_stiffness=self.barrier_stiffness,
+            plane=plane, dhat=self.dhat, barrier_stiffness=self.barrier_stiffness,
             friction=self.settings.friction, eps_v=self.settings.eps_v)
         # The closing DOF is the last row: solving through the object block keeps PARDISO's
         # symbolic analysis while finger contacts come and go (see BorderedSolver).
@@ -401,29 +411,41 @@ class SimModel:
         """Close each finger independently until it is ``gap`` [m] from the object.
 
         A footprint bound gives a safe start; then each finger advances by its distance to the
-        object minus ``gap`` until the distance equals ``gap`` (to 5 % of d^).
+        object minus ``gap`` until the distance equals ``gap`` (to 5 % of d^ - gap).
+
+        The closing DOF counts from the barrier's onset (``docs/engine.md#barrier-rule``): the
+        returned offsets put each finger at distance d^ from the object (zero force) when
+        s = 0, and the returned s = d^ - gap (the mean over both fingers) keeps the fingers
+        where the approach left them. So s is the finger travel since touching, as if the
+        contact layer had no thickness.
 
         Args:
-            state: The state to close onto (its finger offsets are the start).
-            gap: Target finger-object distance [m], default 0.9 d^ (inside the barrier band:
-                both fingers touch, with a negligible force).
+            state: The state to close onto (its finger offsets and s are the start).
+            gap: Target finger-object distance [m], default the model's approach gap (inside
+                the barrier band: both fingers touch, with a barrier pressure of a tenth of the
+                reference pressure).
 
         Returns:
-            ``state`` with the new finger offsets and s = 0 (first contact).
+            ``state`` with the new finger offsets and s.
 
         Raises:
             InvalidGraspError: if a finger closes fully without touching the object, or the
                 fingers would cross.
         """
-        dhat = self.settings.dhat
-        gap = 0.9 * dhat if gap is None else float(gap)
+        dhat = self.dhat
+        gap = self.contact_parameters.approach_gap if gap is None else float(gap)
+        if not 0 < gap < dhat:
+            raise InvalidConfigError(f"the approach gap must lie in (0, d^ = {dhat:.3e} m), got "
+                                     f"{gap!r} m")
+        tolerance = 0.05 * (dhat - gap)
         geometry = self.scene.gripper.geometry
         travel = geometry.max_opening
-        offsets = np.array(state.finger_offsets, dtype=float)
+        offsets = np.array(state.finger_offsets, dtype=float) + state.closing
         base = self.collision_positions(state)
         X = self.scene.grasp.X_object_grasp
         surface_grasp = (state.positions[self.surface_ids] - X[:3, 3]) @ X[:3, :3]
         margin = float(self.mesh.edge_lengths().max())
+        deficits = np.zeros(2)
         for k, block in enumerate(self.contact.finger_slices):
             sign = 1.0 if k == 0 else -1.0
             lo, hi = geometry.finger_box(k, geometry.max_opening)
@@ -450,24 +472,30 @@ class SimModel:
                 trial = base.copy()
                 trial[block] += sign * moved * self.closing_axis
                 distance = self.contact.finger_distance(trial, k, search=search)
-                if abs(distance - gap) < 0.05 * dhat:
+                if abs(distance - gap) < tolerance:
                     break
                 if np.isfinite(distance):
                     moved += distance - gap
                 else:
                     moved += search - gap
                     search = min(2 * search, margin + 2 * dhat)
-            if moved >= travel or abs(distance - gap) >= 0.05 * dhat:
+            if moved >= travel or abs(distance - gap) >= tolerance:
                 raise InvalidGraspError(
                     f"finger {k} closes {travel * 1e3:.0f} mm without touching the object; "
                     f"the grasp centre is not on the object")
             offsets[k] += moved
+            deficits[k] = dhat - distance
         if offsets.sum() >= geometry.max_opening:
             raise InvalidGraspError(
                 f"the fingers would cross ({offsets.sum() * 1e3:.1f} mm of travel > "
                 f"{geometry.max_opening * 1e3:.0f} mm opening) before both touch the object")
-        logger.info("approach: finger offsets %.3f, %.3f mm", *(offsets * 1e3))
-        return SimState(state.time, state.positions, state.velocities, 0.0, offsets,
+        # The barrier's onset is d^ - distance of travel back (exactly so when the nearest
+        # object point faces a pad's face); one shared s keeps both fingers where they are.
+        closing = float(deficits.mean())
+        offsets -= closing
+        logger.info("approach: finger offsets %.4f, %.4f mm, s = %.3e m", *(offsets * 1e3),
+                    closing)
+        return SimState(state.time, state.positions, state.velocities, closing, offsets,
                         state.force_history)
 
     # ------------------------------------------------------------------ reporting

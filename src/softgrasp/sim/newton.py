@@ -1,17 +1,23 @@
 """Projected Newton with a CCD-bounded Armijo line search (``docs/engine.md#newton``).
 
-The problem supplies the energy, its gradient and a PSD (projected + shifted) Hessian, and the
-largest collision-free fraction of a step. Each iteration:
+The problem supplies the energy, its gradient and a PSD (projected + shifted) Hessian, the
+largest collision-free fraction of a step, and the two numbers of the convergence rule: the
+total unbalanced force of a gradient and the load scale it is judged against
+(``docs/engine.md#convergence-rule``). Each iteration:
 
-1. solve H dq = -g with a sparse Cholesky factorisation;
-2. converged if |dq|_inf < tol (the tiny step is still taken when collision free);
+1. assemble E, g and H at q; **converged** when the unbalanced force is at most
+   ``residual_tolerance`` times the load scale: this is the only way a solve ends well;
+2. add the Levenberg-Marquardt shift lambda M with lambda = residual / (M L) (it vanishes at
+   convergence, so Newton stays quadratic there, and it bounds the step of an unsupported rigid
+   mode to about the object's size L) and solve (H + lambda M) dq = -g;
 3. clamp |dq|_inf to ``max_step`` (unbounded steps crash CCD, ``docs/engine.md#ipctk-traps``);
 4. alpha = CCD fraction, then Armijo backtracking from alpha (the line-search energies reuse the
    CCD candidates).
 
-A solve that does not converge within ``max_newton_iterations``, whose step collapses (alpha below
-``min_step_fraction``) or whose energy becomes non-finite raises
-:class:`~softgrasp.errors.SolverDivergedError` with the step, residual and iterations.
+A solve that is not converged when the iterations run out, whose line search finds no decrease
+(step fraction below ``min_step_fraction`` or 40 halvings), whose energy becomes non-finite or
+whose factorisation fails raises :class:`~softgrasp.errors.SolverDivergedError` with the
+unbalanced force [N], its tolerance and the iterations: there is no other exit.
 """
 
 from __future__ import annotations
@@ -36,6 +42,13 @@ logger = logging.getLogger(__name__)
 ARMIJO = 1e-4
 BACKTRACK = 0.5
 MAX_BACKTRACKS = 40
+ENERGY_ROUNDOFF = 1e-15
+"""Round-off of the step energy relative to the problem's energy scale (about E V)."""
+RESIDUAL_BACKTRACKS = 8
+"""Halvings of the fallback line search on the force residual (when the energy cannot tell)."""
+BLOW_UP_SIZES = 10.0
+"""A Newton direction longer than this many object sizes is named in a divergence message as an
+unsupported rigid mode (the object has no equilibrium nearby)."""
 
 
 class NewtonProblem(Protocol):
@@ -48,6 +61,26 @@ class NewtonProblem(Protocol):
     def energy_gradient_hessian(self, q: NDArray[np.float64]
                                 ) -> tuple[float, NDArray[np.float64], sp.spmatrix]:
         """Energy [J], gradient (dof,) and symmetric positive-definite Hessian (dof, dof)."""
+        ...
+
+    def force_residual(self, gradient: NDArray[np.float64]) -> tuple[float, float]:
+        """Total unbalanced force [N] of ``gradient`` and the load scale [N] of the last
+        :meth:`energy_gradient_hessian` (``docs/engine.md#convergence-rule``)."""
+        ...
+
+    @property
+    def mass_diagonal(self) -> NDArray[np.float64]:
+        """Lumped mass of each DOF [kg] (dof,): the metric of the Levenberg-Marquardt shift."""
+        ...
+
+    @property
+    def energy_scale(self) -> float:
+        """Magnitude of the terms the energy sums [J] (about E V): sets its round-off."""
+        ...
+
+    @property
+    def size(self) -> float:
+        """Size L of the physical body [m]: an unsupported mode's step is bounded to about L."""
         ...
 
     def begin_line_search(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> float:
@@ -65,97 +98,121 @@ class NewtonProblem(Protocol):
 
 @dataclass(frozen=True)
 class NewtonReport:
-    """Outcome of one Newton solve.
+    """Outcome of one Newton solve (a report is only made for a converged solve).
 
     Attributes:
-        converged: Whether |dq|_inf fell below the tolerance.
-        iterations: Newton iterations (linear solves) taken.
-        step_norm: Last |dq|_inf [m].
-        gradient_norm: Last |g|_inf [N].
+        converged: True (a solve that does not converge raises instead).
+        iterations: Newton iterations (linear solves) taken; 0 when the start was converged.
+        residual: Total unbalanced force at the solution [N] (``docs/engine.md#convergence-rule``).
+        tolerance: What it had to be below: ``residual_tolerance`` times the load scale [N].
+        step_norm: |dq|_inf of the last step taken [m] (0 without a step).
+        gradient_norm: |g|_inf at the solution [N].
         energy: Final energy [J].
         backtracks: Line-search halvings in total.
         min_ccd_fraction: Smallest CCD step fraction seen (1 = never limited).
+        max_direction: Largest unclamped Newton direction |dq|_inf seen [m].
         timings: Wall-clock seconds per phase ("assemble", "solve", "line_search").
     """
 
     converged: bool
     iterations: int
+    residual: float
+    tolerance: float
     step_norm: float
     gradient_norm: float
     energy: float
     backtracks: int
     min_ccd_fraction: float
+    max_direction: float = 0.0
     timings: dict[str, float] = field(default_factory=dict)
 
 
 def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveOptions,
-             solver: LinearSolver, step: int = 0) -> tuple[NDArray[np.float64], NewtonReport]:
+             solver: LinearSolver, step: int = 0, stage: str | None = None
+             ) -> tuple[NDArray[np.float64], NewtonReport]:
     """Minimise ``problem`` from ``q0`` by projected Newton.
 
     Args:
-        problem: Energy, derivatives and CCD bound.
+        problem: Energy, derivatives, force residual, CCD bound.
         q0: Start DOFs (dof,), collision free.
-        options: Tolerance, iteration limit, step clamp, minimum step fraction, motion cut-off.
+        options: Residual tolerance, iteration limit, step clamp, minimum step fraction, motion
+            cut-off.
         solver: Sparse SPD solver.
         step: Load-step index, for error messages.
+        stage: What is being solved, in words, for error messages (default "step <step>").
 
     Returns:
         The minimiser (dof,) and a :class:`NewtonReport`.
 
     Raises:
-        SolverDivergedError: no convergence, a collapsed step, a failed factorisation or a
-            non-finite energy.
+        SolverDivergedError: not converged in ``max_newton_iterations``, a line search without
+            decrease, a failed factorisation or a non-finite energy.
     """
     q = np.array(q0, dtype=float)
     timings = {"assemble": 0.0, "solve": 0.0, "line_search": 0.0}
     backtracks = 0
     min_ccd = 1.0
-    step_norm = np.inf
-    g_norm = np.inf
-    energy = np.nan
-    for iteration in range(options.max_newton_iterations):
+    step_norm = 0.0
+    max_direction = 0.0
+    mass = problem.mass_diagonal
+    shift_scale = 1.0 / (float(mass[:-1].sum()) / 3.0 * problem.size)
+
+    def blow_up() -> str:
+        if max_direction > BLOW_UP_SIZES * problem.size:
+            return (f"; the Newton direction reached {max_direction:.3g} m, "
+                    f"{max_direction / problem.size:.3g} object sizes: a rigid mode without "
+                    f"support (no equilibrium nearby)")
+        return ""
+
+    assembled = None
+    for iteration in range(options.max_newton_iterations + 1):
         t0 = time.perf_counter()
-        energy, g, h = problem.energy_gradient_hessian(q)
+        energy, g, h = problem.energy_gradient_hessian(q) if assembled is None else assembled
+        assembled = None
         t1 = time.perf_counter()
         timings["assemble"] += t1 - t0
         g_norm = float(np.abs(g).max(initial=0.0))
         if not (np.isfinite(energy) and np.isfinite(g).all()):
-            raise SolverDivergedError("energy or gradient is not finite", step=step,
-                                      residual=g_norm, iterations=iteration)
+            raise SolverDivergedError("energy or gradient is not finite", residual=g_norm,
+                                      iterations=iteration, step=step, stage=stage)
+        residual, scale = problem.force_residual(g)
+        tolerance = float(options.residual_tolerance * scale)
+        if residual <= tolerance:
+            return q, NewtonReport(True, iteration, residual, tolerance, step_norm, g_norm,
+                                   energy, backtracks, min_ccd, max_direction, timings)
+        if iteration == options.max_newton_iterations:
+            break
+        # Levenberg-Marquardt: lambda = residual / (M L) [1/s^2] moves a free body under its
+        # whole unbalanced force by about L, and vanishes as the residual does.
+        h = h + sp.diags(residual * shift_scale * mass, format="csr")
         try:
             dq = -solver.solve(h, g)
         except LinearSolveError as error:
-            raise SolverDivergedError(f"linear solve failed: {error}", step=step,
-                                      residual=g_norm, iterations=iteration) from error
+            raise SolverDivergedError(f"linear solve failed: {error}", residual=residual,
+                                      iterations=iteration, step=step,
+                                      stage=stage) from error
         t2 = time.perf_counter()
         timings["solve"] += t2 - t1
         step_norm = float(np.abs(dq).max(initial=0.0))
         if not np.isfinite(step_norm):
-            raise SolverDivergedError("Newton direction is not finite", step=step,
-                                      residual=g_norm, iterations=iteration)
-        if step_norm < options.newton_tolerance:
-            # Take the (tiny) final step when it is collision free: Newton's quadratic
-            # convergence then removes most of the residual force left by the |dq| criterion.
-            alpha = problem.begin_line_search(q, dq)
-            problem.end_line_search()
-            if alpha >= 1.0:
-                q = q + dq
-            timings["line_search"] += time.perf_counter() - t2
-            return q, NewtonReport(True, iteration + 1, step_norm, g_norm, energy, backtracks,
-                                   min_ccd, timings)
+            raise SolverDivergedError("Newton direction is not finite", residual=residual,
+                                      iterations=iteration, step=step, stage=stage)
+        max_direction = max(max_direction, step_norm)
         if step_norm > options.max_step:
             dq *= options.max_step / step_norm
+            step_norm = options.max_step
         alpha = problem.begin_line_search(q, dq)
+        ccd = alpha
         min_ccd = min(min_ccd, alpha)
         slope = float(g @ dq)
+        # What the energy can resolve: a stiff object's elastic energy sums per-tet terms of
+        # order E V that cancel, so its round-off is ENERGY_ROUNDOFF E V, not relative to |E|.
+        noise = 1e-12 * abs(energy) + ENERGY_ROUNDOFF * problem.energy_scale
         accepted = False
         try:
-            for _ in range(MAX_BACKTRACKS):
-                if alpha < options.min_step_fraction:
-                    break
+            while alpha >= options.min_step_fraction and -slope * alpha > noise:
                 trial = q + alpha * dq
                 e_trial = problem.energy(trial)
-                noise = 1e-12 * (abs(energy) + abs(e_trial))
                 if np.isfinite(e_trial) and e_trial <= energy + ARMIJO * alpha * slope + noise:
                     accepted = True
                     break
@@ -163,29 +220,40 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
                 backtracks += 1
         finally:
             problem.end_line_search()
+        if not accepted and ccd >= options.min_step_fraction:
+            # The energy cannot tell (the decrement is below its round-off): the force
+            # residual, which has no such cancellation, judges the step instead.
+            alpha = ccd
+            for _ in range(RESIDUAL_BACKTRACKS):
+                trial = q + alpha * dq
+                candidate = problem.energy_gradient_hessian(trial)
+                if (np.isfinite(candidate[0]) and np.isfinite(candidate[1]).all()
+                        and problem.force_residual(candidate[1])[0]
+                        < (1.0 - ARMIJO * alpha) * residual):
+                    accepted, assembled = True, candidate
+                    break
+                alpha *= BACKTRACK
+                backtracks += 1
         timings["line_search"] += time.perf_counter() - t2
         if not accepted:
-            if step_norm < 10 * options.newton_tolerance:
-                # Energy round-off stalls the line search this close to the tolerance: accept.
-                logger.warning("step %d: line search stalled at |dq| = %.2e m (< 10 tol); "
-                               "accepted as converged", step, step_norm)
-                return q, NewtonReport(True, iteration + 1, step_norm, g_norm, energy,
-                                       backtracks, min_ccd, timings)
             raise SolverDivergedError(
-                f"line search collapsed (step fraction {alpha:.3e}, |dq| = {step_norm:.3e} m, "
-                f"decrement {-slope:.3e} J at energy {energy:.6e} J)",
-                step=step, residual=step_norm, iterations=iteration + 1)
+                f"line search found no decrease of the energy or the force residual (step "
+                f"fraction {alpha:.3e}, |dq| = {step_norm:.3e} m, decrement {-slope:.3e} J at "
+                f"energy {energy:.6e} J) with an unbalanced force of {residual:.3e} N > "
+                f"{tolerance:.3e} N{blow_up()}",
+                residual=residual, iterations=iteration + 1, step=step, stage=stage)
         q = trial
         if options.max_motion is not None:
             moved = problem.motion(q0, q)
             if moved > options.max_motion:
                 raise SolverDivergedError(
                     f"motion grows without bound ({moved * 1e3:.1f} mm > "
-                    f"{options.max_motion * 1e3:.1f} mm in one solve)", step=step,
-                    residual=step_norm, iterations=iteration + 1)
-        logger.debug("newton %d: E=%.9e |g|=%.3e |dq|=%.3e alpha=%.3g", iteration, energy,
-                     g_norm, step_norm, alpha)
+                    f"{options.max_motion * 1e3:.1f} mm in one solve)", residual=residual,
+                    iterations=iteration + 1, step=step, stage=stage)
+        logger.debug("newton %d: E=%.9e r=%.3e N (tol %.3e) |g|=%.3e |dq|=%.3e alpha=%.3g",
+                     iteration, energy, residual, tolerance, g_norm, step_norm, alpha)
     raise SolverDivergedError(
-        f"Newton did not converge in {options.max_newton_iterations} iterations "
-        f"(|dq| = {step_norm:.3e} m > {options.newton_tolerance:g} m)",
-        step=step, residual=step_norm, iterations=options.max_newton_iterations)
+        f"Newton did not converge in {options.max_newton_iterations} iterations (unbalanced "
+        f"force {residual:.3e} N > {tolerance:.3e} N = {options.residual_tolerance:g} x the "
+        f"load scale {scale:.3e} N){blow_up()}",
+        residual=residual, iterations=options.max_newton_iterations, step=step, stage=stage)

@@ -52,6 +52,9 @@ __all__ = ["DEFGRASPSIM_GRAVITY", "ProtocolSqueeze", "Squeezed", "defgraspsim_ta
 
 logger = logging.getLogger(__name__)
 
+SETTLE_STAGE = "settle on the platform"
+"""How errors name the settle (it used to be "step -1")."""
+
 DEFGRASPSIM_GRAVITY = 9.81
 """|g| DefGraspSim uses for the target force [m/s^2]."""
 
@@ -156,7 +159,7 @@ class ProtocolSqueeze:
         if self.settle and (control.platform or np.any(control.body_acceleration)):
             result = step(model, state, dataclasses.replace(control, drive=DisplacementDrive(0.0)),
                           dataclasses.replace(options, time_increment=0.0, extrapolate=False),
-                          index=-1)
+                          index=-1, stage=SETTLE_STAGE)
             add(result)
             state = result.state
             logger.info("settled in %d Newton iterations", result.iterations)
@@ -165,14 +168,15 @@ class ProtocolSqueeze:
         scalars: dict[str, list[float]] = {name: [] for name in (
             "applied_force_n", "grip_force_n", "closing_force_n", "finger_force_left_n",
             "finger_force_right_n", "closing_displacement_m", "ground_force_n",
-            "newton_iterations", "residual_m", "wall_time_s")}
+            "newton_iterations", "residual_n", "step_norm_m", "wall_time_s")}
         positions, von_mises, energies = [], [], []
         friction = None
         for index, force in enumerate(levels):
             control = dataclasses.replace(control, drive=ForceDrive(force))
             result = step(model, state, control,
                           dataclasses.replace(options, time_increment=1.0,
-                                              extrapolate=index > 0), index=index)
+                                              extrapolate=index > 0), index=index,
+                          stage=f"squeeze step {index + 1} of {len(levels)} ({force:.4g} N)")
             add(result)
             state, friction = result.state, result.friction
             report = model.contact_report(state, friction=friction, platform=control.platform)
@@ -187,7 +191,8 @@ class ProtocolSqueeze:
                 "closing_displacement_m": state.closing,
                 "ground_force_n": float(report.ground_normal.sum(axis=0)[2]),
                 "newton_iterations": result.iterations,
-                "residual_m": result.newton.step_norm,
+                "residual_n": result.newton.residual,
+                "step_norm_m": result.newton.step_norm,
                 "wall_time_s": result.wall_time,
             }
             for name, value in summary.items():
@@ -268,7 +273,10 @@ def _metadata(model: SimModel, protocol: ProtocolSqueeze, levels: list[float],
         "grasp_pose": [float(v) for v in scene.grasp.pose],
         "grasp_id": scene.grasp.grasp_id,
         "finger_offsets_m": [float(v) for v in state.finger_offsets],
-        "platform_height_m": scene.platform_height if scene.platform else None,
+        "platform_height_m": model.platform_height if scene.platform else None,
+        "dhat_m": model.dhat,
+        "reference_pressure_pa": model.contact_parameters.reference_pressure,
+        "approach_gap_m": model.contact_parameters.approach_gap,
         "pad_edge_length_m": scene.pad_edge_length,
         "vertex_count": model.mesh.vertex_count,
         "tet_count": model.mesh.tet_count,

@@ -5,10 +5,11 @@ puts the origin at the centre of mass). A grasp pose ``X_object_grasp`` maps gra
 coordinates (``softgrasp.geometry.gripper``: +z approach, fingers close along x, y lateral) into
 the object frame.
 
-Platform. The object rests on an analytic plane z = min z(object) - ``platform_gap`` under
-gravity. The default gap of 0.1 mm is half the default barrier distance d^ = 0.2 mm: the support
-is active from the first Newton iteration, so the object has no free-fall mode, and the rest
-state needs only a small settling motion (the gravity load is carried at a gap close to d^).
+Platform. The object rests on an analytic plane z = min z(object) - gap under gravity. By
+default the gap is the model's approach gap (``SimModel.platform_height``,
+``docs/engine.md#barrier-rule``): just inside the barrier's activation distance d^, where the
+barrier pressure is a tenth of the reference pressure, so the support is active from the first
+Newton iteration (no free-fall mode) and the rest state needs only a small settling motion.
 The platform is only seen by the object: like DefGraspSim's hand/platform collision filter, the
 fingers never touch it.
 """
@@ -161,8 +162,8 @@ class Scene:
         gripper: The gripper.
         gravity: Gravitational acceleration in the object frame [m/s^2], shape (3,).
         platform: Whether the object stands on the platform plane.
-        platform_gap: Distance of the platform plane below the object's lowest vertex [m]
-            (see the module docstring), >= 0.
+        platform_gap: Distance of the platform plane below the object's lowest vertex [m],
+            >= 0; None (the default) takes the model's approach gap (see the module docstring).
     """
 
     mesh: TetMesh
@@ -171,7 +172,7 @@ class Scene:
     gripper: Gripper = field(default_factory=Gripper)
     gravity: NDArray[np.float64] = field(default_factory=lambda: STANDARD_GRAVITY.copy())
     platform: bool = True
-    platform_gap: float = 1e-4
+    platform_gap: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.mesh, TetMesh):
@@ -186,21 +187,28 @@ class Scene:
             raise InvalidConfigError(f"Scene.gravity must be a finite (3,) vector, got {g!r}")
         g.flags.writeable = False
         object.__setattr__(self, "gravity", g)
-        if not (np.isfinite(self.platform_gap) and self.platform_gap >= 0):
-            raise InvalidConfigError(f"Scene.platform_gap must be >= 0 m, got "
-                                     f"{self.platform_gap}")
+        gap = self.platform_gap
+        if gap is not None and not (isinstance(gap, int | float) and np.isfinite(gap)
+                                    and gap >= 0):
+            raise InvalidConfigError(f"Scene.platform_gap must be None or >= 0 m, got {gap!r}")
+
+    def platform_height(self, default_gap: float) -> float:
+        """z of the platform plane [m] (object frame): ``platform_gap`` (or ``default_gap``
+        [m] when it is None) below the object's lowest vertex."""
+        gap = default_gap if self.platform_gap is None else self.platform_gap
+        return float(self.mesh.rest_positions[:, 2].min() - gap)
 
     @cached_property
-    def platform_height(self) -> float:
-        """z of the platform plane [m] (object frame)."""
-        return float(self.mesh.rest_positions[:, 2].min() - self.platform_gap)
+    def surface_edge_length(self) -> float:
+        """The object's median surface edge length h [m] (it sets d^ and the pads)."""
+        return _surface_edge_length(self.mesh)
 
     @cached_property
     def pad_edge_length(self) -> float:
         """Finger tessellation edge length actually used [m]."""
         if self.gripper.pad_edge_length is not None:
             return float(self.gripper.pad_edge_length)
-        return float(np.clip(0.5 * _surface_edge_length(self.mesh), PAD_EDGE_MIN, PAD_EDGE_MAX))
+        return float(np.clip(0.5 * self.surface_edge_length, PAD_EDGE_MIN, PAD_EDGE_MAX))
 
     def finger_surfaces_object(self, opening: float
                                ) -> list[tuple[NDArray[np.float64], NDArray[np.int64]]]:

@@ -19,12 +19,34 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from softgrasp.errors import InvalidConfigError
+from softgrasp.fem.inertia import STANDARD_GRAVITY
 
-__all__ = ["BARRIER_STIFFNESS_PER_MODULUS", "ModelSettings", "SolveOptions", "SolverSettings"]
+REFERENCE_GRAVITY = float(np.linalg.norm(STANDARD_GRAVITY))
+"""|g| of the reference pressure [m/s^2] (whatever the scene's gravity)."""
 
-#: Barrier stiffness as a fraction of Young's modulus when ``barrier_stiffness`` is None.
-BARRIER_STIFFNESS_PER_MODULUS = 0.1
+__all__ = ["APPROACH_PRESSURE_FRACTION", "BARRIER_COMPLIANCE_RATIO", "DHAT_PER_EDGE",
+           "RESIDUAL_TOLERANCE", "ContactParameters", "ModelSettings", "SolveOptions",
+           "SolverSettings", "barrier_pressure"]
+
+# The contact layer's rule (docs/engine.md#barrier-rule).
+DHAT_PER_EDGE = 0.05
+"""Default d^ as a fraction of the object's median surface edge length h."""
+BARRIER_COMPLIANCE_RATIO = 0.01
+"""Default kappa makes the barrier's normal compliance this fraction of the object's (an element
+of size h, modulus E) at the reference pressure."""
+APPROACH_PRESSURE_FRACTION = 0.1
+"""The fingers (and the platform) start at the gap where the barrier pressure is this fraction
+of the reference pressure."""
+MIN_BARRIER_STIFFNESS_PER_PRESSURE = 10.0
+"""kappa is at least this many reference pressures (only very soft objects, E < ~3 kPa, reach
+it), so the reference pressure stays in the barrier's near-onset regime."""
+
+#: Default relative force residual of a converged solve (``docs/engine.md#convergence-rule``).
+RESIDUAL_TOLERANCE = 1e-4
 
 
 def _positive(owner: str, name: str, value: Any) -> None:
@@ -43,16 +65,65 @@ def _count(owner: str, name: str, value: Any) -> None:
         raise InvalidConfigError(f"{owner}.{name} must be an int >= 1, got {value!r}")
 
 
+def barrier_pressure(gap: float | NDArray[np.float64], dhat: float, barrier_stiffness: float
+                     ) -> float | NDArray[np.float64]:
+    """Contact pressure [Pa] of ipctk's area-weighted physical barrier at ``gap`` [m].
+
+    With x = gap / d^: p = 2 kappa x (2 (x^2 - 1) ln(x^2) + (x^2 - 1)^2 / x^2) for 0 < x < 1 and
+    0 beyond; near the onset p = 24 kappa (1 - x)^2 (``docs/engine.md#barrier-rule``).
+    """
+    x = np.clip(np.asarray(gap, dtype=float) / dhat, 1e-300, 1.0)
+    y = x * x
+    p = 2.0 * barrier_stiffness * x * (2.0 * (y - 1.0) * np.log(y) + (y - 1.0) ** 2 / y)
+    return p if p.ndim else float(p)
+
+
+@dataclass(frozen=True)
+class ContactParameters:
+    """The contact layer of one model, resolved from :class:`ModelSettings` and the object
+    (``docs/engine.md#barrier-rule``).
+
+    Attributes:
+        dhat: Barrier activation distance d^ [m].
+        barrier_stiffness: kappa [Pa].
+        reference_pressure: p_ref = rho g V^(1/3), the object's weight over its cross-section
+            [Pa]: the lowest mean contact pressure the rule is designed for.
+        approach_gap: Where the fingers stop on their approach, and the platform's default gap
+            below the object [m]: the barrier pressure there is
+            ``APPROACH_PRESSURE_FRACTION`` p_ref. A finger at d^ touches with zero force; the
+            closing DOF s counts from there.
+        edge_length: The object's median surface edge length h [m].
+    """
+
+    dhat: float
+    barrier_stiffness: float
+    reference_pressure: float
+    approach_gap: float
+    edge_length: float
+
+    def pressure(self, gap: float) -> float:
+        """Barrier pressure [Pa] at a gap [m] (:func:`barrier_pressure`)."""
+        return float(barrier_pressure(gap, self.dhat, self.barrier_stiffness))
+
+    def compliance_ratio(self, pressure: float, youngs_modulus: float) -> float:
+        """Normal compliance of the barrier layer over that of an element of size h at
+        ``pressure`` [Pa]: d^ E / (2 h sqrt(24 kappa p)) (near the onset)."""
+        return (self.dhat * youngs_modulus
+                / (2.0 * self.edge_length * math.sqrt(24.0 * self.barrier_stiffness * pressure)))
+
+
 @dataclass(frozen=True)
 class ModelSettings:
     """Build-time settings: read once by :class:`~softgrasp.sim.model.SimModel`.
 
     Attributes:
-        dhat: Barrier activation distance d^ [m] (``docs/engine.md#contact``).
+        dhat: Barrier activation distance d^ [m]; None (the default) takes ``DHAT_PER_EDGE``
+            times the object's median surface edge length (``docs/engine.md#barrier-rule``).
         barrier_stiffness: Barrier stiffness kappa [Pa]. With the physical barrier and area
-            weighting kappa is a contact *pressure*: p = kappa phi(d / d^). None (the default)
-            uses ``0.1 * E`` of the object (2e4 Pa for E = 2e5 Pa): the contact layer must stay
-            much stiffer than the object (kappa / d^ >> E / L), so kappa scales with E.
+            weighting kappa is a contact *pressure* (:func:`barrier_pressure`). None (the
+            default) takes the rule of ``docs/engine.md#barrier-rule``: the barrier's compliance
+            is ``BARRIER_COMPLIANCE_RATIO`` of the object's at the reference pressure,
+            kappa = (d^ E / (2 h c))^2 / (24 p_ref).
         friction: Coulomb friction coefficient mu [-] for finger and platform contacts (0 turns
             friction off).
         eps_v: Friction smoothing displacement per load step [m] (static friction is elastic up
@@ -66,7 +137,7 @@ class ModelSettings:
         InvalidConfigError: on a non-finite or out-of-range value (the message names it).
     """
 
-    dhat: float = 2e-4
+    dhat: float | None = None
     barrier_stiffness: float | None = None
     friction: float = 0.8
     eps_v: float = 1e-5
@@ -77,9 +148,10 @@ class ModelSettings:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        for name in ("dhat", "eps_v", "finger_stiffness"):
+        for name in ("eps_v", "finger_stiffness"):
             _positive(owner, name, getattr(self, name))
-        _optional_positive(owner, "barrier_stiffness", self.barrier_stiffness)
+        for name in ("dhat", "barrier_stiffness"):
+            _optional_positive(owner, name, getattr(self, name))
         for name in ("friction", "hessian_shift"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
@@ -89,11 +161,35 @@ class ModelSettings:
             raise InvalidConfigError(f"{owner}.linear_solver must be a solver name, got "
                                      f"{self.linear_solver!r}")
 
-    def resolved_barrier_stiffness(self, youngs_modulus: float) -> float:
-        """Barrier stiffness kappa [Pa] for an object of Young's modulus [Pa]."""
-        if self.barrier_stiffness is not None:
-            return float(self.barrier_stiffness)
-        return BARRIER_STIFFNESS_PER_MODULUS * float(youngs_modulus)
+    def resolve_contact(self, *, edge_length: float, youngs_modulus: float, density: float,
+                        volume: float) -> ContactParameters:
+        """The contact layer for an object (``docs/engine.md#barrier-rule``).
+
+        Args:
+            edge_length: The object's median surface edge length h [m].
+            youngs_modulus: E [Pa].
+            density: rho [kg/m^3].
+            volume: V [m^3].
+
+        Raises:
+            InvalidConfigError: a non-positive object size, modulus or density.
+        """
+        for name, value in (("edge length", edge_length), ("Young's modulus", youngs_modulus),
+                            ("density", density), ("volume", volume)):
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidConfigError(f"the contact rule needs a finite {name} > 0, got "
+                                         f"{value!r}")
+        h, e = float(edge_length), float(youngs_modulus)
+        p_ref = float(density) * REFERENCE_GRAVITY * float(volume) ** (1.0 / 3.0)
+        dhat = DHAT_PER_EDGE * h if self.dhat is None else float(self.dhat)
+        kappa = self.barrier_stiffness
+        if kappa is None:
+            kappa = max((dhat * e / (2.0 * h * BARRIER_COMPLIANCE_RATIO)) ** 2 / (24.0 * p_ref),
+                        MIN_BARRIER_STIFFNESS_PER_PRESSURE * p_ref)
+        # Near the onset p = 24 kappa (1 - x)^2: solve for the approach pressure.
+        onset = math.sqrt(APPROACH_PRESSURE_FRACTION * p_ref / (24.0 * kappa))
+        approach = dhat * (1.0 - min(onset, 0.1))
+        return ContactParameters(dhat, float(kappa), p_ref, approach, h)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable dictionary of the fields."""
@@ -105,7 +201,9 @@ class SolveOptions:
     """Per-solve options: read by every :func:`~softgrasp.sim.step.step` call.
 
     Attributes:
-        newton_tolerance: Converged when the Newton step satisfies |dq|_inf < this [m].
+        residual_tolerance: Converged when the total unbalanced force is at most this fraction
+            of the load scale [-] (``docs/engine.md#convergence-rule``): the one convergence
+            rule of every solve.
         max_newton_iterations: Newton iterations allowed per solve (per friction lag pass)
             before :class:`~softgrasp.errors.SolverDivergedError`.
         max_step: Clamp of |dq|_inf before CCD [m] (an unbounded step crashes CCD).
@@ -129,7 +227,7 @@ class SolveOptions:
         InvalidConfigError: on a non-finite or out-of-range value (the message names it).
     """
 
-    newton_tolerance: float = 1e-6
+    residual_tolerance: float = RESIDUAL_TOLERANCE
     max_newton_iterations: int = 100
     max_step: float = 0.01
     min_step_fraction: float = 1e-10
@@ -141,7 +239,7 @@ class SolveOptions:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        for name in ("newton_tolerance", "max_step", "min_step_fraction"):
+        for name in ("residual_tolerance", "max_step", "min_step_fraction"):
             _positive(owner, name, getattr(self, name))
         for name in ("max_newton_iterations", "friction_lag_passes"):
             _count(owner, name, getattr(self, name))
@@ -191,11 +289,11 @@ class SolverSettings:
         InvalidConfigError: on a non-finite or out-of-range value (the message names it).
     """
 
-    dhat: float = 2e-4
+    dhat: float | None = None
     barrier_stiffness: float | None = None
     friction: float = 0.8
     eps_v: float = 1e-5
-    newton_tolerance: float = 1e-6
+    residual_tolerance: float = RESIDUAL_TOLERANCE
     max_newton_iterations: int = 100
     max_step: float = 0.01
     hessian_shift: float = 1e-6
@@ -232,10 +330,6 @@ class SolverSettings:
     def solve_options(self) -> SolveOptions:
         """The per-solve part."""
         return SolveOptions(**{name: getattr(self, name) for name in _SOLVE_FIELDS})
-
-    def resolved_barrier_stiffness(self, youngs_modulus: float) -> float:
-        """Barrier stiffness kappa [Pa] for an object of Young's modulus [Pa]."""
-        return self.model_settings.resolved_barrier_stiffness(youngs_modulus)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable dictionary of the fields."""

@@ -66,6 +66,16 @@ class StepResult:
     friction: FrictionLag | None = None
 
 
+FORCE_FLOOR = 1e-10
+"""Forces below this fraction of E L^2 (the force that strains the object by 1e-10) count as
+round-off in the load scale of the convergence rule (``docs/engine.md#convergence-rule``)."""
+
+
+def _force_sum(vector: NDArray) -> float:
+    """Sum of the per-vertex force magnitudes of a DOF vector (3 n + 1,) plus |closing| [N]."""
+    return float(np.linalg.norm(vector[:-1].reshape(-1, 3), axis=1).sum() + abs(vector[-1]))
+
+
 class _StepProblem:
     """The energy of one load step over q = [u, s] (see the module docstring)."""
 
@@ -79,6 +89,17 @@ class _StepProblem:
         self.contact = contact
         self.collision_rest = model.collision_rest(state.finger_offsets)
         self.timings = {"elastic": 0.0, "contact": 0.0}
+        # The convergence rule's load scale: body loads are constant, contact, drive and
+        # inertia forces are taken at each assembly.
+        self.body_load = float(np.linalg.norm(self.gravity_gradient.reshape(-1, 3),
+                                              axis=1).sum())
+        self.size = float(model.mesh.max_radius)
+        self.force_floor = FORCE_FLOOR * model.scene.material.youngs_modulus * self.size ** 2
+        self.mass_diagonal = np.append(np.repeat(model.masses, 3), model.object_mass)
+        drive_force = abs(self.drive.force) if isinstance(self.drive, ForceDrive) else 0.0
+        self.energy_scale = (model.scene.material.youngs_modulus * model.mesh.volume
+                             + (self.body_load + drive_force) * self.size)
+        self.load = self.body_load
 
     @classmethod
     def at(cls, model: SimModel, state: SimState, control: Control) -> _StepProblem:
@@ -120,15 +141,21 @@ class _StepProblem:
         e_el, g_el, h_el = model.elastic.energy_gradient_hessian(x, project=True)
         value = e_el + gravity_energy(x, model.masses, self.acceleration)
         g_u = g_el.ravel() + self.gravity_gradient
+        g_inertia = None
         if self.inertia is not None:
             value += self.inertia.value(x)
-            g_u = g_u + self.inertia.gradient(x).ravel()
+            g_inertia = self.inertia.gradient(x).ravel()
+            g_u = g_u + g_inertia
         t1 = time.perf_counter()
         e_c, g_c, h_c = self.contact.energy_gradient_hessian(self.collision_positions(q))
         t2 = time.perf_counter()
         e_d, g_d, h_d = self._drive(q[-1])
         jt, j = model.kinematic_map_transpose, model.kinematic_map
-        grad = np.concatenate([g_u, [g_d]]) + jt @ g_c
+        g_contact = jt @ g_c
+        grad = np.concatenate([g_u, [g_d]]) + g_contact
+        self.load = self.body_load + _force_sum(g_contact) + abs(g_d)
+        if g_inertia is not None:
+            self.load += _force_sum(np.append(g_inertia, 0.0))
         n = h_el.shape[0]
         shift = model.hessian_shift.copy()
         shift[-1] += h_d
@@ -148,6 +175,12 @@ class _StepProblem:
         self.timings["elastic"] += (t1 - t0) + (t3 - t2)
         self.timings["contact"] += t2 - t1
         return float(value + e_c + e_d), grad, h
+
+    def force_residual(self, gradient: NDArray) -> tuple[float, float]:
+        """Total unbalanced force [N] and the load scale [N] of the last assembly: the body
+        loads, contact forces, drive force and inertia forces, each as a sum of per-vertex
+        magnitudes, plus a round-off floor (``docs/engine.md#convergence-rule``)."""
+        return _force_sum(gradient), float(self.load + self.force_floor)
 
     def begin_line_search(self, q: NDArray, dq: NDArray) -> float:
         t0 = time.perf_counter()
@@ -184,7 +217,8 @@ def _predict(problem: _StepProblem, q: NDArray, force: float, history: ForceHist
 
 
 def step(model: SimModel, state: SimState, control: Control,
-         options: SolveOptions | None = None, *, index: int = 0) -> StepResult:
+         options: SolveOptions | None = None, *, index: int = 0,
+         stage: str | None = None) -> StepResult:
     """Solve one load (or time) step from ``state`` under ``control``.
 
     Args:
@@ -193,6 +227,7 @@ def step(model: SimModel, state: SimState, control: Control,
         control: Finger drive, body load, platform, friction anchor.
         options: Newton, friction lag and time-step options (default :class:`SolveOptions`).
         index: Step index used in error messages.
+        stage: What the step is, in words, for error messages (default "step <index>").
 
     Returns:
         The new state and the solve's report. Nothing else changes: the same arguments give the
@@ -232,7 +267,8 @@ def step(model: SimModel, state: SimState, control: Control,
             lag = FrictionLag(problem.collision_positions(q), reference)
             problem.contact = model.contact.energy_term(lag.positions, lag.reference,
                                                         platform=control.platform)
-        q, report = minimize(problem, q, options=options, solver=model.solver, step=index)
+        q, report = minimize(problem, q, options=options, solver=model.solver, step=index,
+                             stage=stage)
         iterations += report.iterations
         solve_time += report.timings["solve"]
     assert report is not None  # friction_lag_passes >= 1
