@@ -46,6 +46,11 @@ ENERGY_ROUNDOFF = 1e-15
 """Round-off of the step energy relative to the problem's energy scale (about E V)."""
 RESIDUAL_BACKTRACKS = 8
 """Halvings of the fallback line search on the force residual (when the energy cannot tell)."""
+RIGID_REACTION_LIMIT = 5e-2
+"""The held rigid modes may carry at most this fraction of the load scale at the solution (the
+tangential and torque artefacts of faceted contact; measured: at most 1.1 % on a 315-vertex
+sphere, 0.1 % at 1744 vertices): more means the contact pushes the object out, not an
+artefact."""
 BLOW_UP_SIZES = 10.0
 """A Newton direction longer than this many object sizes is named in a divergence message as an
 unsupported rigid mode (the object has no equilibrium nearby)."""
@@ -71,6 +76,12 @@ class NewtonProblem(Protocol):
     @property
     def mass_diagonal(self) -> NDArray[np.float64]:
         """Lumped mass of each DOF [kg] (dof,): the metric of the Levenberg-Marquardt shift."""
+        ...
+
+    @property
+    def rigid_modes(self) -> NDArray[np.float64] | None:
+        """Rigid modes to hold, (dof, k) columns r_j, or None: Newton keeps r_j . M dq = 0
+        and reports the reaction (``docs/engine.md#rigid-modes``)."""
         ...
 
     @property
@@ -111,6 +122,9 @@ class NewtonReport:
         backtracks: Line-search halvings in total.
         min_ccd_fraction: Smallest CCD step fraction seen (1 = never limited).
         max_direction: Largest unclamped Newton direction |dq|_inf seen [m].
+        rigid_reaction: Force that holds the constrained rigid modes at the solution [N] (0
+            without; ``docs/engine.md#rigid-modes``).
+        held_modes: Rigid modes held (``NewtonProblem.rigid_modes``).
         timings: Wall-clock seconds per phase ("assemble", "solve", "line_search").
     """
 
@@ -124,6 +138,8 @@ class NewtonReport:
     backtracks: int
     min_ccd_fraction: float
     max_direction: float = 0.0
+    rigid_reaction: float = 0.0
+    held_modes: int = 0
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -156,6 +172,11 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
     max_direction = 0.0
     mass = problem.mass_diagonal
     shift_scale = 1.0 / (float(mass[:-1].sum()) / 3.0 * problem.size)
+    modes = problem.rigid_modes
+    # Constraint rows C = r^T M: C dq = 0 keeps the mass-weighted rigid motion fixed, and the
+    # reaction C^T mu that holds it is a body load (a d'Alembert force) on the object.
+    constraint = None if modes is None else (mass[:, None] * modes).T
+    reaction = 0.0
 
     def blow_up() -> str:
         if max_direction > BLOW_UP_SIZES * problem.size:
@@ -175,18 +196,38 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
         if not (np.isfinite(energy) and np.isfinite(g).all()):
             raise SolverDivergedError("energy or gradient is not finite", residual=g_norm,
                                       iterations=iteration, step=step, stage=stage)
-        residual, scale = problem.force_residual(g)
+        free = g
+        if constraint is not None:
+            # The part of g the constrained modes hold (least squares in the constraint rows).
+            mu = np.linalg.lstsq(constraint @ constraint.T, constraint @ g, rcond=None)[0]
+            free = g - constraint.T @ mu
+            reaction = problem.force_residual(constraint.T @ mu)[0]
+        residual, scale = problem.force_residual(free)
         tolerance = float(options.residual_tolerance * scale)
         if residual <= tolerance:
+            if reaction > RIGID_REACTION_LIMIT * scale:
+                raise SolverDivergedError(
+                    f"no equilibrium: {reaction:.3e} N (> {RIGID_REACTION_LIMIT:g} x the load "
+                    f"scale {scale:.3e} N) hold the rigid modes the frictionless contact does "
+                    f"not fix (the object would slide or turn away)", residual=reaction,
+                    iterations=iteration, step=step, stage=stage)
+            held = 0 if constraint is None else constraint.shape[0]
             return q, NewtonReport(True, iteration, residual, tolerance, step_norm, g_norm,
-                                   energy, backtracks, min_ccd, max_direction, timings)
+                                   energy, backtracks, min_ccd, max_direction, reaction,
+                                   held, timings)
         if iteration == options.max_newton_iterations:
             break
         # Levenberg-Marquardt: lambda = residual / (M L) [1/s^2] moves a free body under its
         # whole unbalanced force by about L, and vanishes as the residual does.
         h = h + sp.diags(residual * shift_scale * mass, format="csr")
         try:
-            dq = -solver.solve(h, g)
+            if constraint is None:
+                dq = -solver.solve(h, g)
+            else:
+                # Newton step on C dq = 0: dq = -Y_g + Y_C (C Y_C)^-1 C Y_g, one factorisation.
+                y = solver.solve(h, np.column_stack([g, constraint.T]))
+                y_g, y_c = y[:, 0], y[:, 1:]
+                dq = -y_g + y_c @ np.linalg.solve(constraint @ y_c, constraint @ y_g)
         except LinearSolveError as error:
             raise SolverDivergedError(f"linear solve failed: {error}", residual=residual,
                                       iterations=iteration, step=step,
@@ -227,9 +268,12 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
             for _ in range(RESIDUAL_BACKTRACKS):
                 trial = q + alpha * dq
                 candidate = problem.energy_gradient_hessian(trial)
-                if (np.isfinite(candidate[0]) and np.isfinite(candidate[1]).all()
-                        and problem.force_residual(candidate[1])[0]
-                        < (1.0 - ARMIJO * alpha) * residual):
+                g_trial = candidate[1]
+                if constraint is not None and np.isfinite(g_trial).all():
+                    g_trial = g_trial - constraint.T @ np.linalg.lstsq(
+                        constraint @ constraint.T, constraint @ g_trial, rcond=None)[0]
+                if (np.isfinite(candidate[0]) and np.isfinite(g_trial).all()
+                        and problem.force_residual(g_trial)[0] < (1.0 - ARMIJO * alpha) * residual):
                     accepted, assembled = True, candidate
                     break
                 alpha *= BACKTRACK

@@ -168,7 +168,8 @@ class ProtocolSqueeze:
         scalars: dict[str, list[float]] = {name: [] for name in (
             "applied_force_n", "grip_force_n", "closing_force_n", "finger_force_left_n",
             "finger_force_right_n", "closing_displacement_m", "ground_force_n",
-            "newton_iterations", "residual_n", "step_norm_m", "wall_time_s")}
+            "newton_iterations", "residual_n", "step_norm_m", "rigid_reaction_n",
+            "wall_time_s")}
         positions, von_mises, energies = [], [], []
         friction = None
         for index, force in enumerate(levels):
@@ -193,6 +194,7 @@ class ProtocolSqueeze:
                 "newton_iterations": result.iterations,
                 "residual_n": result.newton.residual,
                 "step_norm_m": result.newton.step_norm,
+                "rigid_reaction_n": result.newton.rigid_reaction,
                 "wall_time_s": result.wall_time,
             }
             for name, value in summary.items():

@@ -76,6 +76,21 @@ def _force_sum(vector: NDArray) -> float:
     return float(np.linalg.norm(vector[:-1].reshape(-1, 3), axis=1).sum() + abs(vector[-1]))
 
 
+def _held_modes(model: SimModel, state: SimState) -> NDArray:
+    """The rigid modes a frictionless, unsupported solve holds, (3 n + 1, 5), zero on the
+    closing DOF: translations along the lateral and approach axes, where frictionless pads
+    exert no force, and the three rotations about the centre of mass, whose equilibrium the
+    pads leave neutral or ambiguous; only the translation along the closing axis stays free
+    (``docs/engine.md#rigid-modes``)."""
+    x = state.positions
+    centre = model.masses @ x / model.object_mass
+    grasp = model.scene.grasp
+    fields = [np.broadcast_to(grasp.lateral_axis, x.shape),
+              np.broadcast_to(grasp.approach_axis, x.shape)]
+    fields += [np.cross(axis, x - centre) for axis in np.eye(3)]
+    return np.column_stack([np.append(np.asarray(f).ravel(), 0.0) for f in fields])
+
+
 class _StepProblem:
     """The energy of one load step over q = [u, s] (see the module docstring)."""
 
@@ -100,6 +115,16 @@ class _StepProblem:
         self.energy_scale = (model.scene.material.youngs_modulus * model.mesh.volume
                              + (self.body_load + drive_force) * self.size)
         self.load = self.body_load
+        self.rigid_modes = None
+        if model.settings.friction == 0 and not control.platform:
+            modes = _held_modes(model, state)
+            # A body load along these modes is a real load nothing can carry: no hold then,
+            # and Newton finds no equilibrium, as it should.
+            rows = (self.mass_diagonal[:, None] * modes).T
+            held = rows.T @ np.linalg.lstsq(rows @ rows.T, rows @ np.append(
+                self.gravity_gradient, 0.0), rcond=None)[0]
+            if _force_sum(held) <= 1e-9 * max(self.body_load, self.force_floor):
+                self.rigid_modes = modes
 
     @classmethod
     def at(cls, model: SimModel, state: SimState, control: Control) -> _StepProblem:
