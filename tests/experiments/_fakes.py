@@ -68,7 +68,8 @@ def example_trajectory():
 
 
 def fake_simulate(mesh, material, grasp, *, target_force, steps, levels, settings=None,
-                  shake=False, max_acceleration=50.0, resolution=0.5, callback=None):
+                  shake=False, max_acceleration=50.0, resolution=0.5, callback=None,
+                  settle_cache=None):
     """Every other frame of the shipped example trajectory (10 frames, total squeeze force
     2..20 N) with the mesh at rest as its positions, and a fake shake result."""
     full = example_trajectory()

@@ -96,17 +96,81 @@ class GroundTruth(Protocol):
 
 Simulate = Callable[..., tuple[Any, GroundTruth | None]]
 """``simulate(mesh, material, grasp, *, target_force, steps, levels, settings, shake,
-max_acceleration, resolution, callback) -> (Trajectory, ShakeResult | None)``; ``callback`` is
-called after every squeeze load step (it times the end of the squeeze)."""
+max_acceleration, resolution, callback, settle_cache) -> (Trajectory, ShakeResult | None)``;
+``callback`` is called after every squeeze load step (it times the end of the squeeze);
+``settle_cache`` is the run's folder of settled objects (:func:`settled_object`) or None."""
+
+SETTLE_DIR = "settled"
+"""Sub-folder of a run directory with the objects' rest states (one file per object)."""
+
+_SETTLED: dict[str, Any] = {}
+"""This process's settled objects (or the error their settle raised), by settle key."""
+
+
+def settled_object(mesh: TetMesh, material: Material, settings: Any = None,
+                   cache_dir: str | os.PathLike | None = None) -> Any:
+    """The object's rest state on the platform, computed once per object and reused by every
+    grasp on it (``docs/engine.md#settle``).
+
+    Looked up in this process, then in ``cache_dir`` (a file per object, written atomically, so
+    the workers of a run share it and a resumed run reuses it), else computed with
+    :func:`softgrasp.sim.protocols.settle` and stored in both. A settle that fails raises its
+    :class:`~softgrasp.errors.SolverDivergedError` for every grasp of the object, without being
+    recomputed in this process.
+
+    Args:
+        mesh, material: The object.
+        settings: :class:`~softgrasp.sim.settings.SolverSettings` (default ones).
+        cache_dir: The run's folder of settled objects, or None (this process only).
+    """
+    from softgrasp.sim.protocols import Settled, settle, settle_key
+    from softgrasp.sim.settings import SolverSettings
+
+    settings = SolverSettings() if settings is None else settings
+    key = settle_key(mesh, material, settings.model_settings)
+    found = _SETTLED.get(key)
+    if isinstance(found, Exception):
+        raise found
+    if found is not None:
+        return found
+    path = None if not cache_dir else Path(cache_dir) / f"{key[:32]}.npz"
+    if path is not None and path.exists():
+        with np.load(path) as data:
+            if str(data["key"]) == key:
+                found = Settled(data["positions"], key, int(data["iterations"]),
+                                float(data["residual"]), float(data["wall_time_s"]))
+    if found is None:
+        from softgrasp.errors import SolverDivergedError
+
+        try:
+            found = settle(mesh, material, settings=settings.model_settings,
+                           options=settings.solve_options)
+        except SolverDivergedError as error:
+            _SETTLED[key] = error
+            raise
+        logger.info("settled %d vertices in %d Newton iterations (%.2f s)", mesh.vertex_count,
+                    found.iterations, found.wall_time)
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+            np.savez(temporary, positions=found.positions, key=key, iterations=found.iterations,
+                     residual=found.residual, wall_time_s=found.wall_time)
+            os.replace(temporary, path)
+    if len(_SETTLED) >= 16:
+        _SETTLED.pop(next(iter(_SETTLED)))
+    _SETTLED[key] = found
+    return found
 
 
 def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
                      target_force: float | None, steps: int, levels: Sequence[float] | None,
                      settings: Any = None, shake: bool = False, max_acceleration: float = 50.0,
-                     resolution: float = 0.5, callback: Callable | None = None
+                     resolution: float = 0.5, callback: Callable | None = None,
+                     settle_cache: str | os.PathLike | None = None
                      ) -> tuple[Any, GroundTruth | None]:
     """The simulator: :func:`~softgrasp.sim.protocols.simulate_squeeze`, or, with ``shake``,
-    :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake).
+    :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake), both
+    from the object's rest state (:func:`settled_object`, once per object).
 
     Raises:
         InvalidConfigError: ``shake`` with explicit force levels, or when
@@ -118,8 +182,10 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
     if not shake:
         from softgrasp.sim.protocols import simulate_squeeze
 
+        settled = settled_object(mesh, material, settings, settle_cache)
         return simulate_squeeze(mesh, material, grasp, target_force=target_force, steps=steps,
-                                levels=levels, settings=settings, callback=callback), None
+                                levels=levels, settings=settings, callback=callback,
+                                settled=settled), None
     if levels:
         raise InvalidConfigError("the shake ground truth needs a target force and steps, not "
                                  "explicit squeeze.force_levels; set shake.enabled = false")
@@ -131,7 +197,8 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
             f"({error}); set shake.enabled = false (or --no-shake)") from error
     return simulate_grasp_test(mesh, material, grasp, target_force=target_force, steps=steps,
                                settings=settings, shake=True, max_acceleration=max_acceleration,
-                               resolution=resolution, callback=callback)
+                               resolution=resolution, callback=callback,
+                               settled=settled_object(mesh, material, settings, settle_cache))
 
 
 @functools.lru_cache(maxsize=8)
@@ -164,7 +231,8 @@ def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, gra
         grasp_index: Index of the grasp among the object's candidates.
         pose: DefGraspSim pose [px, py, pz, qw, qx, qy, qz] [m].
         sampler_seed: Seed the candidates were sampled with (recorded in the row).
-        run_dir: Run directory (trajectories go to ``run_dir/trajectories``); None: not saved.
+        run_dir: Run directory (trajectories go to ``run_dir/trajectories``, the objects'
+            rest states to ``run_dir/settled``); None: not saved.
         task_id: The task id (names the trajectory file).
         object_name: Name in the tables (default: ``source``'s stem).
     """
@@ -184,6 +252,7 @@ def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, gra
         "metrics": dataclasses.asdict(config.metrics),
         "shake": dataclasses.asdict(config.shake),
         "trajectory_path": trajectory,
+        "settle_cache": "" if run_dir is None else str(Path(run_dir) / SETTLE_DIR),
     }
 
 
@@ -251,7 +320,8 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
         steps=int(squeeze["steps"]), levels=levels, settings=settings,
         shake=bool(shake["enabled"]), max_acceleration=float(shake["max_acceleration"]),
         resolution=float(shake["resolution"]),
-        callback=lambda *_: marks.append(time.perf_counter()))
+        callback=lambda *_: marks.append(time.perf_counter()),
+        settle_cache=p.get("settle_cache") or None)
     end = time.perf_counter()
     simulate_cpu = time.process_time() - cpu_start
     # ShakeResult.cpu_time_s is the CPU time of pickup + shake; the wall split comes from the

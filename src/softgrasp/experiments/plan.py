@@ -39,7 +39,12 @@ from softgrasp.experiments.config import (
     ShakeConfig,
     SqueezeConfig,
 )
-from softgrasp.experiments.evaluate import candidate_tasks, evaluate_grasp, grasp_payload
+from softgrasp.experiments.evaluate import (
+    SETTLE_DIR,
+    candidate_tasks,
+    evaluate_grasp,
+    grasp_payload,
+)
 from softgrasp.experiments.force_sweep import plateau_onset
 from softgrasp.experiments.results import Analysis, FigureSpec, finite, ok_rows
 from softgrasp.experiments.runner import Task, run_tasks
@@ -392,16 +397,24 @@ class PickupOutcome:
 
 
 def squeeze_and_pickup(mesh, material, grasp, *, target_force, steps, levels, settings=None,
-                       shake=False, max_acceleration=50.0, resolution=0.5, callback=None):
-    """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning, then the pickup
-    under gravity with the squeeze force held."""
+                       shake=False, max_acceleration=50.0, resolution=0.5, callback=None,
+                       settle_cache=None):
+    """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning (from the
+    object's rest state, settled once per object), then the pickup under gravity with the
+    squeeze force held."""
+    from softgrasp.experiments.evaluate import settled_object
     from softgrasp.sim.protocols import ProtocolSqueeze
     from softgrasp.sim.scene import Gripper, Scene
+    from softgrasp.sim.settings import SolverSettings
     from softgrasp.sim.shake import run_pickup
     from softgrasp.sim.simulator import Simulator
 
+    settings = SolverSettings() if settings is None else settings
+    settled = settled_object(mesh, material, settings, settle_cache)
     sim = Simulator(Scene(mesh, material, grasp, Gripper()), settings)
-    protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels)
+    sim.set_state(settled.state(sim.model), sim.control)
+    protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels,
+                               settle=False)
     trajectory = protocol.run(sim, callback=callback)
     start = time.process_time()
     held = run_pickup(sim, squeeze_force=protocol.force_levels(sim)[-1])
@@ -415,14 +428,21 @@ def evaluate_pickup(task: Task) -> dict[str, Any]:
                                     "target_force_n")}
 
 
-def pickup_tasks(config: ExperimentConfig, rows: Sequence[Mapping[str, Any]]) -> list[Task]:
-    """One pickup task per row (no trajectory saved)."""
+def pickup_tasks(config: ExperimentConfig, rows: Sequence[Mapping[str, Any]], *,
+                 settle_cache: str | os.PathLike | None = None) -> list[Task]:
+    """One pickup task per row (no trajectory saved); ``settle_cache`` is the run's folder of
+    settled objects (the candidates' squeezes settled them already)."""
     config = _squeeze_only(config)
-    return [Task(str(r["task_id"]), grasp_payload(
-        config, source=str(r["source"]), resolution=str(r["resolution"]),
-        grasp_index=int(r["grasp_index"]), pose=r["pose"], sampler_seed=int(r["sampler_seed"]),
-        run_dir=None, task_id=str(r["task_id"]), object_name=str(r["object"])))
-        for r in rows]
+    tasks = []
+    for r in rows:
+        payload = grasp_payload(
+            config, source=str(r["source"]), resolution=str(r["resolution"]),
+            grasp_index=int(r["grasp_index"]), pose=r["pose"],
+            sampler_seed=int(r["sampler_seed"]), run_dir=None, task_id=str(r["task_id"]),
+            object_name=str(r["object"]))
+        payload["settle_cache"] = "" if settle_cache is None else str(settle_cache)
+        tasks.append(Task(str(r["task_id"]), payload))
+    return tasks
 
 
 def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
@@ -433,7 +453,8 @@ def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
     ``run_dir/pickup/tasks`` (a resumed run skips them)."""
     top = ranking(rows, config)[:config.plan.top]
     by_id = {r["task_id"]: r for r in rows}
-    tasks = pickup_tasks(config, [by_id[e["task_id"]] for e in top])
+    tasks = pickup_tasks(config, [by_id[e["task_id"]] for e in top],
+                         settle_cache=Path(run_dir) / SETTLE_DIR)
     if not tasks:
         return [dict(r) for r in rows]
     progress = sys.stderr.isatty() if progress is None else progress

@@ -32,8 +32,10 @@ from softgrasp.sim.model import (
 from softgrasp.sim.newton import NewtonReport
 from softgrasp.sim.protocols import (
     ProtocolSqueeze,
+    Settled,
     Squeezed,
     defgraspsim_target_force,
+    settle,
     simulate_squeeze,
 )
 from softgrasp.sim.scene import Grasp, Gripper, Scene
@@ -54,6 +56,7 @@ __all__ = [
     "NewtonReport",
     "ProtocolSqueeze",
     "Scene",
+    "Settled",
     "SimModel",
     "SimState",
     "Simulator",
@@ -63,6 +66,7 @@ __all__ = [
     "StepResult",
     "configure_threads",
     "defgraspsim_target_force",
+    "settle",
     "simulate_squeeze",
     "step",
 ]

@@ -21,6 +21,8 @@ One :class:`~softgrasp.contacts.ContactFrame` is recorded per load step.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import logging
 import math
 import time
@@ -29,9 +31,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from softgrasp.contacts import Trajectory
 from softgrasp.errors import InvalidConfigError
+from softgrasp.fem.inertia import STANDARD_GRAVITY
 from softgrasp.fem.material import Material
 from softgrasp.geometry.mesh import TetMesh
 from softgrasp.sim.model import (
@@ -43,17 +47,22 @@ from softgrasp.sim.model import (
     SimState,
 )
 from softgrasp.sim.scene import Grasp, Gripper, Scene
-from softgrasp.sim.settings import SolveOptions, SolverSettings
+from softgrasp.sim.settings import ModelSettings, SolveOptions, SolverSettings
 from softgrasp.sim.simulator import Simulator
 from softgrasp.sim.step import StepResult, step
 
-__all__ = ["DEFGRASPSIM_GRAVITY", "ProtocolSqueeze", "Squeezed", "defgraspsim_target_force",
-           "simulate_squeeze"]
+__all__ = ["DEFGRASPSIM_GRAVITY", "SETTLE_STAGE", "ProtocolSqueeze", "Settled", "Squeezed",
+           "defgraspsim_target_force", "settle", "settle_key", "settle_step", "simulate_squeeze"]
 
 logger = logging.getLogger(__name__)
 
 SETTLE_STAGE = "settle on the platform"
 """How errors name the settle (it used to be "step -1")."""
+
+SETTLE_NEWTON_ITERATIONS = 400
+"""Newton iterations the settle may take at least: an object that is not resting stably tips or
+rolls to its rest pose, which converges only linearly (docs/engine.md#settle); it runs once per
+object."""
 
 DEFGRASPSIM_GRAVITY = 9.81
 """|g| DefGraspSim uses for the target force [m/s^2]."""
@@ -157,12 +166,9 @@ class ProtocolSqueeze:
                 timings[name] += value
 
         if self.settle and (control.platform or np.any(control.body_acceleration)):
-            result = step(model, state, dataclasses.replace(control, drive=DisplacementDrive(0.0)),
-                          dataclasses.replace(options, time_increment=0.0, extrapolate=False),
-                          index=-1, stage=SETTLE_STAGE)
+            result = settle_step(model, state, control=control, options=options)
             add(result)
             state = result.state
-            logger.info("settled in %d Newton iterations", result.iterations)
         state = model.approach(state)
         frames = []
         scalars: dict[str, list[float]] = {name: [] for name in (
@@ -288,12 +294,131 @@ def _metadata(model: SimModel, protocol: ProtocolSqueeze, levels: list[float],
     }
 
 
+def settle_step(model: SimModel, state: SimState | None = None, *,
+                control: Control | None = None, options: SolveOptions | None = None
+                ) -> StepResult:
+    """Settle the object under its body load on the platform, fingers held open
+    (``docs/engine.md#settle``): one displacement step at s = 0 without a time increment, with
+    at least :data:`SETTLE_NEWTON_ITERATIONS` iterations; errors name the stage "settle on the
+    platform".
+
+    Args:
+        model: The model (its fingers should not touch the object, as in the open gripper).
+        state: The start (default: the object at rest).
+        control: Body load and platform (default: gravity and the scene's platform).
+        options: Per-solve options (quasi-static).
+    """
+    state = model.initial_state() if state is None else state
+    control = model.control() if control is None else control
+    options = SolveOptions() if options is None else options
+    options = dataclasses.replace(
+        options, time_increment=0.0, extrapolate=False,
+        max_newton_iterations=max(options.max_newton_iterations, SETTLE_NEWTON_ITERATIONS))
+    result = step(model, state, dataclasses.replace(control, drive=DisplacementDrive(0.0)),
+                  options, index=-1, stage=SETTLE_STAGE)
+    logger.info("settled in %d Newton iterations (unbalanced force %.2e N)", result.iterations,
+                result.newton.residual)
+    return result
+
+
+def settle_key(mesh: TetMesh, material: Material, settings: ModelSettings, *,
+               gravity: ArrayLike = STANDARD_GRAVITY, platform_gap: float | None = None) -> str:
+    """Fingerprint of everything a settled state depends on (SHA-256 hex): the mesh, the
+    material, the build-time settings, gravity and the platform gap; not the grasp."""
+    digest = hashlib.sha256()
+    for array in (mesh.rest_positions, mesh.tets, np.asarray(gravity, dtype=float)):
+        values = np.ascontiguousarray(array)
+        digest.update(str((values.dtype.str, values.shape)).encode())
+        digest.update(values.tobytes())
+    digest.update(json.dumps([dataclasses.asdict(material), settings.to_dict(),
+                              None if platform_gap is None else float(platform_gap)],
+                             sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class Settled:
+    """An object at rest on the platform, computed once and shared by every grasp on it.
+
+    Attributes:
+        positions: Vertex positions at rest on the platform [m], (vertex_count, 3).
+        key: :func:`settle_key` of what it was computed for.
+        iterations: Newton iterations the settle took.
+        residual: Unbalanced force at the rest state [N].
+        wall_time: Wall-clock seconds of the settle.
+    """
+
+    positions: NDArray[np.float64]
+    key: str
+    iterations: int
+    residual: float
+    wall_time: float
+
+    def __post_init__(self) -> None:
+        values = np.array(self.positions, dtype=float)
+        values.flags.writeable = False
+        object.__setattr__(self, "positions", values)
+
+    def state(self, model: SimModel) -> SimState:
+        """The start state of a squeeze on ``model`` (gripper open, the object settled).
+
+        Raises:
+            InvalidConfigError: the model is of another object, material, settings, gravity or
+                platform than the settle.
+        """
+        scene = model.scene
+        key = settle_key(model.mesh, scene.material, model.settings, gravity=scene.gravity,
+                         platform_gap=scene.platform_gap)
+        if key != self.key or not scene.platform:
+            raise InvalidConfigError(
+                "this settled state belongs to another object, material, settings, gravity or "
+                "platform than the model; settle(mesh, material, ...) with the model's values")
+        n = model.mesh.vertex_count
+        return SimState(0.0, self.positions, np.zeros((n, 3)), 0.0, np.zeros(2))
+
+
+def settle(mesh: TetMesh, material: Material, *, settings: ModelSettings | None = None,
+           options: SolveOptions | None = None, gravity: ArrayLike = STANDARD_GRAVITY,
+           platform_gap: float | None = None) -> Settled:
+    """The object's rest state on the platform, for every grasp on it (``docs/engine.md#settle``).
+
+    The gripper plays no part: the model is built with the fingers a metre above the object.
+    Pass the result to a squeeze with ``ProtocolSqueeze(settle=False).squeeze(model,
+    settled.state(model))``, or to :func:`simulate_squeeze` (``settled=``).
+
+    Args:
+        mesh: The object at rest, object frame, z up [m].
+        material: Its material.
+        settings: Build-time settings (the contact layer and friction); default ModelSettings().
+        options: Per-solve options (the settle takes at least
+            :data:`SETTLE_NEWTON_ITERATIONS` iterations).
+        gravity: Gravity in the object frame [m/s^2], (3,).
+        platform_gap: The scene's platform gap [m] (None: the model's approach gap).
+
+    Raises:
+        SolverDivergedError: the settle did not converge (the message says "settle on the
+            platform").
+    """
+    settings = ModelSettings() if settings is None else settings
+    start = time.perf_counter()
+    far = np.eye(4)
+    far[2, 3] = float(mesh.rest_positions[:, 2].max()) + 1.0   # fingers far above the object
+    scene = Scene(mesh, material, Grasp(far), Gripper(), gravity=np.asarray(gravity, float),
+                  platform=True, platform_gap=platform_gap)
+    model = SimModel(scene, settings)
+    result = settle_step(model, options=options)
+    return Settled(result.state.positions, settle_key(mesh, material, settings,
+                                                       gravity=scene.gravity,
+                                                       platform_gap=platform_gap),
+                   result.iterations, result.newton.residual, time.perf_counter() - start)
+
+
 def simulate_squeeze(mesh: TetMesh, material: Material, grasp: Grasp, *,
                      target_force: float | None = None, steps: int = 20,
                      levels: Sequence[float] | None = None,
                      settings: SolverSettings | None = None, gripper: Gripper | None = None,
                      callback: Callable[[int, StepResult, dict], None] | None = None,
-                     ) -> Trajectory:
+                     settled: Settled | None = None) -> Trajectory:
     """Squeeze ``mesh`` at ``grasp`` and return the per-load-step contact trajectory.
 
     For a later hold or shake phase keep the values:
@@ -310,13 +435,17 @@ def simulate_squeeze(mesh: TetMesh, material: Material, grasp: Grasp, *,
         settings: Solver settings (build-time and per-solve parts).
         gripper: Gripper (default: DefGraspSim-like fingers).
         callback: Per-step callback, see :meth:`ProtocolSqueeze.squeeze`.
+        settled: The object's rest state from :func:`settle` (computed once per object); None
+            settles it here.
     """
     settings = SolverSettings() if settings is None else settings
     scene = Scene(mesh, material, grasp, Gripper() if gripper is None else gripper)
     model = SimModel(scene, settings.model_settings)
-    protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels)
+    protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels,
+                               settle=settled is None)
     start = time.perf_counter()
-    squeezed = protocol.squeeze(model, options=settings.solve_options, callback=callback)
+    squeezed = protocol.squeeze(model, None if settled is None else settled.state(model),
+                                options=settings.solve_options, callback=callback)
     logger.info("squeeze: %d steps in %.2f s", len(squeezed.trajectory),
                 time.perf_counter() - start)
     return squeezed.trajectory

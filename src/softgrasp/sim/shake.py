@@ -70,7 +70,7 @@ from softgrasp.sim.model import (
     SimModel,
     SimState,
 )
-from softgrasp.sim.protocols import ProtocolSqueeze
+from softgrasp.sim.protocols import ProtocolSqueeze, Settled
 from softgrasp.sim.scene import Grasp, Gripper, Scene
 from softgrasp.sim.search import failure_level
 from softgrasp.sim.settings import SolveOptions, SolverSettings
@@ -555,7 +555,7 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
                         shake: bool = True,
                         max_acceleration: float = DEFAULT_MAX_ACCELERATION,
                         resolution: float = DEFAULT_RESOLUTION,
-                        callback=None, workers: int = 1
+                        callback=None, workers: int = 1, settled: Settled | None = None
                         ) -> tuple[Trajectory, ShakeResult | None]:
     """Squeeze, then (optionally) pickup and shake: the metric data and its ground truth.
 
@@ -568,13 +568,17 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
         max_acceleration, resolution: Shake cap and bisection resolution [m/s^2].
         callback: Per-squeeze-step callback (see :meth:`ProtocolSqueeze.run`).
         workers: Processes for the shake's direction chains (see :func:`shake_test`).
+        settled: The object's rest state (:func:`~softgrasp.sim.protocols.settle`, once per
+            object); None settles it here.
     """
     settings = SolverSettings() if settings is None else settings
     model = SimModel(Scene(mesh, material, grasp, Gripper() if gripper is None else gripper),
                      settings.model_settings)
     options = settings.solve_options
-    squeezed = ProtocolSqueeze(target_force=target_force, steps=steps).squeeze(
-        model, options=options, callback=callback)
+    squeezed = ProtocolSqueeze(target_force=target_force, steps=steps,
+                               settle=settled is None).squeeze(
+        model, None if settled is None else settled.state(model), options=options,
+        callback=callback)
     if not shake:
         return squeezed.trajectory, None
     outcome = shake_test(model, squeezed.state, squeeze_force=squeezed.force,
