@@ -1,4 +1,5 @@
-"""Physics checks: linear elasticity, Newton's third law, force control, the trajectory."""
+"""Physics checks: linear elasticity, Newton's third law, force control at any stiffness, the
+trajectory."""
 
 from __future__ import annotations
 
@@ -9,7 +10,15 @@ from softgrasp.contacts import Trajectory
 from softgrasp.fem.material import Material
 from softgrasp.geometry.gripper import GripperGeometry
 from softgrasp.geometry.primitives import box_tet_mesh
-from softgrasp.sim import DisplacementDrive, Grasp, Gripper, Scene, Simulator, SolverSettings
+from softgrasp.sim import (
+    DisplacementDrive,
+    Grasp,
+    Gripper,
+    ProtocolSqueeze,
+    Scene,
+    Simulator,
+    SolverSettings,
+)
 
 from .conftest import TOP_DOWN
 
@@ -98,3 +107,60 @@ def test_trajectory_contents_and_round_trip(squeezed_box, tmp_path):
     assert trajectory.metadata["versions"]["ipctk"] == "1.6.1"
     loaded = Trajectory.load(trajectory.save(tmp_path / "run.h5"))
     np.testing.assert_array_equal(loaded.grip_force, trajectory.grip_force)
+
+
+def _cube_between_plates(youngs_modulus: float) -> Simulator:
+    """The 2 cm cube of the linear-elasticity test between 26 mm plates: frictionless, no
+    gravity, no platform (the rigid modes the plates leave free are held)."""
+    mesh = box_tet_mesh([0.02] * 3, [5, 5, 5])
+    geometry = GripperGeometry(pad_length=0.026, pad_width=0.026, pad_thickness=0.002,
+                               finger_base_z=0.087)
+    scene = Scene(mesh, Material(youngs_modulus, 0.3, 1000.0), Grasp.from_pose(TOP_DOWN),
+                  Gripper(geometry, 2e-3), gravity=np.zeros(3), platform=False)
+    return Simulator(scene, SolverSettings(friction=0.0))
+
+
+@pytest.mark.parametrize("youngs_modulus", [1e4, 1e6, 1e8])
+def test_force_control_on_a_stiff_or_soft_cube_matches_linear_elasticity(youngs_modulus):
+    # Issue 15: at E = 1e7-1e9 Pa a squeeze used to stop with a force residual of about
+    # stiffness x 1e-6 m (grip 1.14 N for 0.97 N commanded, a negative closing displacement).
+    side, strain = 0.02, 0.005
+    total = 2 * strain * youngs_modulus * side ** 2      # each finger: F / 2 = E A eps
+    sim = _cube_between_plates(youngs_modulus)
+    trajectory = ProtocolSqueeze(target_force=total, steps=2, settle=False).run(sim)
+    x, r = sim.state.positions, sim.mesh.rest_positions
+    upper, lower = r[:, 0] > side / 2 - 1e-9, r[:, 0] < -side / 2 + 1e-9
+    axial = (side - (x[upper, 0].mean() - x[lower, 0].mean())) / side
+    np.testing.assert_allclose(trajectory.scalars["closing_force_n"], [total / 2, total],
+                               rtol=1e-3)
+    np.testing.assert_allclose(2 * trajectory.grip_force, [total / 2, total], rtol=0.01)
+    grip = trajectory.grip_force[-1]
+    assert grip / (youngs_modulus * side ** 2 * axial) == pytest.approx(1.0, abs=0.02)
+    # s counts from the barrier's onset; the barrier layer adds about 1 % compliance.
+    s = trajectory.scalars["closing_displacement_m"]
+    assert s[-1] == pytest.approx(axial * side / 2, rel=0.02)
+
+
+@pytest.fixture(scope="module")
+def box_at_moduli(small_box):
+    """The default squeeze (gravity, platform, friction 0.8) of the small box to 4 N at three
+    moduli."""
+    runs = {}
+    for modulus in (1e4, 1e6, 1e8):
+        scene = Scene(small_box, Material(modulus, 0.3, 1000.0), Grasp.from_pose(TOP_DOWN),
+                      Gripper(pad_edge_length=3e-3))
+        runs[modulus] = ProtocolSqueeze(target_force=4.0, steps=3).run(
+            Simulator(scene, SolverSettings()))
+    return runs
+
+
+@pytest.mark.parametrize("youngs_modulus", [1e4, 1e6, 1e8])
+def test_grip_force_is_half_the_commanded_total_for_any_modulus(box_at_moduli,
+                                                                 youngs_modulus):
+    trajectory = box_at_moduli[youngs_modulus]
+    levels = [4 / 3, 8 / 3, 4.0]
+    np.testing.assert_allclose(trajectory.scalars["closing_force_n"], levels, rtol=1e-3)
+    np.testing.assert_allclose(2 * trajectory.grip_force, levels, rtol=0.01)
+    s = trajectory.scalars["closing_displacement_m"]
+    assert s[0] > 0 and np.all(np.diff(s) > 0)
+
