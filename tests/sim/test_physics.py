@@ -124,7 +124,7 @@ def _cube_between_plates(youngs_modulus: float) -> Simulator:
 def test_force_control_on_a_stiff_or_soft_cube_matches_linear_elasticity(youngs_modulus):
     # Issue 15: at E = 1e7-1e9 Pa a squeeze used to stop with a force residual of about
     # stiffness x 1e-6 m (grip 1.14 N for 0.97 N commanded, a negative closing displacement).
-    side, strain = 0.02, 0.005
+    side, strain = 0.02, 0.01
     total = 2 * strain * youngs_modulus * side ** 2      # each finger: F / 2 = E A eps
     sim = _cube_between_plates(youngs_modulus)
     trajectory = ProtocolSqueeze(target_force=total, steps=2, settle=False).run(sim)
@@ -136,7 +136,7 @@ def test_force_control_on_a_stiff_or_soft_cube_matches_linear_elasticity(youngs_
     np.testing.assert_allclose(2 * trajectory.grip_force, [total / 2, total], rtol=0.01)
     grip = trajectory.grip_force[-1]
     assert grip / (youngs_modulus * side ** 2 * axial) == pytest.approx(1.0, abs=0.02)
-    # s counts from the barrier's onset; the barrier layer adds about 1 % compliance.
+    # s counts from the barrier's onset; its compliance adds about 1 % here (engine.md).
     s = trajectory.scalars["closing_displacement_m"]
     assert s[-1] == pytest.approx(axial * side / 2, rel=0.02)
 

@@ -7,10 +7,13 @@ The squeeze follows DefGraspSim's ``open -> close -> squeeze`` states quasi-stat
 
 1. *open*: the gripper at the grasp pose, fully open (``max_opening``, 80 mm); abort with
    :class:`~softgrasp.errors.InvalidGraspError` if any hand box already overlaps the object;
-   settle the object on the platform under gravity (one load step, fingers away);
+   settle the object on the platform under gravity (one load step, fingers away; or start from
+   a state settled once per object, :func:`settle`);
 2. *close*: each finger jumps independently to first contact (distance queries along its
-   closing motion, stopping 0.9 d^ from the object; a finger that closes fully without touching
-   raises InvalidGraspError), so finger displacements are reported relative to first contact;
+   closing motion, stopping where the barrier pressure is a tenth of the reference pressure;
+   a finger that closes fully without touching raises InvalidGraspError), so finger
+   displacements are reported from touching (the barrier's onset,
+   ``docs/engine.md#barrier-rule``);
 3. *squeeze*: force control, ramping the total squeeze force (both fingers together) to the target
    in ``steps`` load steps. The default target is DefGraspSim's F* = FOS m g / mu with
    FOS = 1 + log10(E) / 10.

@@ -35,7 +35,7 @@ __all__ = ["APPROACH_PRESSURE_FRACTION", "BARRIER_COMPLIANCE_RATIO", "DHAT_PER_E
 # The contact layer's rule (docs/engine.md#barrier-rule).
 DHAT_PER_EDGE = 0.05
 """Default d^ as a fraction of the object's median surface edge length h."""
-BARRIER_COMPLIANCE_RATIO = 0.01
+BARRIER_COMPLIANCE_RATIO = 0.02
 """Default kappa makes the barrier's normal compliance this fraction of the object's (an element
 of size h, modulus E) at the reference pressure."""
 APPROACH_PRESSURE_FRACTION = 0.1
@@ -186,10 +186,17 @@ class ModelSettings:
         if kappa is None:
             kappa = max((dhat * e / (2.0 * h * BARRIER_COMPLIANCE_RATIO)) ** 2 / (24.0 * p_ref),
                         MIN_BARRIER_STIFFNESS_PER_PRESSURE * p_ref)
-        # Near the onset p = 24 kappa (1 - x)^2: solve for the approach pressure.
-        onset = math.sqrt(APPROACH_PRESSURE_FRACTION * p_ref / (24.0 * kappa))
-        approach = dhat * (1.0 - min(onset, 0.1))
-        return ContactParameters(dhat, float(kappa), p_ref, approach, h)
+        # The gap of the approach pressure: p(x) falls monotonically to 0 at x = 1; start from
+        # the near-onset root of p = 24 kappa (1 - x)^2 and bisect the exact law.
+        target = APPROACH_PRESSURE_FRACTION * p_ref
+        lower, upper = 0.5, 1.0
+        for _ in range(80):
+            middle = 0.5 * (lower + upper)
+            if barrier_pressure(middle * dhat, dhat, kappa) > target:
+                lower = middle
+            else:
+                upper = middle
+        return ContactParameters(dhat, float(kappa), p_ref, dhat * 0.5 * (lower + upper), h)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable dictionary of the fields."""
