@@ -55,7 +55,7 @@ class ContactFrame:
         object_com: Object centre of mass [m], shape (3,).
         object_mass: Object mass [kg], > 0.
         grip_force: Squeeze force of the gripper at this instant [N], >= 0
-            (the mean of the two fingers' normal forces, ``metrics-spec.md`` §1 item 6).
+            (the mean of the two fingers' normal forces, ``docs/metrics.md#inputs``).
         friction_forces: Tangential (friction) force vectors on the object [N],
             shape (contact_count, 3), or None when the source does not report them.
         closing_axis: Unit closing direction of the left finger (finger 0 moves along
@@ -196,8 +196,8 @@ class Trajectory:
 
     Attributes:
         frames: One :class:`ContactFrame` per load/time step, in order.
-        torque_scale: Torque scale L [m], fixed per object (``metrics-spec.md`` D4: the largest
-            distance from the rest centre of mass to a rest vertex), > 0.
+        torque_scale: Torque scale L [m], fixed per object (``docs/metrics.md#wrenches``: the
+            largest distance from the rest centre of mass to a rest vertex), > 0.
         scalars: Per-step scalar series, each shape (step_count,), e.g. ``newton_iterations``,
             ``residual``, ``finger_force_left_n``. Names carry their unit as a suffix.
         fields: Per-step arrays with a leading step axis, e.g. ``positions`` (T, n, 3) [m],
@@ -337,7 +337,17 @@ class Trajectory:
             raise
         except Exception as error:  # corrupt files raise many types (OSError, zipfile, ValueError)
             raise TrajectoryFormatError(f"cannot read {path}: {error}") from error
-        return cls._from_flat(flat, path)
+        try:
+            return cls._from_flat(flat, path)
+        except TrajectoryFormatError:
+            raise
+        except (ValueError, TypeError, IndexError, KeyError, AttributeError) as error:
+            # a damaged file (non-numeric version, short datasets, bad metadata JSON, frames
+            # that fail ContactFrame's checks): name the file, not the array
+            raise TrajectoryFormatError(
+                f"{path} is not a valid softgrasp trajectory ({type(error).__name__}: "
+                f"{error}); write it again with Trajectory.save or `softgrasp squeeze`") \
+                from error
 
     def _to_flat(self) -> dict[str, NDArray]:
         counts = np.array([f.contact_count for f in self.frames], dtype=np.int64)

@@ -1,4 +1,4 @@
-"""Numerical tolerances shared by the metrics (values from ``metrics-spec.md``)."""
+"""Numerical tolerances shared by the metrics (``docs/metrics.md`` says where each is used)."""
 
 from __future__ import annotations
 

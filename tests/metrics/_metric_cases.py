@@ -1,4 +1,4 @@
-"""Builders for the metric tests (``metrics-spec.md`` §8): data in code, seeded."""
+"""Builders for the metric tests (``docs/metrics.md#known-answers``): data in code, seeded."""
 
 from __future__ import annotations
 

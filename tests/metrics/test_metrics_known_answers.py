@@ -1,4 +1,5 @@
-"""Known-answer tests T1–T13 of ``metrics-spec.md`` §8 (hull/closed form 1e-9 rel, LP 1e-7)."""
+"""Known-answer tests T1–T13 (``docs/metrics.md#known-answers``; hull/closed form 1e-9 rel,
+LP 1e-7)."""
 
 from __future__ import annotations
 
@@ -169,7 +170,7 @@ def test_t8_com_off_the_axis_gives_zero():
 
 # ------------------------------------------------------------------------------------- T9
 def radial_lp_6d(wrenches: np.ndarray, direction: np.ndarray) -> float:
-    """rho_P'(v) = max s s.t. W^T alpha = s v, 1^T alpha <= 1, alpha >= 0 (spec §4.1)."""
+    """rho_P'(v) = max s s.t. W^T alpha = s v, 1^T alpha <= 1, alpha >= 0 (the radial LP)."""
     m = len(wrenches)
     cost = np.zeros(m + 1)
     cost[-1] = -1.0

@@ -1,4 +1,5 @@
-"""Friction cones, tangent frames, torsion and preprocessing (``metrics-spec.md`` §1–§3)."""
+"""Friction cones, tangent frames, torsion and preprocessing (``docs/metrics.md#inputs``,
+``docs/metrics.md#cones``, ``docs/metrics.md#wrenches``)."""
 
 from __future__ import annotations
 

@@ -87,7 +87,7 @@ def _bunny_scan(target_vertices: int):
     across), decimated to 1000 triangles, scaled by 0.25 (about 15 cm) and tet-meshed with
     gmsh. It stays in the orientation of the file: it lies on its side and tips over."""
     pymeshlab = pytest.importorskip("pymeshlab")
-    from softgrasp.io.meshes import tetrahedralize_surface
+    from softgrasp.objects.meshing import tetrahedralize_surface
 
     path = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes" / "bunny.obj"
     if not path.exists():
