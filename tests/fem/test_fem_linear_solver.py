@@ -15,6 +15,7 @@ from softgrasp.fem.linear_solver import (
     LinearSolveError,
     LinearSolver,
     PardisoSolver,
+    add_diagonal,
     available_linear_solvers,
     make_linear_solver,
 )
@@ -219,3 +220,26 @@ def test_pardiso_solves_from_the_upper_triangle_alone():
         solver.solve_upper(upper, np.full((70, 2), np.nan))
     with pytest.raises(LinearSolveError, match="not fit"):
         solver.solve_upper(upper, np.ones(69))
+
+
+def test_add_diagonal_keeps_the_kind_and_leaves_the_input_alone():
+    rng = np.random.default_rng(21)
+    a = bordered_spd(40, np.array([4, 30]), 14)
+    d = rng.uniform(0.5, 2.0, 41)
+    expected = (a + sp.diags(d)).toarray()
+    before = a.toarray()
+    shifted = add_diagonal(a, d)
+    np.testing.assert_array_equal(shifted.toarray(), expected)
+    np.testing.assert_array_equal(a.toarray(), before)
+    parts = bordered_parts(a)
+    upper = sp.triu(parts.block, format="csr")
+    upper.sort_indices()
+    parts = BorderedMatrix(parts.block, parts.border, parts.corner, upper)
+    moved = add_diagonal(parts, d)
+    assert isinstance(moved, BorderedMatrix)
+    np.testing.assert_array_equal(moved.tocsr().toarray(), expected)
+    np.testing.assert_array_equal(moved.upper.toarray(), np.triu(expected[:40, :40]))
+    np.testing.assert_array_equal(parts.tocsr().toarray(), before)
+    # A matrix without stored diagonal entries takes the sparse sum.
+    off = sp.csr_matrix(np.array([[0.0, 1.0], [1.0, 0.0]]))
+    np.testing.assert_array_equal(add_diagonal(off, [2.0, 3.0]).toarray(), [[2, 1], [1, 3]])

@@ -66,6 +66,7 @@ __all__ = [
     "PardisoSolver",
     "ScipySolver",
     "SolverMatrix",
+    "add_diagonal",
     "available_linear_solvers",
     "make_linear_solver",
     "set_mkl_threads",
@@ -130,6 +131,38 @@ class LinearSolver(Protocol):
             LinearSolveError: if the matrix is not positive definite or factorisation fails.
         """
         ...
+
+
+def _plus_diagonal(matrix: sp.csr_matrix, diagonal: NDArray[np.float64]) -> sp.csr_matrix:
+    """``matrix + diag(diagonal)`` for a canonical CSR matrix: into its stored diagonal entries
+    when it has them all (the pattern stays, no sparse sum), else by a sparse sum."""
+    rows = _row_ids(matrix.indptr)
+    positions = np.flatnonzero(matrix.indices == rows)
+    if len(positions) != matrix.shape[0]:
+        total = (matrix + sp.diags(diagonal, format="csr")).tocsr()
+        total.sort_indices()
+        return total
+    data = matrix.data.copy()
+    data[positions] += diagonal
+    return sp.csr_matrix((data, matrix.indices, matrix.indptr), shape=matrix.shape)
+
+
+def add_diagonal(matrix: SolverMatrix, diagonal: ArrayLike) -> SolverMatrix:
+    """A new matrix ``matrix + diag(diagonal)`` of the same kind; the input is not changed.
+
+    Args:
+        matrix: (n, n) sparse matrix or :class:`BorderedMatrix`.
+        diagonal: (n,) values added to the diagonal.
+    """
+    d = np.asarray(diagonal, dtype=np.float64)
+    if isinstance(matrix, BorderedMatrix):
+        m = matrix.block.shape[0]
+        upper = None if matrix.upper is None else _plus_diagonal(matrix.upper, d[:m])
+        return BorderedMatrix(_plus_diagonal(matrix.block, d[:m]), matrix.border,
+                              float(matrix.corner + d[m]), upper)
+    a = sp.csr_matrix(matrix, dtype=np.float64)
+    a.sum_duplicates()
+    return _plus_diagonal(a, d)
 
 
 def _check(matrix: SolverMatrix, rhs: ArrayLike) -> tuple[sp.csr_matrix, NDArray[np.float64]]:
