@@ -10,9 +10,10 @@ import pytest
 import softgrasp
 
 PACKAGE = Path(softgrasp.__file__).parent
-BASE = {"errors", "tolerances", "_files", "_version", "_arrays", "_process"}
+BASE = {"errors", "tolerances", "constants", "_files", "_version", "_arrays", "_process"}
 
-# What each top-level part of softgrasp may import (besides itself and BASE); style-guide.md §3.1.
+# What each top-level part of softgrasp may import (besides itself and BASE); the table in
+# CONTRIBUTING.md "Layering" says the same.
 ALLOWED = {
     "errors": set(),
     "_files": set(),
@@ -20,6 +21,7 @@ ALLOWED = {
     "_arrays": set(),
     "_process": set(),
     "tolerances": set(),
+    "constants": set(),
     "geometry": set(),
     "contacts": set(),
     "ground_truth": set(),

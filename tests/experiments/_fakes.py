@@ -22,18 +22,18 @@ def fake_evaluate(task, *, call_log=None, crash_on=None):
     p = task.payload
     if crash_on == task.task_id:
         raise RuntimeError("simulated crash")
-    if p["grasp_index"] == 1:
+    if p.grasp_index == 1:
         raise SolverDivergedError("no equilibrium", step=2, residual=1e-2, iterations=50)
-    rng = np.random.default_rng([p["sampler_seed"], p["grasp_index"]])
+    rng = np.random.default_rng([p.sampler_seed, p.grasp_index])
     quality = float(rng.uniform(0.1, 1.0))
     truth = 50 * quality + float(rng.normal(0, 3))
-    levels = p["squeeze"]["force_levels"] or [2.0 * (i + 1) / p["squeeze"]["steps"]
-                                              for i in range(p["squeeze"]["steps"])]
+    levels = p.squeeze.force_levels or [2.0 * (i + 1) / p.squeeze.steps
+                                         for i in range(p.squeeze.steps)]
     ramp = np.linspace(0.2, 1.0, len(levels))
     weight = 1.2
-    row = {"object": p["object"], "grasp_index": p["grasp_index"],
-           "resolution": p["resolution"], "source": p["source"],
-           "sampler_seed": p["sampler_seed"], "pose": p["pose"], "vertex_count": 400,
+    row = {"object": p.object, "grasp_index": p.grasp_index,
+           "resolution": p.resolution, "source": p.source,
+           "sampler_seed": p.sampler_seed, "pose": p.pose, "vertex_count": 400,
            "tet_count": 1400, "object_mass_kg": weight / 9.81, "weight_n": weight,
            "target_force_n": levels[-1], "target_frame": len(levels) - 1,
            "reached_force_n": levels[-1], "grip_force_n": levels[-1] / 2, "budget": "B1",

@@ -57,7 +57,7 @@ def slow_evaluate(task):
         _stall(os.environ["SG_TEST_MARKER"])
     time.sleep(float(os.environ.get("SG_TEST_SLEEP", "0")))
     row = fake_evaluate(task)  # raises SolverDivergedError for grasp 1 (a recorded status)
-    path = Path(task.payload["trajectory_path"])
+    path = Path(task.payload.trajectory_path)
     example_trajectory().save(path)
     row["trajectory"] = str(Path("trajectories") / path.name)
     return row

@@ -68,8 +68,8 @@ def test_sampling_is_reproducible_and_one_stream_per_object(tmp_path):
     config = ExperimentConfig(objects=("box", "capsule"), grasps_per_object=3)
     first = candidate_tasks(config, tmp_path)
     again = candidate_tasks(config.with_overrides(objects=("box",)), tmp_path)
-    box = [t for t in first if t.payload["object"] == "box"]
-    assert [t.payload["pose"] for t in box] == [t.payload["pose"] for t in again]
+    box = [t for t in first if t.payload.object == "box"]
+    assert [t.payload.pose for t in box] == [t.payload.pose for t in again]
     assert len({t.task_id for t in first}) == 6
     # Interleaved: a run stopped early still has grasps of every object.
     assert [t.task_id for t in first[:2]] == ["box-g000", "capsule-g000"]
@@ -85,7 +85,7 @@ def test_shake_with_force_levels_is_a_config_error(tmp_path):
     with pytest.raises(InvalidConfigError, match="force_levels"):
         default_simulate(None, None, None, target_force=None, steps=2, levels=[1.0, 2.0],
                          shake=True)
-    assert isinstance(Task("x"), Task)
+    assert isinstance(Task("x", {}), Task)
 
 
 def test_smallest_force_reaching_a_quality_on_a_trajectory():

@@ -56,9 +56,9 @@ def test_runner_resumes_without_repeating_work(tmp_path):
 
 def test_bad_tasks_are_rejected(tmp_path):
     with pytest.raises(InvalidConfigError, match="unique"):
-        run_tasks([Task("a"), Task("a")], evaluate_square, tmp_path, progress=False)
+        run_tasks([Task("a", {}), Task("a", {})], evaluate_square, tmp_path, progress=False)
     with pytest.raises(InvalidConfigError, match="safe file name"):
-        Task("../escape")
+        Task("../escape", {})
 
 
 def test_atomic_json_and_csv_parts(tmp_path):

@@ -7,6 +7,7 @@ import pytest
 import scipy.sparse as sp
 from _fem_meshes import deformed
 
+from softgrasp.constants import GRAVITY
 from softgrasp.errors import InvalidInputError
 from softgrasp.fem.inertia import (
     STANDARD_GRAVITY,
@@ -92,7 +93,8 @@ def test_inertia_rejects_bad_inputs(cube_mesh):
 def test_gravity_energy_and_gradient(grid_mesh):
     masses = lumped_masses(grid_mesh, 1000.0)
     a = body_acceleration(STANDARD_GRAVITY, [1.0, 0.0, 2.0])
-    np.testing.assert_allclose(a, [-1.0, 0.0, -9.80665 - 2.0])
+    np.testing.assert_allclose(a, [-1.0, 0.0, -GRAVITY - 2.0])
+    assert GRAVITY == 9.81  # DefGraspSim's value (softgrasp.constants)
     x = deformed(grid_mesh, 0)
     e = gravity_energy(x, masses, a)
     assert e == pytest.approx(-float(np.sum(masses[:, None] * x * a)), rel=1e-14)
@@ -104,6 +106,6 @@ def test_gravity_energy_and_gradient(grid_mesh):
     # lifting the body against gravity raises the energy by m g h
     lift = gravity_energy(x + [0, 0, 0.1], masses, STANDARD_GRAVITY) - \
         gravity_energy(x, masses, STANDARD_GRAVITY)
-    assert lift == pytest.approx(masses.sum() * 9.80665 * 0.1, rel=1e-12)
+    assert lift == pytest.approx(masses.sum() * GRAVITY * 0.1, rel=1e-12)
     with pytest.raises(InvalidInputError, match="acceleration"):
         gravity_gradient(masses, [0.0, 9.8])

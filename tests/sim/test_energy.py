@@ -8,6 +8,7 @@ import ipctk
 import numpy as np
 import pytest
 
+from softgrasp.constants import GRAVITY
 from softgrasp.sim import DisplacementDrive, ForceDrive, ProtocolSqueeze, SolverSettings
 from softgrasp.sim.step import _StepProblem
 from softgrasp.sim.threads import configure_threads
@@ -65,7 +66,7 @@ def test_object_settles_on_platform(small_box):
     sim = make_sim(small_box, settings=SolverSettings(newton_tolerance=1e-8))
     sim.step(DisplacementDrive(0.0))
     report = sim.contact_report()
-    weight = sim.object_mass * 9.80665
+    weight = sim.object_mass * GRAVITY
     assert report.ground_normal.sum(axis=0)[2] == pytest.approx(weight, rel=0.01)
     gap = sim.state.positions[:, 2].min() - sim.scene.platform_height
     assert 0 < gap < sim.settings.dhat

@@ -29,10 +29,9 @@ from pathlib import Path
 from typing import Any
 
 from softgrasp.cli._types import int_in, output_file, positive_float
+from softgrasp.constants import DENSITY
 from softgrasp.errors import SoftGraspError
-
-RESOLUTIONS = ("coarse", "medium", "fine", "timing")
-
+from softgrasp.objects.catalogue import RESOLUTIONS
 
 # --------------------------------------------------------------------------------------------
 # Options shared with `sample`, `squeeze` and `plan`
@@ -325,7 +324,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     add_unit_args(parser)
     parser.add_argument("--allow-disconnected", action="store_true",
                         help="accept a mesh of several separate bodies (else an error)")
-    parser.add_argument("--density", type=positive_float, default=1000.0,
+    parser.add_argument("--density", type=positive_float, default=DENSITY,
                         help="density for the printed mass [kg/m^3]")
     parser.add_argument("--resolution", choices=RESOLUTIONS, default="coarse",
                         help="resolution when INPUT is a built-in object")

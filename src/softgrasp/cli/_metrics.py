@@ -14,6 +14,7 @@ import json
 import sys
 
 from softgrasp.cli._types import int_in, positive_float
+from softgrasp.constants import CONE_EDGE_COUNT, FRICTION
 from softgrasp.errors import InvalidInputError
 
 COLUMNS = (
@@ -38,9 +39,9 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     which.add_argument("--grip-force", type=positive_float, default=None, metavar="N",
                        help="only the first frame whose grip force (mean per finger) reaches N "
                             "newtons")
-    parser.add_argument("--friction", type=positive_float, default=0.8,
+    parser.add_argument("--friction", type=positive_float, default=FRICTION,
                         help="friction coefficient mu")
-    parser.add_argument("--edges", type=int_in(3, 1024), default=8,
+    parser.add_argument("--edges", type=int_in(3, 1024), default=CONE_EDGE_COUNT,
                         help="friction-cone edges K")
     parser.add_argument("--budget", choices=("B1", "B2"), default="B1",
                         help="cone scaling: B1 per-contact measured forces (paper), B2 total force")

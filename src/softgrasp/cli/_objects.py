@@ -12,15 +12,16 @@ import json
 from typing import Any
 
 from softgrasp.cli._types import positive_float
+from softgrasp.constants import DENSITY
+from softgrasp.objects.catalogue import RESOLUTIONS, Resolution
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mesh", action="store_true",
                         help="also mesh each object and print counts, volume and quality")
-    parser.add_argument("--resolution", default="coarse",
-                        choices=("coarse", "medium", "fine", "timing"),
+    parser.add_argument("--resolution", default=Resolution.COARSE, choices=RESOLUTIONS,
                         help="resolution used with --mesh")
-    parser.add_argument("--density", type=positive_float, default=1000.0,
+    parser.add_argument("--density", type=positive_float, default=DENSITY,
                         help="density for the mass column [kg/m^3]")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
 

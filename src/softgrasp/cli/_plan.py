@@ -35,6 +35,7 @@ from softgrasp.cli._types import (
     remove_if_created,
     workers_or_zero,
 )
+from softgrasp.constants import DENSITY, FRICTION, POISSON_RATIO, YOUNGS_MODULUS
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -57,13 +58,13 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         "runs/plan-<name>)")
     parser.add_argument("--steps", type=load_steps, default=10,
                         help="load steps of the squeeze")
-    parser.add_argument("--youngs-modulus", type=finite_float, default=2e5, metavar="E",
+    parser.add_argument("--youngs-modulus", type=finite_float, default=YOUNGS_MODULUS, metavar="E",
                         help="Young's modulus of the object [Pa]")
-    parser.add_argument("--poisson-ratio", type=finite_float, default=0.3, metavar="NU",
+    parser.add_argument("--poisson-ratio", type=finite_float, default=POISSON_RATIO, metavar="NU",
                         help="Poisson ratio of the object")
-    parser.add_argument("--density", type=finite_float, default=1000.0, metavar="RHO",
+    parser.add_argument("--density", type=finite_float, default=DENSITY, metavar="RHO",
                         help="density of the object [kg/m^3]")
-    parser.add_argument("--friction", type=positive_float, default=0.8, metavar="MU",
+    parser.add_argument("--friction", type=positive_float, default=FRICTION, metavar="MU",
                         help="friction coefficient (sampler, simulation and metrics)")
     parser.add_argument("--resolution", choices=RESOLUTIONS, default="coarse",
                         help="resolution of a built-in object")

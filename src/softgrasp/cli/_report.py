@@ -30,11 +30,14 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 FIGURE_FUNCTIONS = {"metric_vs_ground_truth": "plot_metric_vs_ground_truth",
                     "quality_vs_force": "plot_quality_vs_force", "timing": "plot_timing",
                     "success_rates": "plot_success_rates"}
+"""FigureKind value -> the :mod:`softgrasp.plotting.figures` function that draws it (a test
+checks that every :class:`~softgrasp.experiments.results.FigureKind` has one)."""
 
 
 def draw_figures(run_dir: str | os.PathLike, figures) -> dict[str, Path]:
     """Draw each :class:`~softgrasp.experiments.results.FigureSpec` to ``figures/<stem>``;
     returns stem -> SVG path."""
+    from softgrasp.experiments.results import FigureKind
     from softgrasp.plotting import figures as plotting
 
     folder = Path(run_dir) / "figures"
@@ -42,7 +45,7 @@ def draw_figures(run_dir: str | os.PathLike, figures) -> dict[str, Path]:
     for spec in figures:
         function = getattr(plotting, FIGURE_FUNCTIONS[spec.kind])
         args = dict(spec.args)
-        if spec.kind == "timing" and args.get("reference"):
+        if spec.kind == FigureKind.TIMING and args.get("reference"):
             args["reference"] = {k: tuple(v) for k, v in args["reference"].items()}
         paths = function(out_stem=folder / spec.stem, **args)
         drawn[spec.stem] = next(p for p in paths if p.suffix == ".svg")
@@ -61,20 +64,14 @@ def write_run_report(run_dir: str | os.PathLike, *, grasp: str | None = None,
 
 def _check_inputs(run_dir: Path, rows, analysis) -> None:
     """The run's files agree with each other (``--grasp`` is checked by the report)."""
-    import json
-
     from softgrasp.errors import RunDirectoryError
+    from softgrasp.experiments.payload import TASK_LIST, read_task_list
 
     if not rows:
         raise RunDirectoryError(f"{run_dir / 'results.csv'} has no rows; finish the run with "
                                 "`softgrasp run`, or table a stopped one with --partial")
-    listed = run_dir / "tasks.json"
-    if listed.exists() and "tasks_finished" not in analysis.summary:
-        try:
-            total = len(json.loads(listed.read_text(encoding="utf-8")))
-        except (ValueError, TypeError, OSError) as error:
-            raise RunDirectoryError(f"{listed}: damaged ({error}); resume the run with "
-                                    "`softgrasp run` to rewrite it") from error
+    if (run_dir / TASK_LIST).exists() and "tasks_finished" not in analysis.summary:
+        total = len(read_task_list(run_dir))
         if total != len(rows):
             raise RunDirectoryError(
                 f"{run_dir / 'results.csv'} has {len(rows)} rows but the run has {total} tasks "

@@ -23,6 +23,7 @@ from softgrasp.cli._types import (
     positive_float,
     workers_or_zero,
 )
+from softgrasp.objects.catalogue import RESOLUTIONS
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -35,7 +36,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="comma-separated built-in objects (overrides the config)")
     parser.add_argument("--grasps", type=candidate_count, default=None, metavar="N",
                         help="grasp candidates per object")
-    parser.add_argument("--resolution", choices=("coarse", "medium", "fine", "timing"),
+    parser.add_argument("--resolution", choices=RESOLUTIONS,
                         default=None, help="mesh resolution of the built-in objects")
     parser.add_argument("--workers", type=workers_or_zero, default=None, metavar="W",
                         help="worker processes (0: one per core)")

@@ -24,6 +24,7 @@ from softgrasp.cli._types import (
     positive_float,
     positive_int,
 )
+from softgrasp.constants import FRICTION
 
 
 def grasp_width(text: str) -> float:
@@ -46,7 +47,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="grasp file to write (.h5 or .json)")
     parser.add_argument("--seed", type=nonnegative_int, default=None,
                         help="random seed (>= 0); fresh entropy, printed, when omitted")
-    parser.add_argument("--friction", type=positive_float, default=0.8,
+    parser.add_argument("--friction", type=positive_float, default=FRICTION,
                         help="friction coefficient of the antipodal test")
     parser.add_argument("--rolls", type=int_in(1, 360), default=4,
                         help="roll angles about the closing axis per contact pair (used after "

@@ -16,14 +16,16 @@ from pathlib import Path
 
 from softgrasp.cli import _squeeze
 from softgrasp.cli._types import int_in, positive_float
+from softgrasp.constants import DIRECTION_COUNT, SHAKE_MAX_ACCELERATION, SHAKE_RESOLUTION
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     _squeeze.add_args(parser)
     parser.set_defaults(out=Path("grasp.h5"))
-    parser.add_argument("--max-acceleration", type=positive_float, default=50.0, metavar="A",
+    parser.add_argument("--max-acceleration", type=positive_float,
+                        default=SHAKE_MAX_ACCELERATION, metavar="A",
                         help="acceleration cap [m/s^2] (DefGraspSim: 50)")
-    parser.add_argument("--resolution", type=positive_float, default=0.5, metavar="DA",
+    parser.add_argument("--resolution", type=positive_float, default=SHAKE_RESOLUTION, metavar="DA",
                         help="bisection resolution of each failure acceleration [m/s^2]")
     parser.add_argument("--workers", type=int_in(1, 64), default=min(2, os.cpu_count() or 1),
                         metavar="W",
@@ -49,13 +51,13 @@ def run(args: argparse.Namespace) -> int:
     protocol = ProtocolSqueeze(target_force=args.force, steps=args.steps)
     force = protocol.force_levels(sim)[-1]
     print(f"shake {args.mesh}: {mesh.vertex_count} vertices; squeeze to {force:.3f} N in "
-          f"{args.steps} steps, then pickup and 16 directions up to {args.max_acceleration:g} "
-          f"m/s^2 (resolution {args.resolution:g})")
+          f"{args.steps} steps, then pickup and {DIRECTION_COUNT} directions up to "
+          f"{args.max_acceleration:g} m/s^2 (resolution {args.resolution:g})")
     start = time.perf_counter()
     with tqdm(total=args.steps, desc="squeeze", unit="step", disable=args.no_progress,
               file=sys.stderr) as bar:
         trajectory = protocol.run(sim, callback=lambda *_: bar.update(1))
-    with tqdm(total=16, desc="shake", unit="dir", disable=args.no_progress,
+    with tqdm(total=DIRECTION_COUNT, desc="shake", unit="dir", disable=args.no_progress,
               file=sys.stderr) as bar:
         def progress(index: int, value: float) -> None:
             bar.set_postfix_str(f"d{index:02d}: {value:.2f} m/s^2", refresh=False)

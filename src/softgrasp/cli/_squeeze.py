@@ -25,6 +25,7 @@ from softgrasp.cli._types import (
     output_file,
     positive_float,
 )
+from softgrasp.constants import DENSITY, FRICTION, POISSON_RATIO, YOUNGS_MODULUS
 
 TRAJECTORY_SUFFIXES = (".h5", ".hdf5", ".npz")
 
@@ -45,13 +46,13 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                              "DefGraspSim's F* = (1 + log10 E / 10) m g / mu)")
     parser.add_argument("--steps", type=load_steps, default=20, metavar="N",
                         help="force load steps")
-    parser.add_argument("--youngs-modulus", type=finite_float, default=2e5, metavar="E",
+    parser.add_argument("--youngs-modulus", type=finite_float, default=YOUNGS_MODULUS, metavar="E",
                         help="Young's modulus [Pa]")
-    parser.add_argument("--poisson-ratio", type=finite_float, default=0.3, metavar="NU",
+    parser.add_argument("--poisson-ratio", type=finite_float, default=POISSON_RATIO, metavar="NU",
                         help="Poisson ratio")
-    parser.add_argument("--density", type=finite_float, default=1000.0, metavar="RHO",
+    parser.add_argument("--density", type=finite_float, default=DENSITY, metavar="RHO",
                         help="density [kg/m^3]")
-    parser.add_argument("--friction", type=positive_float, default=0.8, metavar="MU",
+    parser.add_argument("--friction", type=positive_float, default=FRICTION, metavar="MU",
                         help="friction coefficient")
     parser.add_argument("--allow-disconnected", action="store_true",
                         help="accept a mesh of several separate bodies (else an error)")

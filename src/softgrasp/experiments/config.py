@@ -12,6 +12,7 @@ finished grasps instead of simulating them again.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import json
 import math
 import os
@@ -19,10 +20,21 @@ import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+from softgrasp.constants import (
+    CONE_EDGE_COUNT,
+    DENSITY,
+    FRICTION,
+    POISSON_RATIO,
+    SHAKE_MAX_ACCELERATION,
+    SHAKE_RESOLUTION,
+    YOUNGS_MODULUS,
+)
 from softgrasp.errors import InvalidConfigError, InvalidMaterialError
+from softgrasp.objects.catalogue import RESOLUTIONS, Resolution
 
 # Counts beyond these are typos, not experiments (``squeeze.steps = 1e19`` would run forever).
 MAX_LOAD_STEPS = 1000
@@ -33,8 +45,30 @@ MAX_WINDOW = 1000
 MAX_SEED = 2**63 - 1
 MAX_ROLLS = 360
 
-RESOLUTIONS = ("coarse", "medium", "fine", "timing")
-"""Mesh resolutions of the built-in objects (:data:`softgrasp.objects.RESOLUTIONS`)."""
+
+
+class ExperimentKind(StrEnum):
+    """The experiments ``softgrasp run`` knows (a configuration's ``name``)."""
+
+    MONOTONICITY = "monotonicity"  # the paper's Table I / Fig. 4
+    FORCE_SWEEP = "force_sweep"    # Figs. 5 and 7
+    TIMING = "timing"              # Table II
+    PLAN = "plan"                  # rank the candidates of one object
+    PLANNING = "planning"          # the paper's real-world experiment, in simulation
+
+
+class GroundTruthTies(StrEnum):
+    """Protocol P2's order of grasps with equal ground truth (``analysis.gs_ties``)."""
+
+    AVERAGE = "average"  # average over the orders of the tied grasps
+    ID = "id"            # by task id
+
+
+class P1Key(StrEnum):
+    """What protocol P1 orders a grasp's squeeze by (``analysis.p1_key``)."""
+
+    FORCE = "force"  # the total squeeze force
+    TIME = "time"    # the load step
 
 
 def _check(condition: bool, message: str) -> None:
@@ -58,17 +92,26 @@ def _positive(value: Any, key: str, unit: str = "") -> None:
 
 def _choice(value: Any, key: str, choices: typing.Iterable[str]) -> None:
     choices = tuple(choices)
-    _check(value in choices, f"{key} must be one of {', '.join(map(repr, choices))}, got "
-                             f"{value!r}")
+    _check(value in choices, f"{key} must be one of {', '.join(repr(str(c)) for c in choices)}, "
+                             f"got {value!r}")
+
+
+def _set_enum(owner: Any, name: str, kind: type[enum.Enum], key: str) -> None:
+    """Check that ``owner.name`` is a value of ``kind`` and store it as the member (a frozen
+    dataclass built from strings, e.g. from TOML or JSON, holds the enum)."""
+    value = getattr(owner, name)
+    _check(isinstance(value, str) and value in kind._value2member_map_,
+           f"{key} must be one of {', '.join(repr(m.value) for m in kind)}, got {value!r}")
+    object.__setattr__(owner, name, kind(value))
 
 
 @dataclass(frozen=True)
 class MaterialConfig:
     """Object material (the paper's values by default)."""
 
-    youngs_modulus: float = 2e5
-    poisson_ratio: float = 0.3
-    density: float = 1000.0
+    youngs_modulus: float = YOUNGS_MODULUS
+    poisson_ratio: float = POISSON_RATIO
+    density: float = DENSITY
 
     def __post_init__(self) -> None:
         from softgrasp.fem.material import Material
@@ -109,10 +152,10 @@ class SqueezeConfig:
 
 @dataclass(frozen=True)
 class MetricsConfig:
-    """Metric options (``metrics-spec.md`` defaults)."""
+    """Metric options (defaults: the paper's, ``docs/experiments-protocols.md#configurations``)."""
 
-    friction: float = 0.8
-    edge_count: int = 8
+    friction: float = FRICTION
+    edge_count: int = CONE_EDGE_COUNT
     budget: str = "B1"
     reference: str = "contacts"
     include_b3: bool = True
@@ -131,8 +174,8 @@ class ShakeConfig:
     """Quasi-static shake ground truth."""
 
     enabled: bool = True
-    resolution: float = 0.5
-    max_acceleration: float = 50.0
+    resolution: float = SHAKE_RESOLUTION
+    max_acceleration: float = SHAKE_MAX_ACCELERATION
 
     def __post_init__(self) -> None:
         _positive(self.resolution, "shake.resolution", "m/s^2")
@@ -141,7 +184,8 @@ class ShakeConfig:
 
 @dataclass(frozen=True)
 class AnalysisConfig:
-    """Monotonicity analysis (``metrics-spec.md`` §6.2–§6.3); the values are stated with results.
+    """Monotonicity analysis (``docs/experiments-protocols.md#monotonicity``); the values are
+    stated with the results.
 
     Attributes:
         bootstrap: Bootstrap resamples of the Spearman / Kendall intervals.
@@ -159,8 +203,8 @@ class AnalysisConfig:
     confidence: float = 0.95
     seed: int = 0
     window: int = 1
-    gs_ties: str = "average"
-    p1_key: str = "force"
+    gs_ties: GroundTruthTies = GroundTruthTies.AVERAGE
+    p1_key: P1Key = P1Key.FORCE
     plateau_fraction: float = 0.95
 
     def __post_init__(self) -> None:
@@ -169,8 +213,8 @@ class AnalysisConfig:
                f"analysis.confidence must be in (0, 1), got {self.confidence!r}")
         _count(self.seed, "analysis.seed", 0, MAX_SEED)
         _count(self.window, "analysis.window", 1, MAX_WINDOW)
-        _choice(self.gs_ties, "analysis.gs_ties", ("average", "id"))
-        _choice(self.p1_key, "analysis.p1_key", ("force", "time"))
+        _set_enum(self, "gs_ties", GroundTruthTies, "analysis.gs_ties")
+        _set_enum(self, "p1_key", P1Key, "analysis.p1_key")
         _check(_finite(self.plateau_fraction) and 0 < self.plateau_fraction <= 1,
                f"analysis.plateau_fraction must be in (0, 1], got {self.plateau_fraction!r}")
 
@@ -201,7 +245,7 @@ class TimingConfig:
         grasps_per_resolution: Grasps timed per object and resolution (median reported).
     """
 
-    resolutions: tuple[str, ...] = ("coarse", "medium", "fine", "timing")
+    resolutions: tuple[Resolution, ...] = RESOLUTIONS
     grasps_per_resolution: int = 2
 
     def __post_init__(self) -> None:
@@ -209,6 +253,7 @@ class TimingConfig:
                                           f"{', '.join(RESOLUTIONS)}")
         for resolution in self.resolutions:
             _choice(resolution, "every timing.resolutions entry", RESOLUTIONS)
+        object.__setattr__(self, "resolutions", tuple(Resolution(r) for r in self.resolutions))
         _check(len(set(self.resolutions)) == len(self.resolutions),
                f"timing.resolutions repeats a resolution: {list(self.resolutions)}")
         _count(self.grasps_per_resolution, "timing.grasps_per_resolution", 1,
@@ -300,9 +345,9 @@ class ExperimentConfig:
         save_trajectories: Write each grasp's trajectory to ``trajectories/<task>.h5``.
     """
 
-    name: str = "monotonicity"
+    name: ExperimentKind = ExperimentKind.MONOTONICITY
     objects: tuple[str, ...] = ()
-    resolution: str = "coarse"
+    resolution: Resolution = Resolution.COARSE
     grasps_per_object: int = 60
     seed: int = 0
     workers: int = 0
@@ -319,7 +364,7 @@ class ExperimentConfig:
     planning: PlanningConfig = field(default_factory=PlanningConfig)
 
     def __post_init__(self) -> None:
-        _choice(self.name, "name", EXPERIMENTS)
+        _set_enum(self, "name", ExperimentKind, "name")
         _check(isinstance(self.objects, tuple), f"objects must be a list, got {self.objects!r}")
         from softgrasp.objects import list_objects
 
@@ -329,7 +374,7 @@ class ExperimentConfig:
                                   f"{', '.join(known)} (see `softgrasp objects`)")
         _check(len(set(self.objects)) == len(self.objects),
                f"objects repeats an object: {list(self.objects)}")
-        _choice(self.resolution, "resolution", RESOLUTIONS)
+        _set_enum(self, "resolution", Resolution, "resolution")
         _count(self.grasps_per_object, "grasps_per_object", 1, MAX_GRASPS_PER_OBJECT)
         _count(self.seed, "seed", 0, MAX_SEED)
         _count(self.workers, "workers", 0, MAX_WORKERS)
@@ -344,16 +389,16 @@ class ExperimentConfig:
             _check(self.sweep.object in self.objects,
                    f"sweep.object {self.sweep.object!r} is not one of objects "
                    f"{list(self.objects)}")
-        if self.name == "plan" and self.plan.grasps:
+        if self.name == ExperimentKind.PLAN and self.plan.grasps:
             count = 1 if self.mesh else len(self.objects)
             _check(count == 1, f"plan.grasps scores the grasps of one object, but the plan has "
                                f"{count or 'all'} objects; give one object (or mesh), or leave "
                                f"plan.grasps out to sample candidates")
-        if self.name == "planning" and not self.shake.enabled:
+        if self.name == ExperimentKind.PLANNING and not self.shake.enabled:
             raise InvalidConfigError("the planning experiment executes every grasp (pickup and "
                                      "shake): set shake.enabled = true (and drop --no-shake)")
         if self.shake.enabled and self.squeeze.force_levels and \
-                self.name in ("monotonicity", "timing", "planning"):  # others: shake off
+                self.name in SHAKEN_EXPERIMENTS:  # the others turn the shake off
             raise InvalidConfigError(
                 "the shake ground truth needs a target force and steps, not explicit "
                 "squeeze.force_levels; set shake.enabled = false (or --no-shake)")
@@ -379,7 +424,7 @@ class ExperimentConfig:
         data = self.to_dict()
         for name in (*ANALYSIS_SECTIONS, *EXECUTION_FIELDS):
             data.pop(name)
-        if self.name == "plan":  # its grasp file and rolls decide which candidates are simulated
+        if self.name == ExperimentKind.PLAN:  # its grasp file and rolls pick the candidates
             data["plan"] = {key: getattr(self.plan, key) for key in PLAN_CANDIDATE_FIELDS}
         return data
 
@@ -412,8 +457,11 @@ class ExperimentConfig:
             raise InvalidConfigError(f"[metrics] {error}") from error
 
 
-EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan", "planning")
+EXPERIMENTS: tuple[ExperimentKind, ...] = tuple(ExperimentKind)
 """Experiment kinds (``name``)."""
+
+SHAKEN_EXPERIMENTS = (ExperimentKind.MONOTONICITY, ExperimentKind.TIMING, ExperimentKind.PLANNING)
+"""Experiments that run the shake when ``shake.enabled`` (force sweeps and plans turn it off)."""
 
 ANALYSIS_SECTIONS = ("analysis", "sweep", "plan", "planning")
 """Sections that only change the analysis of finished grasps (tables, figures, ranking)."""
@@ -428,6 +476,19 @@ EXECUTION_FIELDS = ("workers",)
 PLAN_METRICS = {"gravity": "q_sec_n", "gravity_b3": "q_sec_b3_n", "epsilon": "epsilon_n",
                 "volume": "volume_n6"}
 """Ranking metric -> result column."""
+
+
+def build_section(cls: type, data: Any, where: str) -> Any:
+    """One section dataclass (e.g. :class:`MetricsConfig`) from its JSON / TOML table ``data``;
+    ``where`` names it in messages. Unknown keys and wrong types are errors; absent keys take
+    the defaults.
+
+    Raises:
+        InvalidConfigError: ``data`` is not a table, or a bad key or value (named).
+    """
+    if not isinstance(data, dict):
+        raise InvalidConfigError(f"[{where}] must be a table, got {data!r}")
+    return _build(cls, data, where)
 
 
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:
@@ -466,6 +527,8 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
         if not math.isfinite(value):
             raise InvalidConfigError(f"{key} must be a finite number, got {value!r}")
         return float(value)
+    if isinstance(hint, type) and issubclass(hint, StrEnum):
+        hint = str  # the dataclass checks the value and stores the member (_set_enum)
     if isinstance(value, hint) and not (hint is int and isinstance(value, bool)):
         return value
     hint_text = {"int": "an integer", "float": "a number", "str": "a string",

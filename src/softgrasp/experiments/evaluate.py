@@ -1,9 +1,10 @@
 """Per-grasp evaluation: squeeze, metrics at the target force, optional shake ground truth.
 
 Everything here is module-level and picklable, so :func:`softgrasp.experiments.runner.run_tasks`
-(process pool) and the Ray path can ship it to workers. A task's payload is a plain JSON dict
-built by :func:`grasp_payload`; :func:`evaluate_grasp` turns it into one flat result row whose
-column names carry their units (``q_sec_n``, ``volume_n6``, ``linear_instability_m_s2``, ...).
+(process pool) and the Ray path can ship it to workers. A task's payload is a
+:class:`~softgrasp.experiments.payload.GraspPayload` built by :func:`grasp_payload`;
+:func:`evaluate_grasp` turns it into one flat result row whose column names carry their units
+(``q_sec_n``, ``volume_n6``, ``linear_instability_m_s2``, ...).
 
 Per grasp:
 
@@ -37,19 +38,15 @@ from typing import Any, Protocol
 import numpy as np
 
 from softgrasp._version import __version__
+from softgrasp.constants import DIRECTION_COUNT, GRAVITY, SHAKE_MAX_ACCELERATION, SHAKE_RESOLUTION
 from softgrasp.errors import ContactDataWarning, InvalidConfigError
 from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.experiments.payload import GraspPayload
 from softgrasp.experiments.runner import Task
 from softgrasp.fem.material import Material
 from softgrasp.geometry.mesh import TetMesh
 
 logger = logging.getLogger(__name__)
-
-GRAVITY = 9.81
-"""|g| [m/s^2] for the object weight columns (the metrics' STANDARD_GRAVITY)."""
-
-DIRECTION_COUNT = 16
-"""Shake / gravity directions (the Deserno set)."""
 
 CURVE_COLUMNS = {  # row column -> FrameMetrics field
     "curve_epsilon_n": "epsilon",
@@ -102,8 +99,9 @@ called after every squeeze load step (it times the end of the squeeze)."""
 
 def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
                      target_force: float | None, steps: int, levels: Sequence[float] | None,
-                     settings: Any = None, shake: bool = False, max_acceleration: float = 50.0,
-                     resolution: float = 0.5, callback: Callable | None = None
+                     settings: Any = None, shake: bool = False,
+                     max_acceleration: float = SHAKE_MAX_ACCELERATION,
+                     resolution: float = SHAKE_RESOLUTION, callback: Callable | None = None
                      ) -> tuple[Any, GroundTruth | None]:
     """The simulator: :func:`~softgrasp.sim.protocols.simulate_squeeze`, or, with ``shake``,
     :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake).
@@ -154,8 +152,8 @@ def object_seed(seed: int, object_index: int) -> int:
 
 def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, grasp_index: int,
                   pose: Sequence[float], sampler_seed: int, run_dir: str | os.PathLike | None,
-                  task_id: str, object_name: str | None = None) -> dict[str, Any]:
-    """The JSON payload of one grasp task.
+                  task_id: str, object_name: str | None = None) -> GraspPayload:
+    """The payload of one grasp task.
 
     Args:
         config: The experiment configuration (material, squeeze, metrics, shake sections).
@@ -171,20 +169,11 @@ def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, gra
     trajectory = ""
     if run_dir is not None and config.save_trajectories:
         trajectory = str(Path(run_dir) / "trajectories" / f"{task_id}.h5")
-    return {
-        "source": str(source),
-        "object": object_name or Path(str(source)).stem,
-        "resolution": resolution,
-        "grasp_index": int(grasp_index),
-        "pose": [float(v) for v in pose],
-        "sampler_seed": int(sampler_seed),
-        "material": dataclasses.asdict(config.material),
-        "squeeze": {"target_force": config.squeeze.target_force, "steps": config.squeeze.steps,
-                    "force_levels": list(config.squeeze.force_levels)},
-        "metrics": dataclasses.asdict(config.metrics),
-        "shake": dataclasses.asdict(config.shake),
-        "trajectory_path": trajectory,
-    }
+    return GraspPayload(
+        source=str(source), object=object_name or Path(str(source)).stem,
+        resolution=resolution, grasp_index=int(grasp_index), pose=tuple(float(v) for v in pose),
+        sampler_seed=int(sampler_seed), material=config.material, squeeze=config.squeeze,
+        metrics=config.metrics, shake=config.shake, trajectory_path=trajectory)
 
 
 def _target_frame(applied: np.ndarray, target: float) -> int | None:
@@ -201,7 +190,8 @@ def _float(value: Any) -> Any:
     return float(value)
 
 
-def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str, Any]:
+def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
+                   ) -> dict[str, Any]:
     """Evaluate one grasp task (see the module docstring); the runner's ``evaluate``.
 
     Args:
@@ -232,25 +222,22 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
 
     simulate = default_simulate if simulate is None else simulate
     p = task.payload
-    mesh = load_mesh(p["source"], p["resolution"])
-    material = Material(**p["material"])
-    grasp = Grasp.from_pose(p["pose"], grasp_id=p["grasp_index"])
-    metric_options = dict(p["metrics"])
-    friction = float(metric_options["friction"])
+    mesh = load_mesh(p.source, p.resolution)
+    material = Material(**dataclasses.asdict(p.material))
+    grasp = Grasp.from_pose(p.pose, grasp_id=p.grasp_index)
+    metric_options = dataclasses.asdict(p.metrics)
+    friction = p.metrics.friction
     settings = SolverSettings(friction=friction)
-    squeeze = p["squeeze"]
-    levels = [float(v) for v in squeeze.get("force_levels") or ()] or None
-    target = squeeze.get("target_force")
+    levels = list(p.squeeze.force_levels) or None
+    target = p.squeeze.target_force
     if target is None:
         target = max(levels) if levels else defgraspsim_target_force(mesh, material, friction)
-    shake = p["shake"]
     marks: list[float] = []
     start, cpu_start = time.perf_counter(), time.process_time()
     trajectory, truth = simulate(
         mesh, material, grasp, target_force=None if levels else target,
-        steps=int(squeeze["steps"]), levels=levels, settings=settings,
-        shake=bool(shake["enabled"]), max_acceleration=float(shake["max_acceleration"]),
-        resolution=float(shake["resolution"]),
+        steps=p.squeeze.steps, levels=levels, settings=settings, shake=p.shake.enabled,
+        max_acceleration=p.shake.max_acceleration, resolution=p.shake.resolution,
         callback=lambda *_: marks.append(time.perf_counter()))
     end = time.perf_counter()
     simulate_cpu = time.process_time() - cpu_start
@@ -275,8 +262,8 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     frame_index = _target_frame(applied, float(target))
     mass = float(trajectory.frames[0].object_mass)
     row: dict[str, Any] = {
-        "object": p["object"], "grasp_index": p["grasp_index"], "resolution": p["resolution"],
-        "source": p["source"], "sampler_seed": p["sampler_seed"], "pose": list(p["pose"]),
+        "object": p.object, "grasp_index": p.grasp_index, "resolution": p.resolution,
+        "source": p.source, "sampler_seed": p.sampler_seed, "pose": list(p.pose),
         "vertex_count": mesh.vertex_count, "tet_count": mesh.tet_count,
         "object_mass_kg": mass, "weight_n": mass * GRAVITY,
         "target_force_n": float(target), "target_frame": -1 if frame_index is None else frame_index,
@@ -328,8 +315,8 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     row["contact_warning_count"] = len(contact_warnings)
     row["contact_warning_first"] = contact_warnings[0] if contact_warnings else ""
     row["trajectory"] = ""
-    if p.get("trajectory_path"):
-        path = Path(p["trajectory_path"])
+    if p.trajectory_path:
+        path = Path(p.trajectory_path)
         path.parent.mkdir(parents=True, exist_ok=True)
         trajectory.save(path)
         row["trajectory"] = str(Path("trajectories") / path.name)
@@ -356,7 +343,8 @@ first) and the 2 mm minimum width they were run with, so their candidates stay a
 
 def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None, *,
                     resolution: str | None = None, count: int | None = None,
-                    id_suffix: str = "", sampling: dict[str, Any] | None = None) -> list[Task]:
+                    id_suffix: str = "", sampling: dict[str, Any] | None = None
+                    ) -> list[Task[GraspPayload]]:
     """Sample ``count`` antipodal candidates per object and make one task per grasp.
 
     ``sampling`` holds options of :func:`~softgrasp.sampling.sample_antipodal_grasps`
@@ -370,9 +358,9 @@ def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None,
 
     resolution = resolution or config.resolution
     count = count or config.grasps_per_object
-    per_object = []
+    per_object: list[list[Task[GraspPayload]]] = []
     for object_index, (source, name) in enumerate(object_sources(config)):
-        tasks = []
+        tasks: list[Task[GraspPayload]] = []
         per_object.append(tasks)
         mesh = load_mesh(source, resolution)
         seed = object_seed(config.seed, object_index)

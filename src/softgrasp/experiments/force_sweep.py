@@ -4,10 +4,11 @@ Each grasp is squeezed through the force levels ``squeeze.force_levels`` (defaul
 total squeeze force, one load step each; no shake) and every metric is computed at every level.
 
 * Fig. 5: per grasp, each metric curve is min-max normalised over the levels
-  (``metrics-spec.md`` §5); the normalised curves are averaged over the grasps of an object, then
-  over objects. The plateau onset of a curve is the first force from which it stays within
-  1 - ``analysis.plateau_fraction`` (default 5 %) of its value at the last level, for at least
-  three levels; a curve still rising at the end has no onset (NaN).
+  (``docs/experiments-protocols.md#normalisation``); the normalised curves are averaged over the
+  grasps of an object, then over objects. The plateau onset of a curve
+  (``docs/experiments-protocols.md#plateau-onset``) is the first force from which it stays
+  within 1 - ``analysis.plateau_fraction`` (default 5 %) of its value at the last level, for at
+  least three levels; a curve still rising at the end has no onset (NaN).
 * Fig. 7: the raw Q_sec (B1 and B3) curves of three grasps of one object (``sweep.object``,
   ``sweep.grasps``; default the first object and its first three successful grasps), each with
   its plateau onset, beside the object's weight m g (the cap of Q).
@@ -22,10 +23,20 @@ from typing import Any
 
 import numpy as np
 
-from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.experiments.config import ExperimentConfig, ExperimentKind
 from softgrasp.experiments.evaluate import candidate_tasks
 from softgrasp.experiments.monotonicity import PHYSICS_NOTE
-from softgrasp.experiments.results import Analysis, FigureSpec, finite, group_by, min_max, ok_rows
+from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import (
+    Analysis,
+    FigureKind,
+    FigureSpec,
+    finite,
+    group_by,
+    min_max,
+    ok_rows,
+)
 from softgrasp.experiments.runner import Task
 
 DEFAULT_LEVELS = tuple(float(f) for f in range(1, 21))
@@ -51,7 +62,8 @@ def sweep_config(config: ExperimentConfig) -> ExperimentConfig:
                                shake=dataclasses.replace(config.shake, enabled=False))
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
     """One sweep task per candidate grasp of every object."""
     return candidate_tasks(sweep_config(config), run_dir)
 
@@ -103,7 +115,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
               **{f"{f:g}_n": float(v) for f, v in zip(levels, curve, strict=True)}}
              for label, curve in averages.items()]
     figures = [FigureSpec(
-        kind="quality_vs_force", stem="quality_vs_force_average",
+        kind=FigureKind.QUALITY_VS_FORCE, stem="quality_vs_force_average",
         caption=f"Average normalised quality against total squeeze force (x axis, both "
                 f"fingers) over {len(good)} grasps on {len(groups)} objects (Fig. 5); "
                 f"dotted: plateau onset (within {1 - fraction:.0%} of the final value)",
@@ -131,7 +143,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                 "plateau_onset_b3_n": grasp_onsets[f"grasp {i} Q_sec B3"]})
         if curves:
             figures.append(FigureSpec(
-                kind="quality_vs_force", stem=f"quality_vs_force_{name}",
+                kind=FigureKind.QUALITY_VS_FORCE, stem=f"quality_vs_force_{name}",
                 caption=f"Q_sec [N] of three grasps on {name} against total squeeze force (x axis) "
                         f"(Fig. 7); object weight m g = {group[0]['weight_n']:.3f} N",
                 args={"forces": levels, "curves": curves, "title": name,
@@ -145,7 +157,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                      "fraction": len(capped[b]) / len(good) if good else math.nan}
                     for b in ("B1", "B3")]
     return Analysis(
-        experiment="force_sweep",
+        experiment=ExperimentKind.FORCE_SWEEP,
         summary={"grasps": len(rows), "grasps_ok": len(good), "levels_n": levels,
                  "plateau_onsets_n": onsets, "plateau_reached": plateau_rows},
         parameters={"levels_n": levels, "normalisation": "per grasp min-max over the levels",
@@ -159,3 +171,20 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                 ("Grasps whose Q_sec reaches the m g plateau at the largest force", plateau_rows)),
         figures=tuple(figures),
         paragraphs=(PHYSICS_NOTE,))
+
+
+class ForceSweep(GraspExperiment):
+    """Figs. 5 and 7: grasp quality against squeeze force, and where it plateaus."""
+
+    kind = ExperimentKind.FORCE_SWEEP
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
+
+
+EXPERIMENT = ForceSweep()
+"""The experiment ``softgrasp run`` runs for ``name = "force_sweep"``."""

@@ -5,16 +5,19 @@ target force and shaken (ground truth: linear instability = mean failure acceler
 directions [m/s^2], higher = better). For every metric this module reports, per object and
 averaged over objects:
 
-* protocol P2 (``metrics-spec.md`` §6.3): the metric at the frame where the total squeeze force
-  reaches the target, sorted by ascending ground truth (ties: ``analysis.gs_ties``), signed
-  monotonicity Mon_s and Mon_CH, and Spearman rho / Kendall tau_b over the grasps with
-  percentile bootstrap intervals (``analysis.bootstrap`` resamples, ``analysis.seed``);
-* protocol P1: per grasp, Mon_CH of the metric over its squeeze (from the first load step with
-  both fingers in contact to the target step), keyed by the total squeeze force
-  (``analysis.p1_key``), averaged over grasps, then over objects.
+* protocol P2 (``docs/experiments-protocols.md#protocol-p2``): the metric at the frame where the
+  total squeeze force reaches the target, sorted by ascending ground truth (ties:
+  ``analysis.gs_ties``), signed monotonicity Mon_s and Mon_CH, and Spearman rho / Kendall tau_b
+  over the grasps with percentile bootstrap intervals (``analysis.bootstrap`` resamples,
+  ``analysis.seed``);
+* protocol P1 (``docs/experiments-protocols.md#protocol-p1``): per grasp, Mon_CH of the metric
+  over its squeeze (from the first load step with both fingers in contact to the target step),
+  keyed by the total squeeze force (``analysis.p1_key``), averaged over grasps, then over
+  objects.
 
-Mon uses the spec defaults: tie tolerance tau = 1e-9 max|y|, ties ``"strict"`` (denominator
-n - 1), moving-mean window ``analysis.window``. Grasps whose squeeze failed (status not ok), whose
+Mon (``docs/experiments-protocols.md#monotonicity-score``) uses the defaults: tie tolerance
+tau = 1e-9 max|y|, ties ``"strict"`` (denominator n - 1), moving-mean window
+``analysis.window``. Grasps whose squeeze failed (status not ok), whose
 ground truth is missing, or whose metric is NaN are left out of that metric's scores (counted).
 The means over objects are given twice: over every object with a defined score (the paper's
 way) and over the objects with at least :data:`MIN_HELD` grasps whose ground truth is above 0.
@@ -29,9 +32,19 @@ from typing import Any
 
 import numpy as np
 
-from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.constants import DIRECTION_COUNT
+from softgrasp.experiments.config import ExperimentConfig, ExperimentKind, P1Key
 from softgrasp.experiments.evaluate import candidate_tasks
-from softgrasp.experiments.results import Analysis, FigureSpec, finite, group_by, ok_rows
+from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import (
+    Analysis,
+    FigureKind,
+    FigureSpec,
+    finite,
+    group_by,
+    ok_rows,
+)
 from softgrasp.experiments.runner import Task
 
 METRICS = {  # metric key -> (column at the target, per-step curve column, label)
@@ -59,7 +72,8 @@ PHYSICS_NOTE = (
     "plateau; with B3 (a limit per contact) it does. Both are reported.")
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
     """One task per candidate grasp of every object."""
     return candidate_tasks(config, run_dir)
 
@@ -79,7 +93,7 @@ def _p1_curve(row: Mapping[str, Any], curve_column: str, key: str) -> tuple[np.n
     part = slice(int(both[0]), max(int(both[0]), stop))
     y, f = values[part], forces[part]
     keep = np.isfinite(y) & np.isfinite(f)
-    return y[keep], (f[keep] if key == "force" else None)
+    return y[keep], (f[keep] if key == P1Key.FORCE else None)
 
 
 def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Analysis:
@@ -150,14 +164,14 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         shown = {k: figure_metrics[name][k] for k in ("epsilon", "volume", "q_sec", "q_dir")
                  if k in figure_metrics[name]}
         figures.append(FigureSpec(
-            kind="metric_vs_ground_truth", stem=f"monotonicity_{name}",
+            kind=FigureKind.METRIC_VS_GROUND_TRUTH, stem=f"monotonicity_{name}",
             caption=f"{name}: normalised metrics of {len(group)} grasps sorted by the shake "
                     "ground truth (Fig. 4); legend: P2 signed monotonicity Mon_s",
             args={"ground_truth": [float(r[GROUND_TRUTH]) for r in group], "metrics": shown,
                   "title": name, "monotonicity": {k: v for k, v in mon_for_legend[name].items()
                                                   if k in shown}}))
     parameters = {
-        "P1": {"key": "total squeeze force" if a.p1_key == "force" else "load step",
+        "P1": {"key": "total squeeze force" if a.p1_key == P1Key.FORCE else "load step",
                "frames": "first step with both fingers in contact .. the target step",
                "score": "Mon_CH (|n+ - n-| / (n - 1))", "tau": "1e-9 max|y|",
                "ties": "strict", "window": a.window, "average": "grasps, then objects"},
@@ -166,7 +180,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                "scores": "Mon_s (signed), Mon_CH", "tau": "1e-9 max|y|", "window": a.window,
                "correlations": "Spearman rho, Kendall tau_b",
                "bootstrap": a.bootstrap, "confidence": a.confidence, "bootstrap_seed": a.seed},
-        "ground_truth": "mean failure acceleration over 16 shake directions (m/s^2, capped at "
+        "ground_truth": f"mean failure acceleration over {DIRECTION_COUNT} shake directions "
+                        "(m/s^2, capped at "
                         f"{config.shake.max_acceleration:g}, resolution "
                         f"{config.shake.resolution:g})",
         "target_force": "DefGraspSim F* = (1 + log10(E)/10) m g / mu" if
@@ -185,9 +200,26 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         f"ground truth is above 0 ({', '.join(left_out) if left_out else 'none here'}): their "
         "correlations rest on too few grasps that held.",
         PHYSICS_NOTE]
-    return Analysis(experiment="monotonicity", summary=summary, parameters=parameters,
+    return Analysis(experiment=ExperimentKind.MONOTONICITY, summary=summary, parameters=parameters,
                     tables=(("Average over objects (Table I)", summary_rows),
                             (f"Average over objects with at least {MIN_HELD} grasps that "
                              "held", supported_rows),
                             ("Per object", per_object_rows)),
                     figures=tuple(figures), paragraphs=tuple(paragraphs), headline_tables=2)
+
+
+class Monotonicity(GraspExperiment):
+    """Table I / Fig. 4: how each metric ranks grasps against the shake ground truth."""
+
+    kind = ExperimentKind.MONOTONICITY
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
+
+
+EXPERIMENT = Monotonicity()
+"""The experiment ``softgrasp run`` runs for ``name = "monotonicity"``."""

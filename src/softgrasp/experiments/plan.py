@@ -31,10 +31,12 @@ from typing import Any
 import numpy as np
 
 from softgrasp._files import write_text_atomic
+from softgrasp.constants import DIRECTION_COUNT, SHAKE_MAX_ACCELERATION, SHAKE_RESOLUTION
 from softgrasp.experiments.columns import column, format_value, is_missing, strict
 from softgrasp.experiments.config import (
     PLAN_METRICS,
     ExperimentConfig,
+    ExperimentKind,
     PlanConfig,
     ShakeConfig,
     SqueezeConfig,
@@ -46,9 +48,12 @@ from softgrasp.experiments.evaluate import (
     object_sources,
 )
 from softgrasp.experiments.force_sweep import plateau_onset
-from softgrasp.experiments.results import Analysis, FigureSpec, finite, ok_rows
-from softgrasp.experiments.runner import Task, run_tasks
+from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import Analysis, FigureKind, FigureSpec, finite, ok_rows
+from softgrasp.experiments.runner import Task, TaskStatus, run_tasks
 from softgrasp.experiments.table import write_csv
+from softgrasp.ground_truth import PickupReason
 
 CURVE_OF = {"q_sec_n": "curve_q_sec_n", "q_sec_b3_n": "curve_q_sec_b3_n",
             "epsilon_n": "curve_epsilon_n", "volume_n6": "curve_volume_n6"}
@@ -70,6 +75,10 @@ PICKUP_DIR = "pickup"
 
 PICKUP_COLUMNS = ("pickup_success", "pickup_reason", "pickup_sag_m")
 
+PICKUP_REASONS: dict[str, str] = {PickupReason.LOST_CONTACT: "a finger lost contact",
+                                  PickupReason.DIVERGED: "no equilibrium"}
+"""How a plan's sentence names the reason a lifted grasp dropped (others: their value)."""
+
 
 def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str = "gravity",
                 quality: float | None = None, seed: int = 0, workers: int = 0, steps: int = 10,
@@ -86,7 +95,7 @@ def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str
     base = base or ExperimentConfig()
     builtin = source in list_objects() and not Path(source).exists()
     return dataclasses.replace(
-        base, name="plan", objects=(source,) if builtin else (),
+        base, name=ExperimentKind.PLAN, objects=(source,) if builtin else (),
         mesh="" if builtin else str(source), resolution=resolution,
         grasps_per_object=candidates, seed=seed, workers=workers,
         squeeze=dataclasses.replace(base.squeeze, steps=steps),
@@ -105,7 +114,8 @@ def _squeeze_only(config: ExperimentConfig) -> ExperimentConfig:
     return config
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
     """One task per candidate (the shake is off whatever the configuration says).
 
     Candidates are sampled spread over the surface (distinct contact pairs first, then
@@ -119,7 +129,7 @@ def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Ta
 
     (source, name), = object_sources(config)
     poses = read_grasps(config.plan.grasps)
-    tasks = []
+    tasks: list[Task[GraspPayload]] = []
     for index, pose in enumerate(poses):
         task_id = f"{name}-g{index:03d}"
         tasks.append(Task(task_id, grasp_payload(
@@ -255,7 +265,7 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
     column = PLAN_METRICS[config.plan.metric]
     out = []
     for row in rows:
-        if row.get("status", "ok") != "ok":
+        if row.get("status", TaskStatus.OK) != TaskStatus.OK:
             why = str(row.get("message") or row.get("status"))
         elif not math.isfinite(_number(row, column)):
             never = not _number(row, "target_frame") >= 0
@@ -263,7 +273,8 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
                    else f"{column} undefined at the target force")
         else:
             continue
-        entry = {"task_id": row["task_id"], "status": row.get("status", "ok"), "message": why}
+        entry = {"task_id": row["task_id"], "status": row.get("status", TaskStatus.OK),
+                 "message": why}
         for name in ("contact_count", "reached_force_n"):
             if not is_missing(row.get(name)):
                 entry[name] = row[name]
@@ -282,8 +293,8 @@ def sentence(entry: Mapping[str, Any], config: ExperimentConfig) -> str:
     if held is True:
         parts.append("held when lifted in simulation")
     elif held is False:
-        reason = {"lost_contact": "a finger lost contact", "diverged": "no equilibrium"}.get(
-            str(entry.get("pickup_reason")), str(entry.get("pickup_reason") or "failed"))
+        reason = PICKUP_REASONS.get(str(entry.get("pickup_reason")),
+                                    str(entry.get("pickup_reason") or "failed"))
         parts.append(f"dropped when lifted in simulation ({reason})")
     value = float(entry[column])
     label, unit = column_label(column), column_unit(column)
@@ -343,7 +354,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     figures = ()
     if top:
         figures = (FigureSpec(
-            kind="quality_vs_force", stem="plan_quality_vs_force",
+            kind=FigureKind.QUALITY_VS_FORCE, stem="plan_quality_vs_force",
             caption=f"{label} of the three best grasps against the total squeeze force of both "
                     "fingers", args={"forces": forces, "curves": curves, "title": "best grasps",
                                      "ylabel": f"{label} [{column_unit(column)}]",
@@ -389,7 +400,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                "lifted": len(lifted), "held": held,
                "limits": {name: getattr(config.plan, name) for name in LIMITS}}
     return Analysis(
-        experiment="plan", summary=summary,
+        experiment=ExperimentKind.PLAN, summary=summary,
         parameters={"metric": config.plan.metric, "column": column, "top": config.plan.top,
                     "quality": config.plan.quality, "steps": config.squeeze.steps,
                     "target_force": "DefGraspSim F*" if config.squeeze.target_force is None
@@ -409,7 +420,7 @@ class PickupOutcome:
 
     pickup: Any
     cpu_time_s: float
-    failure_accelerations: tuple[float, ...] = (math.nan,) * 16
+    failure_accelerations: tuple[float, ...] = (math.nan,) * DIRECTION_COUNT
     mean: float = math.nan
     minimum: float = math.nan
     statuses: tuple[str, ...] = ()
@@ -420,7 +431,8 @@ class PickupOutcome:
 
 
 def squeeze_and_pickup(mesh, material, grasp, *, target_force, steps, levels, settings=None,
-                       shake=False, max_acceleration=50.0, resolution=0.5, callback=None):
+                       shake=False, max_acceleration=SHAKE_MAX_ACCELERATION,
+                       resolution=SHAKE_RESOLUTION, callback=None):
     """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning, then the pickup
     under gravity with the squeeze force held."""
     from softgrasp.sim.protocols import ProtocolSqueeze
@@ -436,14 +448,15 @@ def squeeze_and_pickup(mesh, material, grasp, *, target_force, steps, levels, se
     return trajectory, PickupOutcome(held, time.process_time() - start)
 
 
-def evaluate_pickup(task: Task) -> dict[str, Any]:
+def evaluate_pickup(task: Task[GraspPayload]) -> dict[str, Any]:
     """The runner's ``evaluate`` of a pickup task (module level, so workers can run it)."""
     row = evaluate_grasp(task, simulate=squeeze_and_pickup)
     return {k: row.get(k) for k in ("object", "grasp_index", "pickup_success", "pickup_reason",
                                     "target_force_n")}
 
 
-def pickup_tasks(config: ExperimentConfig, rows: Sequence[Mapping[str, Any]]) -> list[Task]:
+def pickup_tasks(config: ExperimentConfig, rows: Sequence[Mapping[str, Any]]
+                 ) -> list[Task[GraspPayload]]:
     """One pickup task per row (no trajectory saved)."""
     config = _squeeze_only(config)
     return [Task(str(r["task_id"]), grasp_payload(
@@ -474,7 +487,7 @@ def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
         row = dict(row)
         outcome = lifted.get(row["task_id"])
         if outcome is not None:
-            if outcome.get("status", "ok") == "ok":
+            if outcome.get("status", TaskStatus.OK) == TaskStatus.OK:
                 row["pickup_success"] = bool(outcome["pickup_success"])
                 row["pickup_reason"] = str(outcome.get("pickup_reason", ""))
             else:  # the second squeeze failed: the outcome is unknown
@@ -518,3 +531,23 @@ def finish(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
             write_grasps(path, poses)
             written[f"top_grasps{suffix}"] = path
     return written
+
+
+class Plan(GraspExperiment):
+    """Rank the candidates of one object, lift the best, export them (``softgrasp plan``)."""
+
+    kind = ExperimentKind.PLAN
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
+
+    def finish(self, run_dir: Path, rows: Rows, config: ExperimentConfig) -> Mapping[str, Path]:
+        return finish(run_dir, rows, config)
+
+
+EXPERIMENT = Plan()
+"""The experiment ``softgrasp run`` runs for ``name = "plan"``."""

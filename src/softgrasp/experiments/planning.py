@@ -38,11 +38,14 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.constants import DIRECTION_COUNT
 from softgrasp.experiments.columns import column
-from softgrasp.experiments.config import PLAN_METRICS, ExperimentConfig
+from softgrasp.experiments.config import PLAN_METRICS, ExperimentConfig, ExperimentKind
 from softgrasp.experiments.evaluate import candidate_tasks
+from softgrasp.experiments.payload import GraspPayload
 from softgrasp.experiments.plan import object_of
-from softgrasp.experiments.results import Analysis, FigureSpec, group_by, ok_rows
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import Analysis, FigureKind, FigureSpec, group_by, ok_rows
 from softgrasp.experiments.runner import Task
 
 GROUND_TRUTH = "linear_instability_m_s2"
@@ -54,7 +57,8 @@ DAMAGE_MEANS = {"peak_von_mises_pa": "chosen_peak_von_mises_pa",
 """Damage measure -> its mean over the chosen grasps (a held grasp can still crush)."""
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
     """One task per candidate of every object, with the pickup and the shake."""
     if not config.shake.enabled:
         from softgrasp.errors import InvalidConfigError
@@ -241,7 +245,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
             per_object_rows.append(entry)
     figure_levels = [level_name(level) for level in levels]
     figure = FigureSpec(
-        kind="success_rates", stem="planning_success_rates",
+        kind=FigureKind.SUCCESS_RATES, stem="planning_success_rates",
         caption=f"Success rate of the top {config.planning.top} grasps per object chosen by each "
                 f"metric, of {config.planning.top} chosen at random and of every candidate, at "
                 f"pickup and at each shake level ({int(a.confidence * 100)} % bootstrap "
@@ -265,7 +269,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         f"executed (pickup and shake), {failed} whose squeeze failed and {missing} without "
         "a ground truth are left out. Success: the pickup held; at a shake level a, the "
         "pickup held and the linear instability (mean failure acceleration over "
-        "the 16 directions) is at least a. Cells: rate [95 % bootstrap interval].",
+        f"the {DIRECTION_COUNT} directions) is at least a. Cells: rate [95 % bootstrap "
+        "interval].",
         "The paper's real robot (5 objects, 50 candidates, top 10 executed per metric): "
         "success 68 % epsilon, 74 % volume, 86 % Q. Here every candidate is simulated, so "
         "'every candidate' is the base rate that a random choice expects.",
@@ -291,10 +296,28 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                         f"{config.shake.resolution:g} m/s^2",
     }
     return Analysis(
-        experiment="planning", summary=summary, parameters=parameters,
+        experiment=ExperimentKind.PLANNING, summary=summary, parameters=parameters,
         tables=(("Success rate of the chosen grasps", wide_rows),
                 ("Success rates with their intervals", long_rows),
-                ("Shake success when every one of the 16 directions must hold", strict_rows),
+                (f"Shake success when every one of the {DIRECTION_COUNT} directions must hold",
+                 strict_rows),
                 ("AUC of each metric for pickup success, per object", auc_rows),
                 ("Success rate per object", per_object_rows)),
         figures=(figure,), paragraphs=tuple(paragraphs), headline_tables=1)
+
+
+class Planning(GraspExperiment):
+    """The paper's real-world experiment in simulation: do the grasps a metric picks hold?"""
+
+    kind = ExperimentKind.PLANNING
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
+
+
+EXPERIMENT = Planning()
+"""The experiment ``softgrasp run`` runs for ``name = "planning"``."""

@@ -37,10 +37,13 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.constants import DIRECTION_COUNT
 from softgrasp.errors import InvalidInputError, SoftGraspError
 from softgrasp.experiments.columns import Column, column, format_value, glossary, is_missing
-from softgrasp.experiments.evaluate import DIRECTION_COUNT, load_mesh
+from softgrasp.experiments.config import ExperimentKind
+from softgrasp.experiments.evaluate import load_mesh
 from softgrasp.experiments.results import Analysis, FigureSpec, load_analysis, ok_rows
+from softgrasp.experiments.runner import TaskStatus
 
 SHOWN_COLUMNS = ("task_id", "status", "message", "q_sec_n", "q_sec_b3_n", "epsilon_n",
                  "volume_n6", "peak_von_mises_pa", "max_deformation_m", "strain_energy_j",
@@ -182,7 +185,7 @@ def choose_grasp(rows: Sequence[Mapping[str, Any]], task_id: str | None = None,
     if task_id is not None:
         for row in rows:
             if row.get("task_id") == task_id:
-                if row.get("status", "ok") != "ok":
+                if row.get("status", TaskStatus.OK) != TaskStatus.OK:
                     raise InvalidInputError(
                         f"grasp {task_id} has no result to show: its simulation ended with "
                         f"status {row.get('status')!r} ({row.get('message') or 'no message'}); "
@@ -391,7 +394,7 @@ def _results_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for row in rows[:MAX_RESULT_ROWS]:
         entry = {c: row.get(c) for c in present}
-        if row.get("status", "ok") == "ok" and "message" in entry:
+        if row.get("status", TaskStatus.OK) == TaskStatus.OK and "message" in entry:
             entry["message"] = ""
         out.append(entry)
     return out
@@ -406,7 +409,7 @@ def _glyph_rows(analysis: Analysis, rows: Sequence[Mapping[str, Any]],
     """The grasps of the 3D view (best first, one object) and the column they are coloured by:
     a plan's ranking, else the chosen grasp's object's best by Q_sec."""
     by_id = {r["task_id"]: r for r in rows}
-    if analysis.experiment == "plan" and analysis.tables:
+    if analysis.experiment == ExperimentKind.PLAN and analysis.tables:
         column_name = str(analysis.summary.get("column") or "q_sec_n")
         ranked = [{**by_id[e["task_id"]], "rank": e["rank"]} for e in analysis.tables[0][1]
                   if e.get("task_id") in by_id]
@@ -447,7 +450,7 @@ def report_sections(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]
         statuses[str(row.get("status"))] = statuses.get(str(row.get("status")), 0) + 1
     counts = (f"{len(rows)} grasps; statuses " + ", ".join(f"{k}: {v}" for k, v in
                                                            sorted(statuses.items())) + ".")
-    plan = analysis.experiment == "plan"
+    plan = analysis.experiment == ExperimentKind.PLAN
     chosen_column = str(analysis.summary.get("column") or "q_sec_n") if plan else "q_sec_n"
     chosen = choose_grasp(rows, grasp, chosen_column)
     if plan and grasp is None and analysis.tables and analysis.tables[0][1]:

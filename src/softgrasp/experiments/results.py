@@ -15,12 +15,15 @@ import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from softgrasp.errors import RunDirectoryError
+from softgrasp.experiments.config import ExperimentKind
+from softgrasp.experiments.runner import TaskStatus
 from softgrasp.experiments.table import read_csv
 
 LIST_COLUMN_PREFIXES = ("curve_", "pose")
@@ -64,7 +67,8 @@ def finite(values: Sequence[Any]) -> np.ndarray:
 
 
 def min_max(values: Sequence[float]) -> np.ndarray:
-    """Min-max normalisation to [0, 1] (``metrics-spec.md`` §5); constant -> 0, NaN kept."""
+    """Min-max normalisation to [0, 1] (``docs/experiments-protocols.md#normalisation``);
+    constant -> 0, NaN kept."""
     v = finite(values)
     good = v[np.isfinite(v)]
     if good.size == 0 or good.max() == good.min():
@@ -72,21 +76,37 @@ def min_max(values: Sequence[float]) -> np.ndarray:
     return (v - good.min()) / (good.max() - good.min())
 
 
+class FigureKind(StrEnum):
+    """The figures an analysis can ask for; each is drawn by one
+    :mod:`softgrasp.plotting.figures` function (``softgrasp.cli._report.FIGURE_FUNCTIONS``)."""
+
+    METRIC_VS_GROUND_TRUTH = "metric_vs_ground_truth"  # Fig. 4
+    QUALITY_VS_FORCE = "quality_vs_force"              # Figs. 5 and 7, plan
+    TIMING = "timing"                                  # Table II
+    SUCCESS_RATES = "success_rates"                    # planning
+
+
 @dataclass(frozen=True)
 class FigureSpec:
     """A figure to draw: ``kind`` names a :mod:`softgrasp.plotting.figures` function.
 
     Attributes:
-        kind: ``"metric_vs_ground_truth"``, ``"quality_vs_force"`` or ``"timing"``.
+        kind: Which figure (a :class:`FigureKind`, or its value).
         stem: Output path under ``figures/`` without suffix.
         caption: Caption in the report.
         args: Keyword arguments of the plotting function (JSON values; no ``out_stem``).
+
+    Raises:
+        ValueError: an unknown kind.
     """
 
-    kind: str
+    kind: FigureKind
     stem: str
     caption: str
     args: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", FigureKind(self.kind))
 
 
 @dataclass(frozen=True)
@@ -94,7 +114,8 @@ class Analysis:
     """An experiment's results after the runs.
 
     Attributes:
-        experiment: Experiment kind.
+        experiment: Experiment kind (a :class:`~softgrasp.experiments.config.ExperimentKind`,
+            or its value).
         summary: Headline numbers (JSON values).
         parameters: The stated analysis parameters (protocols, tolerances, seeds).
         tables: (caption, rows) pairs.
@@ -104,13 +125,16 @@ class Analysis:
             prints them; the report shows every table).
     """
 
-    experiment: str
+    experiment: ExperimentKind
     summary: Mapping[str, Any] = field(default_factory=dict)
     parameters: Mapping[str, Any] = field(default_factory=dict)
     tables: Sequence[tuple[str, Sequence[Mapping[str, Any]]]] = ()
     figures: Sequence[FigureSpec] = ()
     paragraphs: Sequence[str] = ()
     headline_tables: int = 1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "experiment", ExperimentKind(self.experiment))
 
     def to_json(self) -> str:
         """Strict JSON text: a NaN or infinite number is written as null."""
@@ -164,8 +188,8 @@ def load_analysis(run_dir: str | os.PathLike) -> Analysis:
 
 
 def ok_rows(rows: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    """Rows with status ``ok``."""
-    return [r for r in rows if r.get("status", "ok") == "ok"]
+    """Rows whose status is :attr:`TaskStatus.OK` (a row without a status counts as ok)."""
+    return [r for r in rows if r.get("status", TaskStatus.OK) == TaskStatus.OK]
 
 
 def group_by(rows: Sequence[Mapping[str, Any]], key: str) -> dict[Any, list[Mapping[str, Any]]]:

@@ -1,11 +1,14 @@
-"""One run directory per experiment (``style-guide.md`` §4.7), resumable.
+"""One run directory per experiment (``docs/experiments-protocols.md#run-directories``),
+resumable.
 
-``run_experiment(config, out_dir)`` writes::
+``run_experiment(config, out_dir)`` runs the experiment ``config.name`` selects (an
+:class:`~softgrasp.experiments.protocol.Experiment` of :data:`EXPERIMENT_REGISTRY`) and writes::
 
     out_dir/
       config.toml        the configuration as given (or as resolved, when built from a name)
       config.json        every resolved value
       environment.json   Python, library versions, git revision, CPU count
+      tasks.json         every task with its payload (:mod:`softgrasp.experiments.payload`)
       tasks/*.json       one atomic result per grasp (the runner's resume state)
       trajectories/*.h5  one trajectory per grasp
       results.csv        one row per task (ok or not), unit-suffixed columns
@@ -45,10 +48,10 @@ import logging
 import os
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
-from types import ModuleType
+from types import MappingProxyType
 from typing import Any
 
 from softgrasp._files import (
@@ -67,7 +70,9 @@ from softgrasp.errors import (
 )
 from softgrasp.experiments import force_sweep, monotonicity, plan, planning, timing
 from softgrasp.experiments.config import (
+    EXPERIMENTS,
     ExperimentConfig,
+    ExperimentKind,
     config_from_dict,
     config_json,
     config_toml,
@@ -76,11 +81,19 @@ from softgrasp.experiments.config import (
     read_config_text,
 )
 from softgrasp.experiments.evaluate import evaluate_grasp, load_mesh, object_sources
+from softgrasp.experiments.payload import (
+    TASK_LIST,
+    GraspPayload,
+    read_task_list,
+    write_task_list,
+)
+from softgrasp.experiments.protocol import Experiment
 from softgrasp.experiments.provenance import environment
 from softgrasp.experiments.results import Analysis, read_results
 from softgrasp.experiments.runner import (
-    STATUS_OK,
+    Evaluate,
     Task,
+    TaskStatus,
     _run_one,
     load_results,
     run_tasks,
@@ -91,11 +104,17 @@ from softgrasp.experiments.table import write_csv
 
 logger = logging.getLogger(__name__)
 
-EXPERIMENT_MODULES: dict[str, ModuleType] = {
-    "monotonicity": monotonicity, "force_sweep": force_sweep, "timing": timing, "plan": plan,
-    "planning": planning}
-"""Experiment kind -> module with ``build_tasks(config, run_dir)`` and ``analyse(rows, config)``
-(and optionally ``finish(run_dir, rows, config)``)."""
+EXPERIMENT_REGISTRY: Mapping[ExperimentKind, Experiment] = MappingProxyType({
+    experiment.kind: experiment for experiment in (
+        monotonicity.EXPERIMENT, force_sweep.EXPERIMENT, timing.EXPERIMENT, plan.EXPERIMENT,
+        planning.EXPERIMENT)})
+"""Experiment kind -> the :class:`~softgrasp.experiments.protocol.Experiment` that runs it
+(one per :class:`~softgrasp.experiments.config.ExperimentKind`)."""
+
+
+def experiment_of(config: ExperimentConfig) -> Experiment:
+    """The experiment that ``config.name`` selects."""
+    return EXPERIMENT_REGISTRY[ExperimentKind(config.name)]
 
 CONFIG_FOLDER = "configs"
 """The shipped configurations: ``softgrasp/configs/*.toml``, package data, so that an installed
@@ -103,7 +122,7 @@ wheel has them too (read with :mod:`importlib.resources`)."""
 
 RAY_HINT = "the --ray path needs Ray: pip install softgrasp[ray]"
 
-RUN_OUTPUTS = ("tasks", "trajectories", "tasks.json", "results.csv", "analysis.json",
+RUN_OUTPUTS = ("tasks", "trajectories", TASK_LIST, "results.csv", "analysis.json",
                "ranking.json", "top_grasps.h5", "top_grasps.json", plan.PICKUP_DIR, "figures",
                "report.html")
 """What a run (and its report) writes besides the configuration: removed when a run directory
@@ -157,7 +176,7 @@ def resolve_config(experiment: str | os.PathLike) -> tuple[ExperimentConfig, str
     text = str(experiment)
     if not text.strip():
         raise InvalidConfigError("no experiment given; name one of "
-                                 f"{', '.join(EXPERIMENT_MODULES)} or a .toml file")
+                                 f"{', '.join(EXPERIMENTS)} or a .toml file")
     path = Path(text)
     if path.is_file() or path.is_dir():
         source = read_config_text(path)
@@ -174,11 +193,11 @@ def resolve_config(experiment: str | os.PathLike) -> tuple[ExperimentConfig, str
         return parse_config(source, str(local)), source
     if text in shipped:
         return _load_shipped(text)
-    if text not in EXPERIMENT_MODULES:
+    if text not in EXPERIMENTS:
         raise InvalidConfigError(
-            f"{text!r} is neither a .toml file nor an experiment ({', '.join(EXPERIMENT_MODULES)})"
+            f"{text!r} is neither a .toml file nor an experiment ({', '.join(EXPERIMENTS)})"
             f" nor a shipped configuration ({', '.join(shipped)})")
-    config = ExperimentConfig(name=text)
+    config = ExperimentConfig(name=ExperimentKind(text))
     return config, config_toml(config)
 
 
@@ -203,7 +222,8 @@ def validate_run(config: ExperimentConfig, *, assume_metres: bool = False) -> No
     from softgrasp.io.meshes import size_problem
 
     config.check_metric_options()
-    resolutions = config.timing.resolutions if config.name == "timing" else (config.resolution,)
+    resolutions = (config.timing.resolutions if config.name == ExperimentKind.TIMING
+                   else (config.resolution,))
     for source, _ in object_sources(config):
         if config.mesh and not Path(source).is_file():
             raise InvalidConfigError(f"mesh {source!r}: no such file; give a tet mesh file "
@@ -220,7 +240,7 @@ def validate_run(config: ExperimentConfig, *, assume_metres: bool = False) -> No
                 raise InvalidMeshError(
                     f"{problem}; or convert the file first, e.g. `softgrasp mesh {source} -o "
                     f"{Path(source).stem}_m.msh --scale 0.001`")
-    if config.name == "plan" and config.plan.grasps:
+    if config.name == ExperimentKind.PLAN and config.plan.grasps:
         from softgrasp.io.grasps import read_grasps
 
         read_grasps(config.plan.grasps)  # readable, with poses (N, 7)
@@ -283,7 +303,7 @@ def prepare_run_dir(config: ExperimentConfig, run_dir: str | os.PathLike,
     existing = run_dir / "config.json"
     if existing.exists():
         statuses = _finished_statuses(run_dir)
-        successful = statuses.count(STATUS_OK)
+        successful = statuses.count(TaskStatus.OK)
         try:
             previous = config_from_dict(_read_json(existing, "the run's configuration"))
             same = previous.simulation_dict() == config.simulation_dict()
@@ -312,7 +332,7 @@ def prepare_run_dir(config: ExperimentConfig, run_dir: str | os.PathLike,
     return run_dir
 
 
-def run_tasks_ray(tasks: Sequence[Task], evaluate: Callable[[Task], Mapping[str, Any]],
+def run_tasks_ray(tasks: Sequence[Task[Any]], evaluate: Evaluate,
                   run_dir: str | os.PathLike, *, address: str, progress: bool = True
                   ) -> list[dict[str, Any]]:
     """:func:`~softgrasp.experiments.runner.run_tasks` on a Ray cluster (``address``: ``auto``,
@@ -406,7 +426,7 @@ def _analyse_locked(run_dir: Path, config: ExperimentConfig | None) -> Analysis:
         raise RunDirectoryError(f"{run_dir / 'results.csv'} has no rows; finish the run with "
                                 f"`softgrasp run`, or table a stopped one with `softgrasp "
                                 f"report --partial`")
-    analysis = EXPERIMENT_MODULES[config.name].analyse(rows, config)
+    analysis = experiment_of(config).analyse(rows, config)
     write_text_atomic(run_dir / "analysis.json", analysis.to_json())
     return analysis
 
@@ -435,17 +455,12 @@ def _tabulate_locked(run_dir: Path) -> tuple[int, int]:
         raise RunDirectoryError(f"{run_dir} is not a run directory (no config.json and "
                                 "tasks.json); start it with `softgrasp run`")
     config = run_config(run_dir)
-    listed = _read_json(run_dir / "tasks.json", "the run's task list")
-    try:
-        ids = [str(t["task_id"]) for t in listed]
-    except (TypeError, KeyError) as error:
-        raise RunDirectoryError(f"{run_dir / 'tasks.json'}: is damaged (not a list of tasks "
-                                f"with task_id)") from error
+    ids = [task.task_id for task in read_task_list(run_dir)]
     rows = load_results(run_dir, ids)
     if not rows:
         raise RunDirectoryError(f"{run_dir}: no grasp has finished yet")
     _write_results(run_dir, rows)
-    analysis = EXPERIMENT_MODULES[config.name].analyse(read_results(run_dir), config)
+    analysis = experiment_of(config).analyse(read_results(run_dir), config)
     if len(rows) < len(ids):
         analysis = dataclasses.replace(
             analysis, summary={**analysis.summary, "tasks_finished": len(rows),
@@ -459,8 +474,8 @@ def _tabulate_locked(run_dir: Path) -> tuple[int, int]:
 
 def run_experiment(config: ExperimentConfig, out_dir: str | os.PathLike, *,
                    config_text: str | None = None, ray_address: str | None = None,
-                   evaluate: Callable[[Task], Mapping[str, Any]] = evaluate_grasp,
-                   progress: bool = True, assume_metres: bool = False) -> RunResult:
+                   evaluate: Evaluate = evaluate_grasp, progress: bool = True,
+                   assume_metres: bool = False) -> RunResult:
     """Run (or resume) an experiment into ``out_dir`` and analyse it.
 
     Args:
@@ -474,13 +489,13 @@ def run_experiment(config: ExperimentConfig, out_dir: str | os.PathLike, *,
             (:func:`validate_run`).
     """
     start = time.perf_counter()
-    module = EXPERIMENT_MODULES[config.name]
+    experiment = experiment_of(config)
     run_dir = check_output_dir(out_dir, option="run directory")
     validate_run(config, assume_metres=assume_metres)
     created = not run_dir.exists()
     with locked_folder(run_dir):
         try:
-            return _run_locked(config, module, run_dir, start, config_text=config_text,
+            return _run_locked(config, experiment, run_dir, start, config_text=config_text,
                                ray_address=ray_address, evaluate=evaluate, progress=progress)
         except BaseException as error:
             if created and not isinstance(error, RunFailedError) and \
@@ -502,16 +517,15 @@ def _remove_created(run_dir: Path) -> None:
     shutil.rmtree(run_dir, ignore_errors=True)
 
 
-def _run_locked(config: ExperimentConfig, module: ModuleType, run_dir: Path, start: float, *,
-                config_text: str | None, ray_address: str | None,
-                evaluate: Callable[[Task], Mapping[str, Any]], progress: bool) -> RunResult:
+def _run_locked(config: ExperimentConfig, experiment: Experiment, run_dir: Path, start: float,
+                *, config_text: str | None, ray_address: str | None, evaluate: Evaluate,
+                progress: bool) -> RunResult:
     prepare_run_dir(config, run_dir, config_text)
-    tasks = module.build_tasks(config, run_dir)
+    tasks: list[Task[GraspPayload]] = experiment.build_tasks(config, run_dir)
     if not tasks:
         raise InvalidConfigError(f"{config.name}: no grasp candidates were found on the "
                                  "objects; check the meshes and metrics.friction")
-    write_json_atomic(run_dir / "tasks.json", [{"task_id": t.task_id, **t.payload}
-                                               for t in tasks])
+    write_task_list(run_dir, tasks)
     todo = sum(not task_path(run_dir, t.task_id).exists() for t in tasks)
     logger.info("%s: %d tasks, %d to run, in %s", config.name, len(tasks), todo, run_dir)
     if ray_address:
@@ -521,7 +535,7 @@ def _run_locked(config: ExperimentConfig, module: ModuleType, run_dir: Path, sta
                                                                max(1, todo)),
                          progress=progress, description=config.name)
     _write_results(run_dir, rows)
-    if rows and not any(row.get("status") == STATUS_OK for row in rows):
+    if rows and not any(row.get("status") == TaskStatus.OK for row in rows):
         for stale in ("analysis.json", "ranking.json", "top_grasps.h5", "top_grasps.json"):
             (run_dir / stale).unlink(missing_ok=True)
         counts: dict[str, int] = {}
@@ -533,8 +547,7 @@ def _run_locked(config: ExperimentConfig, module: ModuleType, run_dir: Path, sta
             f"first: {first['task_id']}: {str(first.get('message', ''))[:200]}); the rows are "
             f"in {run_dir / 'results.csv'}")
     typed = read_results(run_dir)
-    analysis = module.analyse(typed, config)
+    analysis = experiment.analyse(typed, config)
     write_text_atomic(run_dir / "analysis.json", analysis.to_json())
-    if hasattr(module, "finish"):
-        module.finish(run_dir, typed, config)
+    experiment.finish(run_dir, typed, config)
     return RunResult(run_dir, typed, analysis, time.perf_counter() - start, todo)

@@ -18,9 +18,10 @@ import os
 import time
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from softgrasp._files import is_temporary, write_text_atomic
 from softgrasp._process import die_with_parent
@@ -33,22 +34,31 @@ from softgrasp.errors import (
 
 logger = logging.getLogger(__name__)
 
-STATUS_OK = "ok"
-STATUS_DIVERGED = "diverged"
-STATUS_ERROR = "error"
+
+class TaskStatus(StrEnum):
+    """How a task ended: the ``status`` of its result row (the strings in ``results.csv``)."""
+
+    OK = "ok"
+    DIVERGED = "diverged"  # the solver found no equilibrium (SolverDivergedError)
+    ERROR = "error"        # another softgrasp error (bad grasp, bad input); see the message
+
+
+PayloadT = TypeVar("PayloadT")
 
 
 @dataclass(frozen=True)
-class Task:
+class Task(Generic[PayloadT]):
     """One unit of work.
 
     Attributes:
         task_id: Stable, file-name-safe identifier (e.g. ``"tall_cylinder-g007"``).
-        payload: JSON-serialisable arguments for the evaluate function.
+        payload: The arguments of the evaluate function, e.g. a
+            :class:`~softgrasp.experiments.payload.GraspPayload`; picklable (worker processes,
+            Ray). The runner never reads it.
     """
 
     task_id: str
-    payload: Mapping[str, Any] = field(default_factory=dict)
+    payload: PayloadT
 
     def __post_init__(self) -> None:
         if not self.task_id or any(c in self.task_id for c in "/\\\0") or self.task_id[0] == ".":
@@ -60,17 +70,22 @@ def write_json_atomic(path: Path, data: Any) -> None:
     write_text_atomic(path, json.dumps(data, indent=1, sort_keys=True, allow_nan=True))
 
 
-def _run_one(evaluate: Callable[[Task], Mapping[str, Any]], task: Task) -> dict[str, Any]:
+Evaluate = Callable[[Task[Any]], Mapping[str, Any]]
+"""A task's evaluation: ``Task -> row`` (a JSON-serialisable mapping); picklable (module level)
+for worker processes."""
+
+
+def _run_one(evaluate: Evaluate, task: Task[Any]) -> dict[str, Any]:
     """Evaluate one task, turning deliberate softgrasp errors into a recorded status."""
     start = time.perf_counter()
     try:
         row = dict(evaluate(task))
-        row.setdefault("status", STATUS_OK)
+        row.setdefault("status", TaskStatus.OK)
         row.setdefault("message", "")
     except SolverDivergedError as error:
-        row = {"status": STATUS_DIVERGED, "message": str(error)}
+        row = {"status": TaskStatus.DIVERGED, "message": str(error)}
     except SoftGraspError as error:
-        row = {"status": STATUS_ERROR, "message": f"{type(error).__name__}: {error}"}
+        row = {"status": TaskStatus.ERROR, "message": f"{type(error).__name__}: {error}"}
     row["task_id"] = task.task_id
     row["wall_time_s"] = time.perf_counter() - start
     return row
@@ -114,7 +129,7 @@ def _read_task(path: Path) -> dict[str, Any]:
     return row
 
 
-def run_tasks(tasks: Iterable[Task], evaluate: Callable[[Task], Mapping[str, Any]],
+def run_tasks(tasks: Iterable[Task[Any]], evaluate: Evaluate,
               run_dir: str | os.PathLike, *, workers: int = 1, progress: bool = True,
               description: str = "grasps") -> list[dict[str, Any]]:
     """Evaluate every unfinished task, in parallel over ``workers`` processes.

@@ -15,9 +15,18 @@ from typing import Any
 
 import numpy as np
 
-from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.experiments.config import ExperimentConfig, ExperimentKind
 from softgrasp.experiments.evaluate import candidate_tasks
-from softgrasp.experiments.results import Analysis, FigureSpec, finite, group_by, ok_rows
+from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import (
+    Analysis,
+    FigureKind,
+    FigureSpec,
+    finite,
+    group_by,
+    ok_rows,
+)
 from softgrasp.experiments.runner import Task
 
 PAPER_VERTICES = (364, 770, 1198, 2395, 3182, 5573)
@@ -25,9 +34,10 @@ PAPER_METRIC_S = (5.0, 7.5, 7.9, 15.6, 35.8, 95.4)
 PAPER_GROUND_TRUTH_S = (73.0, 98.0, 199.27, 319.2, 380.7, 685.1)
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
     """Tasks for every object x resolution (ids ``<object>-<resolution>-g<i>``)."""
-    tasks: list[Task] = []
+    tasks: list[Task[GraspPayload]] = []
     for resolution in config.timing.resolutions:
         tasks += candidate_tasks(config, run_dir, resolution=resolution,
                                  count=config.timing.grasps_per_resolution,
@@ -69,7 +79,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     if any(np.isfinite(r["ground_truth_s"]) for r in table):
         series["ground truth (softgrasp shake)"] = [r["ground_truth_s"] for r in table]
     figures = (FigureSpec(
-        kind="timing", stem="timing",
+        kind=FigureKind.TIMING, stem="timing",
         caption="Median wall time per grasp against vertex count (Table II); dashed: the "
                 "paper's numbers (other hardware and simulator)",
         args={"vertices": vertices, "series": series, "title": "wall time per grasp",
@@ -77,7 +87,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                             "ground truth (paper)": [list(PAPER_VERTICES),
                                                      list(PAPER_GROUND_TRUTH_S)]}}),)
     return Analysis(
-        experiment="timing",
+        experiment=ExperimentKind.TIMING,
         summary={"grasps": len(rows), "grasps_ok": len(good), "table": table,
                  "workers": config.worker_count},
         parameters={"statistic": "median over grasps and objects per resolution",
@@ -90,3 +100,20 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         figures=figures,
         paragraphs=(f"Measured with {config.worker_count} worker process(es); parallel workers "
                     "share the CPU, so per-grasp times grow with the worker count.",))
+
+
+class Timing(GraspExperiment):
+    """Table II: wall time per grasp of the metric and of the ground truth against mesh size."""
+
+    kind = ExperimentKind.TIMING
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
+
+
+EXPERIMENT = Timing()
+"""The experiment ``softgrasp run`` runs for ``name = "timing"``."""

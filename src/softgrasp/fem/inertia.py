@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp.constants import GRAVITY_VECTOR
 from softgrasp.errors import InvalidInputError
 from softgrasp.geometry.mesh import TetMesh
 
@@ -33,9 +34,9 @@ __all__ = [
     "mass_matrix",
 ]
 
-#: Gravitational acceleration in the world frame [m/s^2], z up.
-STANDARD_GRAVITY = np.array([0.0, 0.0, -9.80665])
-STANDARD_GRAVITY.flags.writeable = False
+STANDARD_GRAVITY = GRAVITY_VECTOR
+"""Gravitational acceleration in the world frame [m/s^2], z up, shape (3,), read-only: the
+vector form of :data:`softgrasp.constants.GRAVITY` (9.81, the metrics' value; it was 9.80665)."""
 
 
 def lumped_masses(mesh: TetMesh, density: float) -> NDArray[np.float64]:

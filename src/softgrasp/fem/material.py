@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from softgrasp.constants import DENSITY, POISSON_RATIO, YOUNGS_MODULUS
 from softgrasp.errors import InvalidMaterialError
 
 __all__ = ["Material"]
@@ -39,9 +40,9 @@ class Material:
         InvalidMaterialError: when a parameter is out of range (the message names the value).
     """
 
-    youngs_modulus: float = 2e5
-    poisson_ratio: float = 0.3
-    density: float = 1000.0
+    youngs_modulus: float = YOUNGS_MODULUS
+    poisson_ratio: float = POISSON_RATIO
+    density: float = DENSITY
 
     def __post_init__(self) -> None:
         for name in ("youngs_modulus", "poisson_ratio", "density"):
@@ -56,7 +57,7 @@ class Material:
         if not (math.isfinite(e) and e > 0.0):
             raise InvalidMaterialError(
                 f"Material.youngs_modulus must be finite and > 0 [Pa], got {e!r}; "
-                f"soft objects are around 1e4-1e7 Pa (the default is 2e5)"
+                f"soft objects are around 1e4-1e7 Pa (the default is {YOUNGS_MODULUS:g})"
             )
         if not (math.isfinite(nu) and -1.0 < nu < 0.5):
             raise InvalidMaterialError(

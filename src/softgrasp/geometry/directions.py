@@ -1,4 +1,5 @@
-"""The 16 Deserno "regular" sphere directions (DefGraspSim's gravity/shake set, spec §4.2)."""
+"""The 16 Deserno "regular" sphere directions (DefGraspSim's gravity/shake set,
+``docs/ground-truth.md#directions``)."""
 
 from __future__ import annotations
 
@@ -7,10 +8,12 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from softgrasp.constants import DIRECTION_COUNT
 from softgrasp.errors import InvalidInputError
 
 DESERNO_16_INRADIUS = math.sqrt((90.0 + 24.0 * math.sqrt(2.0)) / 193.0)
-"""Inradius r_K of the hull of the 16 directions, 0.801362587967236 (metrics-spec T10)."""
+"""Inradius r_K of the hull of the 16 directions, 0.801362587967236
+(``docs/ground-truth.md#directions``)."""
 
 
 def deserno_regular_directions(count: int) -> NDArray[np.float64]:
@@ -40,11 +43,12 @@ def deserno_regular_directions(count: int) -> NDArray[np.float64]:
     return np.asarray(points, dtype=float)
 
 
-def gravity_directions(count: int = 16) -> NDArray[np.float64]:
+def gravity_directions(count: int = DIRECTION_COUNT) -> NDArray[np.float64]:
     """The gravity / shake directions in the object frame (z up), shape (count, 3).
 
-    For ``count == 16`` this is exactly the table of ``metrics-spec.md`` §4.2 (DefGraspSim's set,
-    mapped from its y-up world back to z-up). The set is centrally symmetric.
+    For ``count == 16`` this is exactly the table of ``docs/ground-truth.md#directions``
+    (DefGraspSim's set, mapped from its y-up world back to z-up). The set is centrally
+    symmetric.
     """
     directions = deserno_regular_directions(count)
     if count == 16 and len(directions) != 16:  # pragma: no cover - guards the constants above

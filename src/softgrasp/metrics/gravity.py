@@ -23,13 +23,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
+from softgrasp.constants import GRAVITY
 from softgrasp.errors import InvalidInputError
 from softgrasp.geometry.directions import DESERNO_16_INRADIUS, gravity_directions
 from softgrasp.metrics.epsilon import HullResult, HullStatus, affine_rank, hull_metrics
 from softgrasp.tolerances import DEFAULT_TOLERANCES, Tolerances
 from softgrasp.wrench.gws import WrenchSpace, check_torque_scale
 
-STANDARD_GRAVITY = 9.81
+STANDARD_GRAVITY = GRAVITY
 """g [m/s^2] (spec §1)."""
 
 LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}

@@ -42,6 +42,7 @@ from softgrasp.objects.catalogue import (
     RESOLUTIONS,
     TARGET_VERTICES,
     ObjectSpec,
+    Resolution,
 )
 
 __all__ = [
@@ -51,6 +52,7 @@ __all__ = [
     "RESOLUTIONS",
     "TARGET_VERTICES",
     "ObjectSpec",
+    "Resolution",
     "builtin_names",
     "cache_dir",
     "generate_object",

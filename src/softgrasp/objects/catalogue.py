@@ -17,10 +17,25 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 from types import MappingProxyType
 
-RESOLUTIONS = ("coarse", "medium", "fine", "timing")
-TARGET_VERTICES = MappingProxyType({"coarse": 400, "medium": 1500, "fine": 3000, "timing": 5500})
+
+class Resolution(StrEnum):
+    """Mesh resolutions of the built-in objects (about 400, 1500, 3000 and 5500 vertices; the
+    values are the names in configurations, file names and result rows)."""
+
+    COARSE = "coarse"
+    MEDIUM = "medium"
+    FINE = "fine"
+    TIMING = "timing"
+
+
+RESOLUTIONS: tuple[Resolution, ...] = tuple(Resolution)
+"""Every resolution, coarsest first."""
+
+TARGET_VERTICES = MappingProxyType({Resolution.COARSE: 400, Resolution.MEDIUM: 1500,
+                                    Resolution.FINE: 3000, Resolution.TIMING: 5500})
 """Nominal vertex count of each resolution (the actual counts are within about 15 %)."""
 
 GENERATOR_VERSION = 1

@@ -47,7 +47,8 @@ def _save(fig, out_stem: str | os.PathLike) -> list[Path]:
 
 
 def min_max(values: ArrayLike) -> np.ndarray:
-    """Per-curve min-max normalisation (``metrics-spec.md`` §5); a constant curve maps to 0."""
+    """Per-curve min-max normalisation (``docs/experiments-protocols.md#normalisation``); a
+    constant curve maps to 0."""
     v = np.asarray(values, dtype=float)
     finite = v[np.isfinite(v)]
     if finite.size == 0 or finite.max() == finite.min():

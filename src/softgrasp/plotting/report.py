@@ -27,6 +27,7 @@ import numpy as np
 from softgrasp._files import write_text_atomic
 from softgrasp.experiments.columns import column, format_value, is_missing, strict
 from softgrasp.experiments.report import SceneContent, SurfaceState
+from softgrasp.experiments.runner import TaskStatus
 
 __all__ = ["Section", "render_report", "scene_json", "write_report", "SceneContent",
            "SurfaceState"]
@@ -282,7 +283,7 @@ def _table(rows: Sequence[Mapping[str, Any]]) -> str:
                    f"{html.escape(c if plain else column(c).heading)}</th>" for c in columns)
     body = []
     for row in rows:
-        failed = row.get("status", "ok") not in ("ok", None)
+        failed = row.get("status", TaskStatus.OK) not in (TaskStatus.OK, None)
         cells = "".join(_cell(c, row.get(c)) for c in columns)
         body.append(f"<tr class='failed'>{cells}</tr>" if failed else f"<tr>{cells}</tr>")
     return f"<div class='scroll'><table><tr>{head}</tr>{''.join(body)}</table></div>"

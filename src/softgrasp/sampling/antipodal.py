@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from softgrasp._arrays import readonly
+from softgrasp.constants import FRICTION
 from softgrasp.errors import InvalidGraspError, InvalidInputError, SoftGraspWarning
 from softgrasp.geometry.gripper import GripperGeometry
 from softgrasp.geometry.mesh import TetMesh
@@ -177,7 +178,7 @@ class _Pair:
 
 
 def sample_antipodal_grasps(mesh: TetMesh, *, count: int = 50,
-                            gripper: GripperGeometry | None = None, friction: float = 0.8,
+                            gripper: GripperGeometry | None = None, friction: float = FRICTION,
                             roll_count: int = 4, min_width: float = MIN_GRASP_WIDTH,
                             order: CandidateOrder | str = CandidateOrder.PAIRS_FIRST,
                             separation: float | None = None, max_attempts: int | None = None,

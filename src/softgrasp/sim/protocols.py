@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.constants import GRAVITY
 from softgrasp.contacts import Trajectory
 from softgrasp.errors import InvalidConfigError
 from softgrasp.fem.material import Material
@@ -52,7 +53,7 @@ __all__ = ["DEFGRASPSIM_GRAVITY", "ProtocolSqueeze", "Squeezed", "defgraspsim_ta
 
 logger = logging.getLogger(__name__)
 
-DEFGRASPSIM_GRAVITY = 9.81
+DEFGRASPSIM_GRAVITY = GRAVITY
 """|g| DefGraspSim uses for the target force [m/s^2]."""
 
 

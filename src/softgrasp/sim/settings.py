@@ -19,6 +19,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from softgrasp.constants import FRICTION
 from softgrasp.errors import InvalidConfigError
 
 __all__ = ["BARRIER_STIFFNESS_PER_MODULUS", "ModelSettings", "SolveOptions", "SolverSettings"]
@@ -68,7 +69,7 @@ class ModelSettings:
 
     dhat: float = 2e-4
     barrier_stiffness: float | None = None
-    friction: float = 0.8
+    friction: float = FRICTION
     eps_v: float = 1e-5
     hessian_shift: float = 1e-6
     finger_stiffness: float = 1e8
@@ -193,7 +194,7 @@ class SolverSettings:
 
     dhat: float = 2e-4
     barrier_stiffness: float | None = None
-    friction: float = 0.8
+    friction: float = FRICTION
     eps_v: float = 1e-5
     newton_tolerance: float = 1e-6
     max_newton_iterations: int = 100

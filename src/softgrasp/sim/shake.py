@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp.constants import SHAKE_MAX_ACCELERATION, SHAKE_RESOLUTION
 from softgrasp.contacts import Trajectory
 from softgrasp.errors import InvalidConfigError, SolverDivergedError
 from softgrasp.fem.material import Material
@@ -83,9 +84,9 @@ __all__ = ["PickupOutcome", "PickupResult", "ShakeOutcome", "ShakeResult", "dyna
 
 logger = logging.getLogger(__name__)
 
-DEFAULT_MAX_ACCELERATION = 50.0
+DEFAULT_MAX_ACCELERATION = SHAKE_MAX_ACCELERATION
 """DefGraspSim's acceleration cap [m/s^2]."""
-DEFAULT_RESOLUTION = 0.5
+DEFAULT_RESOLUTION = SHAKE_RESOLUTION
 """Bisection resolution of the failure acceleration [m/s^2]."""
 DEFAULT_MAX_ANGULAR_ACCELERATION = 1250.0
 """DefGraspSim's twist cap [rad/s^2]."""

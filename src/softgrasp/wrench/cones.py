@@ -7,12 +7,13 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp.constants import CONE_EDGE_COUNT, FRICTION
 from softgrasp.errors import InvalidInputError
 
-DEFAULT_FRICTION = 0.8
+DEFAULT_FRICTION = FRICTION
 """Coulomb friction coefficient mu of the paper (spec §1)."""
 
-DEFAULT_EDGE_COUNT = 8
+DEFAULT_EDGE_COUNT = CONE_EDGE_COUNT
 """Edges K of the polyhedral cone (spec D1)."""
 
 _PARALLEL_TOL = 1e-6
