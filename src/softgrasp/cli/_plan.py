@@ -36,6 +36,7 @@ from softgrasp.cli._types import (
     workers_or_zero,
 )
 from softgrasp.constants import DENSITY, FRICTION, POISSON_RATIO, YOUNGS_MODULUS
+from softgrasp.experiments.config import PLAN_METRICS
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -49,9 +50,10 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rolls", type=int_in(1, 360), default=4,
                         help="rolls per contact pair when sampling (after one per distinct pair)")
     parser.add_argument("--top", type=candidate_count, default=10, help="best grasps exported")
-    parser.add_argument("--metric", choices=("gravity", "gravity_b3", "epsilon", "volume"),
-                        default="gravity",
-                        help="ranking metric (gravity: Q_sec with budget B1; gravity_b3: B3)")
+    parser.add_argument("--metric", choices=tuple(PLAN_METRICS), default="gravity",
+                        help="ranking metric (gravity: Q_sec with the default budget BF, without "
+                             "the weight cap; gravity_b1: the paper's Q_sec (B1); gravity_b3: "
+                             "B3; epsilon, volume: BF)")
     parser.add_argument("--quality", type=positive_float, default=None, metavar="Q",
                         help="report the smallest squeeze force reaching this quality")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default "

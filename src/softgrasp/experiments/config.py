@@ -152,20 +152,30 @@ class SqueezeConfig:
 
 @dataclass(frozen=True)
 class MetricsConfig:
-    """Metric options (defaults: the paper's, ``docs/experiments-protocols.md#configurations``)."""
+    """Metric options (``docs/metrics.md``; the defaults every experiment shares:
+    ``docs/experiments-protocols.md#configurations``).
+
+    Attributes:
+        friction: mu.
+        edge_count: Friction-cone edges K.
+        budget: Budget of the plain metric columns: BF (default, mesh-converged), B1 (the
+            paper), B0, B2 or BN; B1's columns are always written too.
+        reference: Torque reference point.
+        include_b3: Also Q_sec / Q_dir with the L-infinity budget B3 (LPs, slow).
+    """
 
     friction: float = FRICTION
     edge_count: int = CONE_EDGE_COUNT
-    budget: str = "B1"
+    budget: str = "BF"
     reference: str = "contacts"
     include_b3: bool = True
 
     def __post_init__(self) -> None:
-        from softgrasp.wrench import BUDGETS, REFERENCES
+        from softgrasp.wrench import REFERENCES
 
         _positive(self.friction, "metrics.friction")
         _count(self.edge_count, "metrics.edge_count", 3, 1024)
-        _choice(self.budget, "metrics.budget", [b for b in BUDGETS if b != "B3"])
+        _choice(self.budget, "metrics.budget", METRIC_BUDGETS)  # B3 is include_b3
         _choice(self.reference, "metrics.reference", REFERENCES)
 
 
@@ -265,7 +275,8 @@ class PlanConfig:
     """Grasp planning.
 
     Attributes:
-        metric: Ranking metric: ``"gravity"`` (Q_sec, budget B1), ``"gravity_b3"`` (Q_sec, B3),
+        metric: Ranking metric (:data:`PLAN_METRICS`): ``"gravity"`` (Q_sec of the configured
+            budget, uncapped; default), ``"gravity_b1"`` (the paper's Q_sec), ``"gravity_b3"``,
             ``"epsilon"`` or ``"volume"``.
         top: Grasps exported.
         quality: Quality [N] whose smallest reaching grip force is reported (None: skip).
@@ -473,9 +484,16 @@ PLAN_CANDIDATE_FIELDS = ("grasps", "rolls")
 EXECUTION_FIELDS = ("workers",)
 """Fields that change how a run executes, not what it computes."""
 
-PLAN_METRICS = {"gravity": "q_sec_n", "gravity_b3": "q_sec_b3_n", "epsilon": "epsilon_n",
-                "volume": "volume_n6"}
-"""Ranking metric -> result column."""
+METRIC_BUDGETS = ("BF", "B1", "B0", "B2", "BN")
+"""Budgets ``metrics.budget`` may name (``docs/metrics.md#budgets``)."""
+
+PLAN_METRICS = {  # ranking metric -> (metric, budget (None: metrics.budget), uncapped)
+    "gravity": ("q_sec", None, True), "gravity_b1": ("q_sec", "B1", False),
+    "gravity_b3": ("q_sec", "B3", False), "epsilon": ("epsilon", None, False),
+    "volume": ("volume", None, False)}
+"""Ranking metrics of ``plan``: ``gravity`` is Q_sec of the configured budget without the weight
+cap (it keeps ranking grasps that hold more than their weight), ``gravity_b1`` the paper's
+Q_sec (B1), ``gravity_b3`` Q_sec with B3 (needs include_b3)."""
 
 
 def build_section(cls: type, data: Any, where: str) -> Any:

@@ -39,17 +39,29 @@ import numpy as np
 
 from softgrasp.constants import DIRECTION_COUNT
 from softgrasp.errors import InvalidInputError, SoftGraspError
+from softgrasp.experiments.budget_columns import metric_column, rows_budget
 from softgrasp.experiments.columns import Column, column, format_value, glossary, is_missing
 from softgrasp.experiments.config import ExperimentKind
 from softgrasp.experiments.evaluate import load_mesh
 from softgrasp.experiments.results import Analysis, FigureSpec, load_analysis, ok_rows
 from softgrasp.experiments.runner import TaskStatus
 
-SHOWN_COLUMNS = ("task_id", "status", "message", "q_sec_n", "q_sec_b3_n", "epsilon_n",
-                 "volume_n6", "peak_von_mises_pa", "max_deformation_m", "strain_energy_j",
-                 "linear_instability_m_s2", "pickup_success", "contact_count", "target_force_n",
-                 "squeeze_wall_time_s", "shake_wall_time_s")
-"""Columns of the every-grasp table in the report (those present in the run)."""
+
+def shown_columns(budget: str) -> tuple[str, ...]:
+    """Columns of the every-grasp table in the report (those present in the run): the metrics
+    of the run's budget, the paper's Q_sec (B1) and Q_sec (B3) beside them."""
+    return tuple(dict.fromkeys((
+        "task_id", "status", "message", metric_column("q_sec", budget),
+        metric_column("q_sec", "B1"), "q_sec_b3_n", metric_column("epsilon", budget),
+        metric_column("volume", budget), "peak_von_mises_pa", "max_deformation_m",
+        "strain_energy_j", "linear_instability_m_s2", "pickup_success", "contact_count",
+        "target_force_n", "squeeze_wall_time_s", "shake_wall_time_s")))
+
+
+def quality_column(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The column that picks and colours grasps outside a plan: Q_sec of the rows' budget,
+    without the weight cap (BF by default, B1 in runs from before)."""
+    return metric_column("q_sec", rows_budget(rows), uncapped=True)
 
 MAX_RESULT_ROWS = 200
 MAX_GLYPHS = 10
@@ -171,7 +183,7 @@ def _finite(row: Mapping[str, Any], name: str) -> float:
 
 
 def choose_grasp(rows: Sequence[Mapping[str, Any]], task_id: str | None = None,
-                 column: str = "q_sec_n") -> Mapping[str, Any] | None:
+                 column: str | None = None) -> Mapping[str, Any] | None:
     """The grasp shown first: ``task_id``, else the successful one with the largest ``column``
     (among those with a saved trajectory, if any).
 
@@ -179,6 +191,7 @@ def choose_grasp(rows: Sequence[Mapping[str, Any]], task_id: str | None = None,
         InvalidInputError: ``task_id`` is not in the run, or its simulation failed (nothing to
             show); the message lists grasps that can be shown.
     """
+    column = column or quality_column(rows)
     good = [r for r in ok_rows(rows) if math.isfinite(_finite(r, column))]
     best = sorted(good, key=lambda r: -float(r[column]))[:3]
     hint = ("; e.g. " + ", ".join(str(r["task_id"]) for r in best)) if best else ""
@@ -356,8 +369,9 @@ def force_space_scene(row: Mapping[str, Any]) -> tuple[SceneContent | None,
     except (QhullError, ValueError):
         return None, table
     outline = _hull_edges(weight * directions)
-    budget = row.get("budget") or "B1"
-    q_sec, q_dir = _finite(row, "q_sec_n"), _finite(row, "q_dir_n")
+    budget = rows_budget([row])
+    q_sec_name, q_dir_name = metric_column("q_sec", budget), metric_column("q_dir", budget)
+    q_sec, q_dir = _finite(row, q_sec_name), _finite(row, q_dir_name)
     scene = SceneContent(
         faces=faces, states=[SurfaceState(positions=vertices, fields={"radius": clipped},
                                           points=weight * directions,
@@ -369,8 +383,8 @@ def force_space_scene(row: Mapping[str, Any]) -> tuple[SceneContent | None,
         caption=f"{row['task_id']}: force space [N]. Surface: hull of min(s*(d_j), m g) d_j over "
                 "the 16 gravity directions, the radial approximation of P_int = F_sec ∩ m g K16 "
                 f"(not F_sec's exact facets), budget {budget}; pink points: m g d_j; colour: "
-                f"radius; grey: the edges of m g K16. Q_sec = {format_value('q_sec_n', q_sec)} "
-                f"N, Q_dir = {format_value('q_dir_n', q_dir)} N. The view always contains the "
+                f"radius; grey: the edges of m g K16. Q_sec = {format_value(q_sec_name, q_sec)} "
+                f"N, Q_dir = {format_value(q_dir_name, q_dir)} N. The view always contains the "
                 "pink points: "
                 "a hull far inside them resists far less than the weight.")
     return scene, table
@@ -390,7 +404,8 @@ def _flatten(data: Mapping[str, Any], prefix: str = "") -> list[dict[str, Any]]:
 
 def _results_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Every grasp, compact: the shown columns it has; a failed row keeps its known values."""
-    present = [c for c in SHOWN_COLUMNS if any(not is_missing(r.get(c)) for r in rows)]
+    present = [c for c in shown_columns(rows_budget(rows))
+               if any(not is_missing(r.get(c)) for r in rows)]
     out = []
     for row in rows[:MAX_RESULT_ROWS]:
         entry = {c: row.get(c) for c in present}
@@ -410,21 +425,22 @@ def _glyph_rows(analysis: Analysis, rows: Sequence[Mapping[str, Any]],
     a plan's ranking, else the chosen grasp's object's best by Q_sec."""
     by_id = {r["task_id"]: r for r in rows}
     if analysis.experiment == ExperimentKind.PLAN and analysis.tables:
-        column_name = str(analysis.summary.get("column") or "q_sec_n")
+        column_name = str(analysis.summary.get("column") or quality_column(rows))
         ranked = [{**by_id[e["task_id"]], "rank": e["rank"]} for e in analysis.tables[0][1]
                   if e.get("task_id") in by_id]
         if chosen is not None and chosen["task_id"] not in {r["task_id"] for r in ranked}:
             ranked = [dict(chosen), *ranked]
         return ranked, column_name
+    quality = quality_column(rows)
     if chosen is None:
-        return [], "q_sec_n"
+        return [], quality
     same = [r for r in ok_rows(rows) if r.get("object") == chosen.get("object")
-            and math.isfinite(_finite(r, "q_sec_n"))]
-    same.sort(key=lambda r: -float(r["q_sec_n"]))
+            and math.isfinite(_finite(r, quality))]
+    same.sort(key=lambda r: -float(r[quality]))
     shown = same[:MAX_GLYPHS]
     if chosen["task_id"] not in {r["task_id"] for r in shown}:
         shown = [dict(chosen), *shown[:MAX_GLYPHS - 1]]
-    return [{**r, "rank": i + 1} for i, r in enumerate(shown)], "q_sec_n"
+    return [{**r, "rank": i + 1} for i, r in enumerate(shown)], quality
 
 
 def _columns_shown(sections: Sequence[SectionContent]) -> list[str]:
@@ -451,7 +467,8 @@ def report_sections(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]
     counts = (f"{len(rows)} grasps; statuses " + ", ".join(f"{k}: {v}" for k, v in
                                                            sorted(statuses.items())) + ".")
     plan = analysis.experiment == ExperimentKind.PLAN
-    chosen_column = str(analysis.summary.get("column") or "q_sec_n") if plan else "q_sec_n"
+    chosen_column = (str(analysis.summary.get("column") or quality_column(rows)) if plan
+                     else quality_column(rows))
     chosen = choose_grasp(rows, grasp, chosen_column)
     if plan and grasp is None and analysis.tables and analysis.tables[0][1]:
         best_id = analysis.tables[0][1][0].get("task_id")

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from softgrasp.errors import RunDirectoryError
+from softgrasp.experiments.budget_columns import upgrade_row
 from softgrasp.experiments.config import ExperimentKind
 from softgrasp.experiments.runner import TaskStatus
 from softgrasp.experiments.table import read_csv
@@ -58,7 +59,8 @@ def read_results(path_or_run_dir: str | os.PathLike) -> list[dict[str, Any]]:
     elif path.is_dir() and not any(path.glob("part-*.csv")):
         raise RunDirectoryError(f"{path}: no results.csv; finish the run with `softgrasp run`, "
                                 f"or table a stopped one with `softgrasp report --partial`")
-    return [{k: parse_cell(k, v) for k, v in row.items()} for row in read_csv(path)]
+    # files from before the budget was in the column names load under today's names
+    return [upgrade_row({k: parse_cell(k, v) for k, v in row.items()}) for row in read_csv(path)]
 
 
 def finite(values: Sequence[Any]) -> np.ndarray:
@@ -67,8 +69,8 @@ def finite(values: Sequence[Any]) -> np.ndarray:
 
 
 def min_max(values: Sequence[float]) -> np.ndarray:
-    """Min-max normalisation to [0, 1] (``docs/experiments-protocols.md#normalisation``);
-    constant -> 0, NaN kept."""
+    """Min-max normalisation to [0, 1] (``docs/metrics.md#normalisation``); constant -> 0, NaN
+    kept."""
     v = finite(values)
     good = v[np.isfinite(v)]
     if good.size == 0 or good.max() == good.min():

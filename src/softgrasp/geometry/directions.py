@@ -12,8 +12,7 @@ from softgrasp.constants import DIRECTION_COUNT
 from softgrasp.errors import InvalidInputError
 
 DESERNO_16_INRADIUS = math.sqrt((90.0 + 24.0 * math.sqrt(2.0)) / 193.0)
-"""Inradius r_K of the hull of the 16 directions, 0.801362587967236
-(``docs/ground-truth.md#directions``)."""
+"""Inradius r_K of the hull of the 16 directions, 0.801362587967236 (docs/metrics.md#directions)."""
 
 
 def deserno_regular_directions(count: int) -> NDArray[np.float64]:

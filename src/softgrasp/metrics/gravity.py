@@ -1,4 +1,4 @@
-"""Gravity-resistance metrics Q_sec, Q_dir and the Q_proj ablation (``metrics-spec.md`` §4.2–§4.6).
+"""Gravity-resistance metrics Q_sec, Q_dir and the Q_proj ablation (``docs/metrics.md#gravity``).
 
 The grasp must balance the gravity wrench w_g(d) = m g A d, A = [I ; [c - p]_x / L], for the 16
 directions d. In force coordinates this asks how large a COM load the section
@@ -7,8 +7,9 @@ F_sec = {f : A f in P'} (P' = conv(P U {0})) contains:
 - Q_sec = min(rho_in(F_sec), m g r_K): distance from 0 to the border of F_sec ∩ m g K_16 (primary);
 - Q_dir = min_j min(s*(d_j), m g), s*(d) = max{s >= 0 : -s A d in P'} (along the 16 rays).
 
-Both are computed from the 6D hull facets when they exist (§4.5: a few mat-vecs), otherwise, and
-always for the L-infinity budget B3, through LPs (§4.6: radial LPs and a 3D Zheng-style
+Both are computed from the 6D hull facets when they exist (docs/metrics.md#hull-path: a few
+mat-vecs), otherwise, and always for the L-infinity budget B3, through LPs
+(docs/metrics.md#lp-path: radial LPs and a 3D Zheng-style
 inner/outer iteration for rho_in).
 """
 
@@ -31,14 +32,18 @@ from softgrasp.tolerances import DEFAULT_TOLERANCES, Tolerances
 from softgrasp.wrench.gws import WrenchSpace, check_torque_scale
 
 STANDARD_GRAVITY = GRAVITY
-"""g [m/s^2] (spec §1)."""
+"""g [m/s^2] (docs/metrics.md#inputs)."""
 
 LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 """HiGHS tolerances: tighter than the defaults (1e-7) so LP values agree with the hull to ~1e-9."""
 
+MAX_LEVER_RATIO = 1e6
+"""Largest |c - p| / L accepted: L is the object's radius, so a COM a million radii from the
+contacts means mixed units (and the facet formulas would overflow)."""
+
 ZHENG_MAX_ITERATIONS = 200
 ZHENG_GAP_REL = 1e-9
-"""Bracket closure of the rho_in iteration, relative, in scaled units (spec §4.6 step 2d)."""
+"""Bracket closure of the rho_in iteration, relative, in scaled units (docs/metrics.md#lp-path)."""
 ZHENG_FLAT_TOL = 1e-9
 """Support values within this of the span / origin count as flat (scaled units)."""
 
@@ -53,7 +58,8 @@ class GravityResult:
         q_sec_uncapped: rho_in(F_sec) [N].
         q_dir_uncapped: min_j s*(d_j) [N].
         radial_loads: s*(d_j) [N], the largest COM load along each direction, shape (16,).
-            All 0 when the §4.5 rules give Q = 0 from the hull (origin outside or on an active
+            All 0 when the rules of docs/metrics.md#hull-path give Q = 0 from the hull (origin
+            outside or on an active
             facet of P): only their minimum is defined there without LPs.
         method: ``"hull"`` (facet formulas), ``"lp"`` (LP path) or ``"none"`` (no wrenches).
         budget: Budget of the wrench space.
@@ -71,8 +77,10 @@ class GravityResult:
 
 
 def gravity_map(com: ArrayLike, reference_point: ArrayLike, torque_scale: float) -> NDArray:
-    """A = [I_3 ; [c - p]_x / L], shape (6, 3): w_g(d) = m g A d (spec §4.3)."""
-    r = (np.asarray(com, dtype=float) - np.asarray(reference_point, dtype=float)) / torque_scale
+    """A = [I_3 ; [c - p]_x / L], shape (6, 3): w_g(d) = m g A d (docs/metrics.md#gravity-section).
+    """
+    with np.errstate(over="ignore", invalid="ignore"):  # callers check that A is finite
+        r = (np.asarray(com, dtype=float) - np.asarray(reference_point, dtype=float)) / torque_scale
     skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
     return np.vstack([np.eye(3), skew])
 
@@ -90,9 +98,13 @@ def _check_mass(mass: float) -> float:
     return value
 
 
+_DESERNO_16 = gravity_directions(16)
+_DESERNO_16.flags.writeable = False  # built once: it is asked for on every frame
+
+
 def _directions_and_inradius(directions: ArrayLike | None) -> tuple[NDArray, float]:
     if directions is None:
-        return gravity_directions(16), DESERNO_16_INRADIUS
+        return _DESERNO_16, DESERNO_16_INRADIUS
     d = np.asarray(directions, dtype=float)
     if d.ndim != 2 or d.shape[1] != 3 or not np.isfinite(d).all():
         raise InvalidInputError(f"directions must be finite, shape (j, 3), got {d.shape}")
@@ -143,7 +155,7 @@ class _WarmModel:
 
 
 class SectionLP:
-    """LPs over the section F_sec = {f : A f in P'} in scaled units (spec §4.6).
+    """LPs over the section F_sec = {f : A f in P'} in scaled units (docs/metrics.md#lp-path).
 
     Budgets: one row 1^T alpha <= 1 for B0/B1/B2 (L1 union), one row per contact for B3
     (Minkowski sum). Queries run on warm-started HiGHS models when available; a query that fails
@@ -269,7 +281,7 @@ class SectionLP:
 
     def inradius(self, seed_normals: NDArray,
                  inner_points: NDArray | None = None) -> tuple[float, str | None]:
-        """rho_in(F_sec) in scaled units by the 3D inner/outer iteration (spec §4.6).
+        """rho_in(F_sec) in scaled units by the 3D inner/outer iteration (docs/metrics.md#lp-path).
 
         The inner polytope I = conv(support points) lies in F_sec, so rho_in(I) = min_k b_k is a
         lower bound; every queried unit u gives the upper bound h(u) >= rho_in. Each step queries
@@ -324,7 +336,8 @@ class SectionLP:
 
 def _facet_section(hull: HullResult, gravity_matrix: NDArray, directions: NDArray,
                    tolerances: Tolerances) -> tuple[float, NDArray, tuple[str, ...]]:
-    """rho_in(F_sec) and s*(d_j) [N] from the 6D facets (spec §4.5), incl. the non-fc rules."""
+    """rho_in(F_sec) and s*(d_j) [N] from the 6D facets, incl. the non-fc rules
+    (docs/metrics.md#hull-path)."""
     normals, offsets = hull.facet_normals, hull.facet_offsets
     zeros = np.zeros(len(directions))
     relative = offsets / hull.scale
@@ -358,7 +371,7 @@ def gravity_quality(
     lp_warm_start: bool = True,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> GravityResult:
-    """Q_sec and Q_dir, capped and uncapped (spec §4.4–§4.6).
+    """Q_sec and Q_dir, capped and uncapped (docs/metrics.md#gravity).
 
     Args:
         space: Wrench space (any budget; B3 always takes the LP path).
@@ -366,7 +379,8 @@ def gravity_quality(
         mass: Object mass m [kg], > 0.
         hull: :func:`~softgrasp.metrics.epsilon.hull_metrics` of ``space.wrenches``, to reuse its
             facets; computed here if None and needed.
-        directions: Gravity directions, shape (j, 3); None = the Deserno 16 (spec §4.2).
+        directions: Gravity directions, shape (j, 3); None = the Deserno 16
+            (docs/metrics.md#directions).
         gravity: g [m/s^2].
         method: ``"auto"`` (facets when the 6D hull exists, else LPs), ``"hull"`` or ``"lp"``.
         lp_warm_start: Solve the LPs on warm-started HiGHS models (else cold ``linprog`` calls).
@@ -374,7 +388,8 @@ def gravity_quality(
 
     Returns:
         The :class:`GravityResult`. Q is 0 with a flag when the origin is outside or on the
-        border of P (§4.5) or F_sec is flat; NaN with ``"lp_failed"`` if an LP failed twice.
+        border of P (docs/metrics.md#hull-path) or F_sec is flat; NaN with ``"lp_failed"`` if
+        an LP failed twice.
 
     Raises:
         InvalidInputError: for m <= 0, a bad COM, g <= 0, or an unknown method.
@@ -394,6 +409,12 @@ def gravity_quality(
         zeros = np.zeros(len(d))
         return GravityResult(0.0, 0.0, 0.0, 0.0, zeros, "none", space.budget, ("no_wrenches",))
     a = gravity_map(c, space.reference_point, length)
+    lever = float(np.abs(a[3:]).max())
+    if not lever <= MAX_LEVER_RATIO:  # also NaN / inf
+        raise InvalidInputError(
+            f"the COM is {lever:.3g} torque scales from the torque reference point (max |c - p| "
+            f"= {np.abs(c - space.reference_point).max():.3g} m, L = {length:.3g} m; at most "
+            f"{MAX_LEVER_RATIO:g}): give the COM, the contacts and L of one object, in metres")
     use_hull = space.budget != "B3" and method != "lp"
     if use_hull and hull is None:
         hull = hull_metrics(space.wrenches, tolerances=tolerances)
@@ -421,7 +442,9 @@ def gravity_quality(
             flags += ("lp_failed",)
         rho, radial = rho * lp.scale, radial * lp.scale
         method_used = "lp"
-    radial = np.asarray(radial, dtype=float) + 0.0  # no -0.0 from the LP
+    # LP round-off can give -3e-17 for a load that cannot be held: clip at 0 (NaN stays NaN)
+    radial = np.maximum(np.asarray(radial, dtype=float), 0.0)
+    rho = max(float(rho), 0.0) if not math.isnan(rho) else math.nan
     radial.flags.writeable = False
     q_dir_uncapped = float(radial.min())
     return GravityResult(
@@ -436,6 +459,45 @@ def gravity_quality(
     )
 
 
+def rescaled_quality(
+    result: GravityResult,
+    factor: float,
+    *,
+    mass: float,
+    budget: str | None = None,
+    directions: ArrayLike | None = None,
+    gravity: float = STANDARD_GRAVITY,
+) -> GravityResult:
+    """Q of the wrench space whose wrenches are ``factor`` times those of ``result``, exactly.
+
+    F_sec and every radial function are homogeneous of degree 1 in the wrenches, so the
+    uncapped values and the radial loads scale by ``factor``; only the caps (m g r_K, m g) are
+    applied again. This gives the budgets that rescale B1 (BN = n B1, ``docs/metrics.md#budgets``)
+    without a second hull or LP.
+
+    Args:
+        result: :func:`gravity_quality` of the unscaled wrench space.
+        factor: The scale c > 0.
+        mass: Object mass m [kg].
+        budget: Budget of the scaled space (default: ``result.budget``).
+        directions: The directions ``result`` was computed for (None = Deserno 16).
+        gravity: g [m/s^2].
+    """
+    c = float(factor)
+    if not (math.isfinite(c) and c > 0):
+        raise InvalidInputError(f"scale factor must be finite and > 0, got {factor}")
+    weight = _check_mass(mass) * gravity
+    _, r_k = _directions_and_inradius(directions)
+    rho, q_dir = c * result.q_sec_uncapped, c * result.q_dir_uncapped
+    radial = c * result.radial_loads
+    radial.flags.writeable = False
+    return GravityResult(
+        q_sec=min(rho, weight * r_k) if not math.isnan(rho) else math.nan,
+        q_dir=min(q_dir, weight) if not math.isnan(q_dir) else math.nan,
+        q_sec_uncapped=rho, q_dir_uncapped=q_dir, radial_loads=radial, method=result.method,
+        budget=result.budget if budget is None else budget, flags=result.flags)
+
+
 def projected_quality(
     space: WrenchSpace,
     *,
@@ -444,7 +506,8 @@ def projected_quality(
     gravity: float = STANDARD_GRAVITY,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> tuple[float, float]:
-    """Q_proj ablation (spec §4.4 item 3): inradius of the 3D force hull conv{f_ik}, capped.
+    """Q_proj ablation (docs/metrics.md#gravity-section): inradius of the 3D force hull
+    conv{f_ik}, capped.
 
     Ignores torques (and hence the COM). Only for the L1 budgets B0/B1/B2.
 
