@@ -116,6 +116,7 @@ def experiment_of(config: ExperimentConfig) -> Experiment:
     """The experiment that ``config.name`` selects."""
     return EXPERIMENT_REGISTRY[ExperimentKind(config.name)]
 
+
 CONFIG_FOLDER = "configs"
 """The shipped configurations: ``softgrasp/configs/*.toml``, package data, so that an installed
 wheel has them too (read with :mod:`importlib.resources`)."""
