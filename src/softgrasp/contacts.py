@@ -60,9 +60,10 @@ class ContactFrame:
             shape (contact_count, 3), or None when the source does not report them.
         closing_axis: Unit closing direction of the left finger (finger 0 moves along
             +closing_axis, finger 1 along -closing_axis), shape (3,), or None. Used to orient
-            normals (spec §1 item 3).
+            normals (``docs/metrics.md#inputs``).
         lateral_axis: Unit lateral axis of the gripper, fixes the friction-cone tangent frame
-            (spec §2.1), shape (3,), or None (fall back to the world axis least aligned with n).
+            (``docs/metrics.md#cones``), shape (3,), or None (fall back to the world axis least
+            aligned with n).
 
     Raises:
         InvalidContactsError: on a wrong shape, NaN/inf, a non-unit normal, a negative force, a

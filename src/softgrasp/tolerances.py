@@ -10,12 +10,15 @@ class Tolerances:
     """Tolerances of the metric pipeline.
 
     Attributes:
-        lambda_min_abs: Contacts with a normal force at or below this are dropped [N] (spec §1).
-        lambda_min_rel: ... or at or below this fraction of the largest normal force (spec §1).
-        normal_min: Normals shorter than this are dropped (spec §1).
-        rank_tol: Relative singular-value threshold of the affine-rank check (spec §4.1).
-        interior_tol: A facet offset must exceed this (scaled units) for force closure (spec §4.1).
-        gamma_min: Facets whose section normal is shorter than this are vacuous (spec §4.5).
+        lambda_min_abs: Contacts with a normal force at or below this are dropped [N]
+            (``docs/metrics.md#inputs``).
+        lambda_min_rel: ... or at or below this fraction of the largest normal force.
+        normal_min: Normals shorter than this are dropped.
+        rank_tol: Relative singular-value threshold of the affine-rank check
+            (``docs/metrics.md#epsilon``).
+        interior_tol: A facet offset must exceed this (scaled units) for force closure.
+        gamma_min: Facets whose section normal is shorter than this are vacuous
+            (``docs/metrics.md#hull-path``).
     """
 
     lambda_min_abs: float = 1e-9

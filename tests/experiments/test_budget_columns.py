@@ -17,7 +17,7 @@ from softgrasp.experiments.budget_columns import (
 )
 from softgrasp.experiments.config import config_from_dict
 from softgrasp.experiments.results import load_analysis, read_results
-from softgrasp.experiments.run import EXPERIMENT_MODULES
+from softgrasp.experiments.run import EXPERIMENT_REGISTRY
 from softgrasp.experiments.table import read_csv
 
 RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
@@ -67,7 +67,7 @@ def test_committed_runs_still_analyse_to_their_committed_tables(name, tmp_path):
     results.csv under the new ones gives the same headline table."""
     run_dir = RESULTS / name
     config = config_from_dict(json.loads((run_dir / "config.json").read_text()))
-    analysis = EXPERIMENT_MODULES[config.name].analyse(read_results(run_dir), config)
+    analysis = EXPERIMENT_REGISTRY[config.name].analyse(read_results(run_dir), config)
     committed = load_analysis(run_dir)
     caption, table = committed.tables[0]
     again = dict(analysis.tables)[caption]

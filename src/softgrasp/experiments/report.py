@@ -37,11 +37,14 @@ from typing import Any
 
 import numpy as np
 
+from softgrasp.constants import DIRECTION_COUNT
 from softgrasp.errors import InvalidInputError, SoftGraspError
 from softgrasp.experiments.budget_columns import metric_column, rows_budget
 from softgrasp.experiments.columns import Column, column, format_value, glossary, is_missing
-from softgrasp.experiments.evaluate import DIRECTION_COUNT, load_mesh
+from softgrasp.experiments.config import ExperimentKind
+from softgrasp.experiments.evaluate import load_mesh
 from softgrasp.experiments.results import Analysis, FigureSpec, load_analysis, ok_rows
+from softgrasp.experiments.runner import TaskStatus
 
 
 def shown_columns(budget: str) -> tuple[str, ...]:
@@ -195,7 +198,7 @@ def choose_grasp(rows: Sequence[Mapping[str, Any]], task_id: str | None = None,
     if task_id is not None:
         for row in rows:
             if row.get("task_id") == task_id:
-                if row.get("status", "ok") != "ok":
+                if row.get("status", TaskStatus.OK) != TaskStatus.OK:
                     raise InvalidInputError(
                         f"grasp {task_id} has no result to show: its simulation ended with "
                         f"status {row.get('status')!r} ({row.get('message') or 'no message'}); "
@@ -406,7 +409,7 @@ def _results_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for row in rows[:MAX_RESULT_ROWS]:
         entry = {c: row.get(c) for c in present}
-        if row.get("status", "ok") == "ok" and "message" in entry:
+        if row.get("status", TaskStatus.OK) == TaskStatus.OK and "message" in entry:
             entry["message"] = ""
         out.append(entry)
     return out
@@ -421,7 +424,7 @@ def _glyph_rows(analysis: Analysis, rows: Sequence[Mapping[str, Any]],
     """The grasps of the 3D view (best first, one object) and the column they are coloured by:
     a plan's ranking, else the chosen grasp's object's best by Q_sec."""
     by_id = {r["task_id"]: r for r in rows}
-    if analysis.experiment == "plan" and analysis.tables:
+    if analysis.experiment == ExperimentKind.PLAN and analysis.tables:
         column_name = str(analysis.summary.get("column") or quality_column(rows))
         ranked = [{**by_id[e["task_id"]], "rank": e["rank"]} for e in analysis.tables[0][1]
                   if e.get("task_id") in by_id]
@@ -463,7 +466,7 @@ def report_sections(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]
         statuses[str(row.get("status"))] = statuses.get(str(row.get("status")), 0) + 1
     counts = (f"{len(rows)} grasps; statuses " + ", ".join(f"{k}: {v}" for k, v in
                                                            sorted(statuses.items())) + ".")
-    plan = analysis.experiment == "plan"
+    plan = analysis.experiment == ExperimentKind.PLAN
     chosen_column = (str(analysis.summary.get("column") or quality_column(rows)) if plan
                      else quality_column(rows))
     chosen = choose_grasp(rows, grasp, chosen_column)

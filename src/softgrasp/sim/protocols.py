@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp.constants import GRAVITY
 from softgrasp.contacts import Trajectory
 from softgrasp.errors import InvalidConfigError
 from softgrasp.fem.inertia import STANDARD_GRAVITY
@@ -67,7 +68,7 @@ SETTLE_NEWTON_ITERATIONS = 400
 rolls to its rest pose, which converges only linearly (docs/engine.md#settle); it runs once per
 object."""
 
-DEFGRASPSIM_GRAVITY = 9.81
+DEFGRASPSIM_GRAVITY = GRAVITY
 """|g| DefGraspSim uses for the target force [m/s^2]."""
 
 

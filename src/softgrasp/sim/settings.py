@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from softgrasp.constants import FRICTION, GRAVITY
 from softgrasp.errors import InvalidConfigError
-from softgrasp.fem.inertia import STANDARD_GRAVITY
 
-REFERENCE_GRAVITY = float(np.linalg.norm(STANDARD_GRAVITY))
+REFERENCE_GRAVITY = GRAVITY
 """|g| of the reference pressure [m/s^2] (whatever the scene's gravity)."""
 
 __all__ = ["APPROACH_PRESSURE_FRACTION", "BARRIER_COMPLIANCE_RATIO", "DHAT_PER_EDGE",
@@ -139,7 +139,7 @@ class ModelSettings:
 
     dhat: float | None = None
     barrier_stiffness: float | None = None
-    friction: float = 0.8
+    friction: float = FRICTION
     eps_v: float = 1e-5
     hessian_shift: float = 1e-6
     finger_stiffness: float = 1e8
@@ -298,7 +298,7 @@ class SolverSettings:
 
     dhat: float | None = None
     barrier_stiffness: float | None = None
-    friction: float = 0.8
+    friction: float = FRICTION
     eps_v: float = 1e-5
     residual_tolerance: float = RESIDUAL_TOLERANCE
     max_newton_iterations: int = 100
