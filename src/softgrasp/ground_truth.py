@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from softgrasp.errors import InvalidInputError
 
 __all__ = ["FailureMode", "PickupReason", "PickupResult", "ShakeCriterion", "ShakeKind",
-           "ShakeResult", "ShakeStatus"]
+           "ShakeResult", "ShakeStatus", "is_censored"]
 
 
 class ShakeStatus(StrEnum):
@@ -33,6 +33,15 @@ class ShakeStatus(StrEnum):
     @classmethod
     def _missing_(cls, value: object) -> ShakeStatus | None:
         return cls.CENSORED if value == "held" else None
+
+
+def is_censored(status: object) -> bool:
+    """Whether a direction's status (a :class:`ShakeStatus` or its string; ``"held"`` in files
+    written before censoring was recorded) means it held at the cap."""
+    try:
+        return ShakeStatus(str(status)) is ShakeStatus.CENSORED
+    except ValueError:
+        return False
 
 
 class ShakeCriterion(StrEnum):

@@ -1,4 +1,4 @@
-"""Builders for the metric tests (``metrics-spec.md`` §8): data in code, seeded."""
+"""Builders for the metric tests (``docs/metrics.md#known-answers``): data in code, seeded."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from softgrasp.contacts import ContactFrame
 from softgrasp.wrench import WrenchSpace, contact_wrenches
 
 R = 0.03
-"""Half-width of the test grasps [m] (spec T7/T9)."""
+"""Half-width of the test grasps [m] (T7 and T9 of ``docs/metrics.md#known-answers``)."""
 
 E_Y = np.array([0.0, 1.0, 0.0])
 

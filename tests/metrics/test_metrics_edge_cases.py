@@ -1,4 +1,4 @@
-"""Every row of the edge-case table of ``metrics-spec.md`` §7."""
+"""Every row of the edge-case table of ``docs/metrics.md#edge-cases``."""
 
 from __future__ import annotations
 
@@ -134,12 +134,12 @@ def test_qhull_error_at_rank_six_retries_with_qj(monkeypatch):
 
     monkeypatch.setattr(epsilon_module, "ConvexHull", flaky)
     frame = patch_frame(8, seed=1)
-    metrics = frame_metrics(frame, torque_scale=L)
+    metrics = frame_metrics(frame, torque_scale=L, budget="B1")
     assert calls == ["Q0", None, "QJ"] and "joggled" in metrics.flags
     assert metrics.force_closure and metrics.epsilon > 0
     assert metrics.gravity_method == "lp"                          # joggled facets are not used
     monkeypatch.setattr(epsilon_module, "ConvexHull", real)
-    exact = frame_metrics(frame, torque_scale=L)
+    exact = frame_metrics(frame, torque_scale=L, budget="B1")
     assert metrics.epsilon == pytest.approx(exact.epsilon, rel=1e-3)
     assert metrics.q_sec == pytest.approx(exact.q_sec, rel=1e-7)
 
@@ -209,12 +209,15 @@ def test_duplicate_contacts_are_fine():
     base = patch_frame(10, seed=5)
     doubled = frame_from(base, np.concatenate([np.arange(10), [0, 3, 7]]))
     # COM-centred: duplicates would move the contact centroid (and so change epsilon).
-    a = frame_metrics(base, torque_scale=L, reference="com")
-    b = frame_metrics(doubled, torque_scale=L, reference="com")
+    a = frame_metrics(base, torque_scale=L, reference="com", budget="BN")
+    b = frame_metrics(doubled, torque_scale=L, reference="com", budget="BN")
     assert b.force_closure and b.hull_status is HullStatus.FORCE_CLOSURE
-    # Duplicates add the same wrench rows: the L1 hull (and everything from it) is unchanged.
-    for name in ("epsilon", "volume", "q_sec_uncapped", "q_dir_uncapped"):
+    # Duplicates add the same wrench rows: the B1 hull (and everything from it) is unchanged.
+    for name in ("epsilon_b1", "volume_b1", "q_sec_b1_uncapped", "q_dir_b1_uncapped"):
         assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-9)
+    # BN counts the contacts as given (docs/metrics.md#budgets): 13 instead of 10.
+    assert (a.contact_count, b.contact_count) == (10, 13)
+    assert b.q_sec_uncapped == pytest.approx(13 / 10 * a.q_sec_uncapped, rel=1e-9)
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf])
@@ -267,3 +270,40 @@ def test_zero_force_contacts_appended_give_identical_results():
         b = frame_metrics(padded, torque_scale=L, include_b3=True)
     assert b.dropped_contact_count == extra
     assert a.as_dict() | {"dropped_contact_count": 0} == b.as_dict() | {"dropped_contact_count": 0}
+
+
+def test_volume_past_the_float_range_is_inf_not_an_overflow_error():
+    """sigma**6 overflowed a Python float above |W| ~ 2.4e51 N (issue 12)."""
+    base = np.vstack([np.eye(6), -np.eye(6)]) * 2.0                   # T1 cross-polytope
+    finite = hull_metrics(base * 1e51)
+    assert finite.volume == pytest.approx(5.688888888888889e306, rel=1e-12)
+    for scale in (1e52, 1e300):
+        hull = hull_metrics(base * scale)
+        assert hull.status is HullStatus.FORCE_CLOSURE
+        assert hull.epsilon == pytest.approx(scale * 2.0 / math.sqrt(6), rel=1e-12)
+        assert hull.volume == math.inf
+    assert finite.scaled(10.0).volume == math.inf
+
+
+def test_an_overflowing_gravity_map_is_a_clear_error_not_a_scipy_value_error():
+    """A = [I; [c - p]x / L] with inf entries reached linprog as a bare ValueError (issue 12)."""
+    space = antipodal_space(1.0)                                     # rank 5: the LP path
+    for com in ([1e308, 0.0, 0.0], [0.0, 1e10, 0.0]):
+        with pytest.raises(InvalidInputError, match="torque scales"):
+            gravity_quality(space, com=np.array(com), mass=1.0)
+    frame = patch_frame(8, seed=2, object_com=np.array([0.0, 0.0, 1e305]))
+    with pytest.raises(InvalidInputError, match="torque scales"):
+        frame_metrics(frame, torque_scale=1e-5)
+
+
+def test_lp_round_off_below_zero_is_clipped(monkeypatch):
+    """An LP that answers -2.9e-17 for a load that cannot be held gives Q = 0 (issue 12)."""
+    real = gravity_module.SectionLP.radial
+
+    def noisy(self, directions):
+        return real(self, directions) - 2.9e-17
+
+    monkeypatch.setattr(gravity_module.SectionLP, "radial", noisy)
+    q = gravity_quality(antipodal_space(1.0), com=np.array([0.0, 0.0, -0.01]), mass=1.0)
+    assert q.q_dir == 0.0 and q.q_dir_uncapped == 0.0 and q.q_sec == 0.0
+    assert (q.radial_loads >= 0).all() and not np.signbit(q.radial_loads).any()

@@ -1,4 +1,5 @@
-"""Seeded property tests: invariances (§3.3, T6), homogeneity (T5), orderings (T12), hull == LP."""
+"""Seeded property tests: invariances (docs/metrics.md#wrenches, T6), homogeneity (T5),
+orderings (T12), hull == LP."""
 
 from __future__ import annotations
 
@@ -92,7 +93,7 @@ def test_t6_rotating_inputs_and_tangent_frames_but_not_directions(seed):
 
 
 def test_rotation_without_rotating_the_tangent_frame_is_within_cone_error(seed):
-    """Honest tolerance (style guide §4.6): the 8-edge cone turns relative to the contacts."""
+    """An honest tolerance: the 8-edge cone turns relative to the contacts."""
     rng = np.random.default_rng(300 + seed)
     points, normals, forces, _, com = patch_grasp(12, seed)
     _, h1, _ = grasp_metrics(points, normals, forces, com)
@@ -178,7 +179,7 @@ def test_fast_q0_hull_equals_default_qhull(seed, contact_count):
 
 def test_convexity_certificate_rejects_a_bent_boundary(monkeypatch):
     points, normals, forces, _, _ = patch_grasp(10, 0)
-    wrenches = contact_wrenches(points, normals, forces, torque_scale=L).wrenches
+    wrenches = contact_wrenches(points, normals, forces, torque_scale=L, budget="B1").wrenches
     scaled = wrenches / np.abs(wrenches).max()
     hull = ConvexHull(scaled, qhull_options="Q0")
     assert epsilon_module._locally_convex(scaled, hull)
@@ -192,7 +193,8 @@ def test_convexity_certificate_rejects_a_bent_boundary(monkeypatch):
 
 
 def force_closure_lp(wrenches: np.ndarray) -> float:
-    """t* = max t s.t. W^T alpha = 0, 1^T alpha = 1, alpha_i >= t (spec §4.1); -inf if 0 ∉ P."""
+    """t* = max t s.t. W^T alpha = 0, 1^T alpha = 1, alpha_i >= t (docs/metrics.md#epsilon);
+    -inf if 0 ∉ P."""
     m = len(wrenches)
     cost = np.zeros(m + 1)
     cost[-1] = -1.0

@@ -18,25 +18,38 @@ import time
 from pathlib import Path
 
 from softgrasp.cli import _squeeze
+from softgrasp.cli._types import fraction, int_in, positive_float
+from softgrasp.constants import (
+    DIRECTION_COUNT,
+    SHAKE_MAX_ACCELERATION,
+    SHAKE_RELATIVE_RESOLUTION,
+    SHAKE_RESOLUTION,
+    SHAKE_TIME_STEP,
+)
+from softgrasp.ground_truth import ShakeCriterion
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     _squeeze.add_args(parser)
     parser.set_defaults(out=Path("grasp.h5"))
-    parser.add_argument("--max-acceleration", type=float, default=50.0, metavar="A",
+    parser.add_argument("--max-acceleration", type=positive_float,
+                        default=SHAKE_MAX_ACCELERATION, metavar="A",
                         help="acceleration cap [m/s^2] (DefGraspSim: 50)")
-    parser.add_argument("--resolution", type=float, default=0.1, metavar="DA",
+    parser.add_argument("--resolution", type=positive_float, default=SHAKE_RESOLUTION,
+                        metavar="DA",
                         help="smallest width of the final bracket of each failure acceleration "
                              "[m/s^2] (slip onset)")
-    parser.add_argument("--relative-resolution", type=float, default=0.01, metavar="R",
-                        help="width of the final bracket as a fraction of the level")
-    parser.add_argument("--criterion", choices=("slip-onset", "contact-loss"),
-                        default="slip-onset",
+    parser.add_argument("--relative-resolution", type=fraction, default=SHAKE_RELATIVE_RESOLUTION,
+                        metavar="R",
+                        help="width of the final bracket as a fraction of the level (slip onset)")
+    parser.add_argument("--criterion", choices=tuple(str(c) for c in ShakeCriterion),
+                        default=str(ShakeCriterion.SLIP_ONSET),
                         help="failure criterion: the quasi-static onset of gross slip, or "
                              "DefGraspSim's dynamic ramp until a finger loses all contacts")
-    parser.add_argument("--time-step", type=float, default=2e-3, metavar="DT",
-                        help="implicit-Euler step of the contact-loss test [s]")
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), metavar="W",
+    parser.add_argument("--time-step", type=positive_float, default=SHAKE_TIME_STEP,
+                        metavar="DT", help="implicit-Euler step of the contact-loss test [s]")
+    parser.add_argument("--workers", type=int_in(1, 64), default=min(2, os.cpu_count() or 1),
+                        metavar="W",
                         help="processes for the directions (Linux; same answers for any "
                              "count)")
 
@@ -49,26 +62,24 @@ def shake_result_path(trajectory_path: Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from softgrasp.fem.material import Material
     from softgrasp.io.ground_truth import write_shake_result
     from softgrasp.sim import ProtocolSqueeze, Scene, Simulator, SolverSettings
     from softgrasp.sim.shake import run_shake
 
-    mesh = _squeeze._read_mesh(args.mesh)
-    material = Material(args.youngs_modulus, args.poisson_ratio, args.density)
-    sim = Simulator(Scene(mesh, material, _squeeze._grasp(args)),
-                    SolverSettings(friction=args.friction))
+    out = Path(args.out)
+    mesh, material, grasp = _squeeze.check_arguments(args, (out, shake_result_path(out)))
+    sim = Simulator(Scene(mesh, material, grasp), SolverSettings(friction=args.friction))
     protocol = ProtocolSqueeze(target_force=args.force, steps=args.steps)
     force = protocol.force_levels(sim)[-1]
     print(f"shake {args.mesh}: {mesh.vertex_count} vertices; squeeze to {force:.3f} N in "
-          f"{args.steps} steps, then pickup and 16 directions up to {args.max_acceleration:g} "
-          f"m/s^2 ({args.criterion}, resolution {args.resolution:g} m/s^2 or "
-          f"{args.relative_resolution:g} of the level)")
+          f"{args.steps} steps, then pickup and {DIRECTION_COUNT} directions up to "
+          f"{args.max_acceleration:g} m/s^2 ({args.criterion}, resolution {args.resolution:g} "
+          f"m/s^2 or {args.relative_resolution:g} of the level)")
     start = time.perf_counter()
     with tqdm(total=args.steps, desc="squeeze", unit="step", disable=args.no_progress,
               file=sys.stderr) as bar:
         trajectory = protocol.run(sim, callback=lambda *_: bar.update(1))
-    with tqdm(total=16, desc="shake", unit="dir", disable=args.no_progress,
+    with tqdm(total=DIRECTION_COUNT, desc="shake", unit="dir", disable=args.no_progress,
               file=sys.stderr) as bar:
         def progress(index: int, value: float) -> None:
             bar.set_postfix_str(f"d{index:02d}: {value:.2f} m/s^2", refresh=False)

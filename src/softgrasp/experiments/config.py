@@ -1,8 +1,18 @@
-"""Experiment configuration: TOML in, a frozen dataclass that rejects unknown keys, JSON out."""
+"""Experiment configuration: TOML in, a frozen dataclass that rejects unknown keys, JSON out.
+
+Every value is checked when the configuration is built (types, finite numbers, ranges, counts,
+known names), so a typo is an error before a run directory exists. The sections split into the
+simulation part (what each grasp task computes: objects, seeds, material, squeeze, metrics,
+shake, timing) and the analysis part (:data:`ANALYSIS_SECTIONS`: tables, figures, ranking);
+a run directory is resumed whenever the simulation part matches
+(:meth:`ExperimentConfig.simulation_dict`), so changing an analysis setting re-analyses the
+finished grasps instead of simulating them again.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import json
 import math
 import os
@@ -10,19 +20,109 @@ import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-from softgrasp.errors import InvalidConfigError
+from softgrasp.constants import (
+    CONE_EDGE_COUNT,
+    DENSITY,
+    FRICTION,
+    POISSON_RATIO,
+    SHAKE_MAX_ACCELERATION,
+    SHAKE_RELATIVE_RESOLUTION,
+    SHAKE_RESOLUTION,
+    SHAKE_TIME_STEP,
+    YOUNGS_MODULUS,
+)
+from softgrasp.errors import InvalidConfigError, InvalidMaterialError
+from softgrasp.ground_truth import ShakeCriterion
+from softgrasp.objects.catalogue import RESOLUTIONS, Resolution
+
+# Counts beyond these are typos, not experiments (``squeeze.steps = 1e19`` would run forever).
+MAX_LOAD_STEPS = 1000
+MAX_GRASPS_PER_OBJECT = 10_000
+MAX_WORKERS = 1024
+MAX_BOOTSTRAP = 1_000_000
+MAX_WINDOW = 1000
+MAX_SEED = 2**63 - 1
+MAX_ROLLS = 360
+
+
+
+class ExperimentKind(StrEnum):
+    """The experiments ``softgrasp run`` knows (a configuration's ``name``)."""
+
+    MONOTONICITY = "monotonicity"  # the paper's Table I / Fig. 4
+    FORCE_SWEEP = "force_sweep"    # Figs. 5 and 7
+    TIMING = "timing"              # Table II
+    PLAN = "plan"                  # rank the candidates of one object
+    PLANNING = "planning"          # the paper's real-world experiment, in simulation
+
+
+class GroundTruthTies(StrEnum):
+    """Protocol P2's order of grasps with equal ground truth (``analysis.gs_ties``)."""
+
+    AVERAGE = "average"  # average over the orders of the tied grasps
+    ID = "id"            # by task id
+
+
+class P1Key(StrEnum):
+    """What protocol P1 orders a grasp's squeeze by (``analysis.p1_key``)."""
+
+    FORCE = "force"  # the total squeeze force
+    TIME = "time"    # the load step
+
+
+def _check(condition: bool, message: str) -> None:
+    if not condition:
+        raise InvalidConfigError(message)
+
+
+def _finite(value: float) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _count(value: Any, key: str, low: int, high: int) -> None:
+    _check(isinstance(value, int) and not isinstance(value, bool) and low <= value <= high,
+           f"{key} must be an integer in [{low}, {high}], got {value!r}")
+
+
+def _positive(value: Any, key: str, unit: str = "") -> None:
+    _check(_finite(value) and value > 0,
+           f"{key} must be a finite number > 0{' ' + unit if unit else ''}, got {value!r}")
+
+
+def _choice(value: Any, key: str, choices: typing.Iterable[str]) -> None:
+    choices = tuple(choices)
+    _check(value in choices, f"{key} must be one of {', '.join(repr(str(c)) for c in choices)}, "
+                             f"got {value!r}")
+
+
+def _set_enum(owner: Any, name: str, kind: type[enum.Enum], key: str) -> None:
+    """Check that ``owner.name`` is a value of ``kind`` and store it as the member (a frozen
+    dataclass built from strings, e.g. from TOML or JSON, holds the enum)."""
+    value = getattr(owner, name)
+    _check(isinstance(value, str) and value in kind._value2member_map_,
+           f"{key} must be one of {', '.join(repr(m.value) for m in kind)}, got {value!r}")
+    object.__setattr__(owner, name, kind(value))
 
 
 @dataclass(frozen=True)
 class MaterialConfig:
     """Object material (the paper's values by default)."""
 
-    youngs_modulus: float = 2e5
-    poisson_ratio: float = 0.3
-    density: float = 1000.0
+    youngs_modulus: float = YOUNGS_MODULUS
+    poisson_ratio: float = POISSON_RATIO
+    density: float = DENSITY
+
+    def __post_init__(self) -> None:
+        from softgrasp.fem.material import Material
+
+        try:  # the material's own range checks (one place)
+            Material(self.youngs_modulus, self.poisson_ratio, self.density)
+        except (InvalidMaterialError, TypeError) as error:
+            raise InvalidConfigError(f"[material] {error}") from error
 
 
 @dataclass(frozen=True)
@@ -41,20 +141,45 @@ class SqueezeConfig:
     steps: int = 20
     force_levels: tuple[float, ...] = ()
 
+    def __post_init__(self) -> None:
+        _count(self.steps, "squeeze.steps", 1, MAX_LOAD_STEPS)
+        if self.target_force is not None:
+            _positive(self.target_force, "squeeze.target_force", "N (or leave it out for "
+                      "DefGraspSim's F*)")
+        _check(len(self.force_levels) <= MAX_LOAD_STEPS,
+               f"squeeze.force_levels has {len(self.force_levels)} levels, more than "
+               f"{MAX_LOAD_STEPS}")
+        for level in self.force_levels:
+            _positive(level, "every squeeze.force_levels value", "N")
+
 
 @dataclass(frozen=True)
 class MetricsConfig:
-    """Metric options (``metrics-spec.md`` defaults)."""
+    """Metric options (``docs/metrics.md``; the defaults every experiment shares:
+    ``docs/experiments-protocols.md#configurations``).
 
-    friction: float = 0.8
-    edge_count: int = 8
-    budget: str = "B1"
+    Attributes:
+        friction: mu.
+        edge_count: Friction-cone edges K.
+        budget: Budget of the plain metric columns: BF (default, mesh-converged), B1 (the
+            paper), B0, B2 or BN; B1's columns are always written too.
+        reference: Torque reference point.
+        include_b3: Also Q_sec / Q_dir with the L-infinity budget B3 (LPs, slow).
+    """
+
+    friction: float = FRICTION
+    edge_count: int = CONE_EDGE_COUNT
+    budget: str = "BF"
     reference: str = "contacts"
     include_b3: bool = True
 
+    def __post_init__(self) -> None:
+        from softgrasp.wrench import REFERENCES
 
-SHAKE_CRITERIA = ("slip-onset", "contact-loss")
-"""The shake's failure criteria (``softgrasp.ground_truth.ShakeCriterion``)."""
+        _positive(self.friction, "metrics.friction")
+        _count(self.edge_count, "metrics.edge_count", 3, 1024)
+        _choice(self.budget, "metrics.budget", METRIC_BUDGETS)  # B3 is include_b3
+        _choice(self.reference, "metrics.reference", REFERENCES)
 
 
 @dataclass(frozen=True)
@@ -72,16 +197,26 @@ class ShakeConfig:
     """
 
     enabled: bool = True
-    resolution: float = 0.1
-    max_acceleration: float = 50.0
-    relative_resolution: float = 0.01
-    criterion: str = "slip-onset"
-    time_step: float = 2e-3
+    resolution: float = SHAKE_RESOLUTION
+    max_acceleration: float = SHAKE_MAX_ACCELERATION
+    relative_resolution: float = SHAKE_RELATIVE_RESOLUTION
+    criterion: ShakeCriterion = ShakeCriterion.SLIP_ONSET
+    time_step: float = SHAKE_TIME_STEP
+
+    def __post_init__(self) -> None:
+        _positive(self.resolution, "shake.resolution", "m/s^2")
+        _positive(self.max_acceleration, "shake.max_acceleration", "m/s^2")
+        _check(_finite(self.relative_resolution) and 0 <= self.relative_resolution < 1,
+               f"shake.relative_resolution must be a number in [0, 1), got "
+               f"{self.relative_resolution!r}")
+        _set_enum(self, "criterion", ShakeCriterion, "shake.criterion")
+        _positive(self.time_step, "shake.time_step", "s")
 
 
 @dataclass(frozen=True)
 class AnalysisConfig:
-    """Monotonicity analysis (``metrics-spec.md`` §6.2–§6.3); the values are stated with results.
+    """Monotonicity analysis (``docs/experiments-protocols.md#monotonicity``); the values are
+    stated with the results.
 
     Attributes:
         bootstrap: Bootstrap resamples of the Spearman / Kendall intervals.
@@ -99,9 +234,20 @@ class AnalysisConfig:
     confidence: float = 0.95
     seed: int = 0
     window: int = 1
-    gs_ties: str = "average"
-    p1_key: str = "force"
+    gs_ties: GroundTruthTies = GroundTruthTies.AVERAGE
+    p1_key: P1Key = P1Key.FORCE
     plateau_fraction: float = 0.95
+
+    def __post_init__(self) -> None:
+        _count(self.bootstrap, "analysis.bootstrap", 0, MAX_BOOTSTRAP)
+        _check(_finite(self.confidence) and 0 < self.confidence < 1,
+               f"analysis.confidence must be in (0, 1), got {self.confidence!r}")
+        _count(self.seed, "analysis.seed", 0, MAX_SEED)
+        _count(self.window, "analysis.window", 1, MAX_WINDOW)
+        _set_enum(self, "gs_ties", GroundTruthTies, "analysis.gs_ties")
+        _set_enum(self, "p1_key", P1Key, "analysis.p1_key")
+        _check(_finite(self.plateau_fraction) and 0 < self.plateau_fraction <= 1,
+               f"analysis.plateau_fraction must be in (0, 1], got {self.plateau_fraction!r}")
 
 
 @dataclass(frozen=True)
@@ -116,6 +262,10 @@ class SweepConfig:
     object: str = ""
     grasps: tuple[int, ...] = ()
 
+    def __post_init__(self) -> None:
+        for index in self.grasps:
+            _count(index, "every sweep.grasps index", 0, MAX_GRASPS_PER_OBJECT - 1)
+
 
 @dataclass(frozen=True)
 class TimingConfig:
@@ -126,8 +276,19 @@ class TimingConfig:
         grasps_per_resolution: Grasps timed per object and resolution (median reported).
     """
 
-    resolutions: tuple[str, ...] = ("coarse", "medium", "fine", "timing")
+    resolutions: tuple[Resolution, ...] = RESOLUTIONS
     grasps_per_resolution: int = 2
+
+    def __post_init__(self) -> None:
+        _check(len(self.resolutions) > 0, "timing.resolutions is empty; list at least one of "
+                                          f"{', '.join(RESOLUTIONS)}")
+        for resolution in self.resolutions:
+            _choice(resolution, "every timing.resolutions entry", RESOLUTIONS)
+        object.__setattr__(self, "resolutions", tuple(Resolution(r) for r in self.resolutions))
+        _check(len(set(self.resolutions)) == len(self.resolutions),
+               f"timing.resolutions repeats a resolution: {list(self.resolutions)}")
+        _count(self.grasps_per_resolution, "timing.grasps_per_resolution", 1,
+               MAX_GRASPS_PER_OBJECT)
 
 
 @dataclass(frozen=True)
@@ -135,7 +296,8 @@ class PlanConfig:
     """Grasp planning.
 
     Attributes:
-        metric: Ranking metric: ``"gravity"`` (Q_sec, budget B1), ``"gravity_b3"`` (Q_sec, B3),
+        metric: Ranking metric (:data:`PLAN_METRICS`): ``"gravity"`` (Q_sec of the configured
+            budget, uncapped; default), ``"gravity_b1"`` (the paper's Q_sec), ``"gravity_b3"``,
             ``"epsilon"`` or ``"volume"``.
         top: Grasps exported.
         quality: Quality [N] whose smallest reaching grip force is reported (None: skip).
@@ -145,6 +307,9 @@ class PlanConfig:
             the target force is at most this [m] (None: no limit).
         pickup: Lift each of the ``top`` grasps in simulation (squeeze, then the pickup under
             gravity) and report whether it holds.
+        grasps: A grasp file (``softgrasp sample``'s ``.h5`` or ``.json``, poses in the mesh's
+            object frame) to score instead of sampling ("" = sample ``grasps_per_object``).
+        rolls: Rolls per contact pair when sampling (distinct pairs come first).
     """
 
     metric: str = "gravity"
@@ -153,6 +318,20 @@ class PlanConfig:
     max_stress: float | None = None
     max_deformation: float | None = None
     pickup: bool = True
+    grasps: str = ""
+    rolls: int = 4
+
+    def __post_init__(self) -> None:
+        _choice(self.metric, "plan.metric", PLAN_METRICS)
+        _count(self.top, "plan.top", 1, MAX_GRASPS_PER_OBJECT)
+        if self.quality is not None:
+            _positive(self.quality, "plan.quality", "(the ranking metric's unit)")
+        for name, unit in (("max_stress", "Pa"), ("max_deformation", "m")):
+            if getattr(self, name) is not None:
+                _positive(getattr(self, name), f"plan.{name}", f"{unit} (or absent)")
+        _check(isinstance(self.grasps, str), f"plan.grasps must be a grasp file path (or \"\"), "
+                                             f"got {self.grasps!r}")
+        _count(self.rolls, "plan.rolls", 1, MAX_ROLLS)
 
 
 @dataclass(frozen=True)
@@ -173,6 +352,14 @@ class PlanningConfig:
     metrics: tuple[str, ...] = ("epsilon", "volume", "gravity", "gravity_b3")
     shake_levels: tuple[float, ...] = (2.5, 5.0, 10.0)
 
+    def __post_init__(self) -> None:
+        _count(self.top, "planning.top", 1, MAX_GRASPS_PER_OBJECT)
+        _check(len(self.metrics) > 0 and set(self.metrics) <= set(PLAN_METRICS),
+               f"planning.metrics must name metrics from {tuple(PLAN_METRICS)}, got "
+               f"{list(self.metrics)}")
+        for level in self.shake_levels:
+            _positive(level, "every planning.shake_levels value", "m/s^2")
+
 
 @dataclass(frozen=True)
 class ExperimentConfig:
@@ -190,9 +377,9 @@ class ExperimentConfig:
         save_trajectories: Write each grasp's trajectory to ``trajectories/<task>.h5``.
     """
 
-    name: str = "monotonicity"
+    name: ExperimentKind = ExperimentKind.MONOTONICITY
     objects: tuple[str, ...] = ()
-    resolution: str = "coarse"
+    resolution: Resolution = Resolution.COARSE
     grasps_per_object: int = 60
     seed: int = 0
     workers: int = 0
@@ -209,61 +396,44 @@ class ExperimentConfig:
     planning: PlanningConfig = field(default_factory=PlanningConfig)
 
     def __post_init__(self) -> None:
-        if self.grasps_per_object < 1:
+        _set_enum(self, "name", ExperimentKind, "name")
+        _check(isinstance(self.objects, tuple), f"objects must be a list, got {self.objects!r}")
+        from softgrasp.objects import list_objects
+
+        known = list_objects()
+        for name in self.objects:
+            _check(name in known, f"objects: unknown object {name!r}; built-in objects: "
+                                  f"{', '.join(known)} (see `softgrasp objects`)")
+        _check(len(set(self.objects)) == len(self.objects),
+               f"objects repeats an object: {list(self.objects)}")
+        _set_enum(self, "resolution", Resolution, "resolution")
+        _count(self.grasps_per_object, "grasps_per_object", 1, MAX_GRASPS_PER_OBJECT)
+        _count(self.seed, "seed", 0, MAX_SEED)
+        _count(self.workers, "workers", 0, MAX_WORKERS)
+        _check(isinstance(self.mesh, str), f"mesh must be a path, got {self.mesh!r}")
+        for section in ("material", "squeeze", "metrics", "shake", "analysis", "sweep",
+                        "timing", "plan", "planning"):
+            value = getattr(self, section)
+            expected = typing.get_type_hints(type(self))[section]
+            _check(isinstance(value, expected),
+                   f"[{section}] must be a {expected.__name__}, got {value!r}")
+        if self.sweep.object and self.objects and not self.mesh:
+            _check(self.sweep.object in self.objects,
+                   f"sweep.object {self.sweep.object!r} is not one of objects "
+                   f"{list(self.objects)}")
+        if self.name == ExperimentKind.PLAN and self.plan.grasps:
+            count = 1 if self.mesh else len(self.objects)
+            _check(count == 1, f"plan.grasps scores the grasps of one object, but the plan has "
+                               f"{count or 'all'} objects; give one object (or mesh), or leave "
+                               f"plan.grasps out to sample candidates")
+        if self.name == ExperimentKind.PLANNING and not self.shake.enabled:
+            raise InvalidConfigError("the planning experiment executes every grasp (pickup and "
+                                     "shake): set shake.enabled = true (and drop --no-shake)")
+        if self.shake.enabled and self.squeeze.force_levels and \
+                self.name in SHAKEN_EXPERIMENTS:  # the others turn the shake off
             raise InvalidConfigError(
-                f"grasps_per_object must be >= 1, got {self.grasps_per_object}")
-        if self.workers < 0:
-            raise InvalidConfigError(f"workers must be >= 0, got {self.workers}")
-        if self.squeeze.steps < 1:
-            raise InvalidConfigError(f"squeeze.steps must be >= 1, got {self.squeeze.steps}")
-        if self.squeeze.target_force is not None and not self.squeeze.target_force > 0:
-            raise InvalidConfigError(
-                f"squeeze.target_force must be > 0 N or absent, got {self.squeeze.target_force}")
-        if any(not f > 0 for f in self.squeeze.force_levels):
-            raise InvalidConfigError("squeeze.force_levels must all be > 0 N")
-        if not self.shake.resolution > 0 or not self.shake.max_acceleration > 0:
-            raise InvalidConfigError("shake.resolution and shake.max_acceleration must be > 0")
-        if not 0 <= self.shake.relative_resolution < 1:
-            raise InvalidConfigError("shake.relative_resolution must be in [0, 1), got "
-                                     f"{self.shake.relative_resolution}")
-        if self.shake.criterion not in SHAKE_CRITERIA:
-            raise InvalidConfigError(f"shake.criterion must be one of {SHAKE_CRITERIA}, got "
-                                     f"{self.shake.criterion!r}")
-        if not (math.isfinite(self.shake.time_step) and self.shake.time_step > 0):
-            raise InvalidConfigError(f"shake.time_step must be > 0 s, got "
-                                     f"{self.shake.time_step}")
-        if self.name not in EXPERIMENTS:
-            raise InvalidConfigError(f"name must be one of {EXPERIMENTS}, got {self.name!r}")
-        if self.metrics.budget not in ("B1", "B2", "B3"):
-            raise InvalidConfigError(f"metrics.budget must be B1, B2 or B3, got "
-                                     f"{self.metrics.budget!r}")
-        if self.analysis.gs_ties not in ("average", "id"):
-            raise InvalidConfigError("analysis.gs_ties must be 'average' or 'id'")
-        if self.analysis.p1_key not in ("force", "time"):
-            raise InvalidConfigError("analysis.p1_key must be 'force' or 'time'")
-        if self.analysis.bootstrap < 0 or not 0 < self.analysis.confidence < 1:
-            raise InvalidConfigError("analysis.bootstrap must be >= 0 and confidence in (0, 1)")
-        if not 0 < self.analysis.plateau_fraction <= 1:
-            raise InvalidConfigError("analysis.plateau_fraction must be in (0, 1]")
-        if self.plan.metric not in PLAN_METRICS:
-            raise InvalidConfigError(f"plan.metric must be one of {tuple(PLAN_METRICS)}, got "
-                                     f"{self.plan.metric!r}")
-        if self.plan.top < 1 or self.timing.grasps_per_resolution < 1:
-            raise InvalidConfigError("plan.top and timing.grasps_per_resolution must be >= 1")
-        unknown = sorted(set(self.planning.metrics) - set(PLAN_METRICS))
-        if unknown or not self.planning.metrics:
-            raise InvalidConfigError(f"planning.metrics must name metrics from "
-                                     f"{tuple(PLAN_METRICS)}, got {list(self.planning.metrics)}")
-        if self.planning.top < 1:
-            raise InvalidConfigError(f"planning.top must be >= 1, got {self.planning.top}")
-        if any(not (math.isfinite(a) and a > 0) for a in self.planning.shake_levels):
-            raise InvalidConfigError("planning.shake_levels must be accelerations > 0 m/s^2, "
-                                     f"got {list(self.planning.shake_levels)}")
-        for name in ("max_stress", "max_deformation"):
-            limit = getattr(self.plan, name)
-            if limit is not None and not (math.isfinite(limit) and limit > 0):
-                raise InvalidConfigError(f"plan.{name} must be a number > 0 (SI units: Pa, m) "
-                                         f"or absent, got {limit}")
+                "the shake ground truth needs a target force and steps, not explicit "
+                "squeeze.force_levels; set shake.enabled = false (or --no-shake)")
 
     @property
     def worker_count(self) -> int:
@@ -278,13 +448,86 @@ class ExperimentConfig:
         """A copy with top-level fields replaced (used by CLI flags)."""
         return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
 
+    def simulation_dict(self) -> dict[str, Any]:
+        """The values that decide what each grasp task computes: :meth:`to_dict` without the
+        analysis sections (:data:`ANALYSIS_SECTIONS`) and the execution fields
+        (:data:`EXECUTION_FIELDS`), but with the plan fields that pick its candidates
+        (:data:`PLAN_CANDIDATE_FIELDS`). Finished tasks of a run are reused when this matches."""
+        data = self.to_dict()
+        for name in (*ANALYSIS_SECTIONS, *EXECUTION_FIELDS):
+            data.pop(name)
+        if self.name == ExperimentKind.PLAN:  # its grasp file and rolls pick the candidates
+            data["plan"] = {key: getattr(self.plan, key) for key in PLAN_CANDIDATE_FIELDS}
+        return data
 
-EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan", "planning")
+    def check_metric_options(self) -> None:
+        """Evaluate the metrics once on a synthetic two-finger frame with these options, so an
+        option combination the metrics refuse is an error before any grasp is simulated.
+
+        Raises:
+            InvalidConfigError: naming the ``[metrics]`` section and the metrics' message.
+        """
+        import numpy as np
+
+        from softgrasp.contacts import ContactFrame
+        from softgrasp.errors import InvalidInputError
+        from softgrasp.metrics import frame_metrics
+
+        side = np.array([[0.0, -0.01, -0.01], [0.0, 0.01, -0.01], [0.0, 0.01, 0.01],
+                         [0.0, -0.01, 0.01]])
+        points = np.concatenate([side + [-0.02, 0, 0], side + [0.02, 0, 0]])
+        normals = np.repeat([[1.0, 0, 0], [-1.0, 0, 0]], 4, axis=0)
+        frame = ContactFrame(time=0.0, points=points, normals=normals,
+                             normal_forces=np.full(8, 0.5), finger_ids=np.repeat([0, 1], 4),
+                             object_com=np.zeros(3), object_mass=0.1, grip_force=2.0)
+        m = self.metrics
+        try:
+            frame_metrics(frame, torque_scale=0.05, friction=m.friction,
+                          edge_count=m.edge_count, budget=m.budget, reference=m.reference,
+                          include_b3=False)
+        except InvalidInputError as error:
+            raise InvalidConfigError(f"[metrics] {error}") from error
+
+
+EXPERIMENTS: tuple[ExperimentKind, ...] = tuple(ExperimentKind)
 """Experiment kinds (``name``)."""
 
-PLAN_METRICS = {"gravity": "q_sec_n", "gravity_b3": "q_sec_b3_n", "epsilon": "epsilon_n",
-                "volume": "volume_n6"}
-"""Ranking metric -> result column."""
+SHAKEN_EXPERIMENTS = (ExperimentKind.MONOTONICITY, ExperimentKind.TIMING, ExperimentKind.PLANNING)
+"""Experiments that run the shake when ``shake.enabled`` (force sweeps and plans turn it off)."""
+
+ANALYSIS_SECTIONS = ("analysis", "sweep", "plan", "planning")
+"""Sections that only change the analysis of finished grasps (tables, figures, ranking)."""
+
+PLAN_CANDIDATE_FIELDS = ("grasps", "rolls")
+"""Fields of the ``plan`` section that decide a plan's tasks (kept by
+:meth:`ExperimentConfig.simulation_dict`)."""
+
+EXECUTION_FIELDS = ("workers",)
+"""Fields that change how a run executes, not what it computes."""
+
+METRIC_BUDGETS = ("BF", "B1", "B0", "B2", "BN")
+"""Budgets ``metrics.budget`` may name (``docs/metrics.md#budgets``)."""
+
+PLAN_METRICS = {  # ranking metric -> (metric, budget (None: metrics.budget), uncapped)
+    "gravity": ("q_sec", None, True), "gravity_b1": ("q_sec", "B1", False),
+    "gravity_b3": ("q_sec", "B3", False), "epsilon": ("epsilon", None, False),
+    "volume": ("volume", None, False)}
+"""Ranking metrics of ``plan``: ``gravity`` is Q_sec of the configured budget without the weight
+cap (it keeps ranking grasps that hold more than their weight), ``gravity_b1`` the paper's
+Q_sec (B1), ``gravity_b3`` Q_sec with B3 (needs include_b3)."""
+
+
+def build_section(cls: type, data: Any, where: str) -> Any:
+    """One section dataclass (e.g. :class:`MetricsConfig`) from its JSON / TOML table ``data``;
+    ``where`` names it in messages. Unknown keys and wrong types are errors; absent keys take
+    the defaults.
+
+    Raises:
+        InvalidConfigError: ``data`` is not a table, or a bad key or value (named).
+    """
+    if not isinstance(data, dict):
+        raise InvalidConfigError(f"[{where}] must be a table, got {data!r}")
+    return _build(cls, data, where)
 
 
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:
@@ -320,10 +563,16 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
             raise InvalidConfigError(f"{key} must be a list, got {value!r}")
         return tuple(_coerce(args[0], v, f"{key}[]") for v in value)
     if hint is float and isinstance(value, int | float) and not isinstance(value, bool):
+        if not math.isfinite(value):
+            raise InvalidConfigError(f"{key} must be a finite number, got {value!r}")
         return float(value)
+    if isinstance(hint, type) and issubclass(hint, StrEnum):
+        hint = str  # the dataclass checks the value and stores the member (_set_enum)
     if isinstance(value, hint) and not (hint is int and isinstance(value, bool)):
         return value
-    raise InvalidConfigError(f"{key} must be of type {hint.__name__}, got {value!r}")
+    hint_text = {"int": "an integer", "float": "a number", "str": "a string",
+                 "bool": "true or false"}.get(hint.__name__, hint.__name__)
+    raise InvalidConfigError(f"{key} must be {hint_text} (type {hint.__name__}), got {value!r}")
 
 
 def config_from_dict(data: dict[str, Any]) -> ExperimentConfig:
@@ -331,16 +580,60 @@ def config_from_dict(data: dict[str, Any]) -> ExperimentConfig:
     return _build(ExperimentConfig, dict(data), "")
 
 
-def load_config(path: str | os.PathLike) -> ExperimentConfig:
-    """Read a TOML experiment configuration."""
+def read_config_text(path: str | os.PathLike) -> str:
+    """The text of a TOML configuration file (UTF-8).
+
+    Raises:
+        InvalidConfigError: missing, a folder, unreadable, or not UTF-8.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise InvalidConfigError(f"{path}: is a folder, not a configuration file (.toml)")
     try:
-        data = tomllib.loads(path.read_text())
+        data = path.read_bytes()
     except FileNotFoundError as error:
         raise InvalidConfigError(f"no configuration file at {path}") from error
+    except OSError as error:
+        raise InvalidConfigError(f"{path}: cannot be read ({error.strerror or error})") \
+            from error
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise InvalidConfigError(f"{path}: is not UTF-8 text (byte {error.start}); save it as "
+                                 f"UTF-8") from error
+
+
+def parse_config(text: str, source: str = "configuration") -> ExperimentConfig:
+    """Build a configuration from TOML text given by a user.
+
+    Stricter than :func:`config_from_dict`: the experiment ``name`` must be given (an empty
+    file is an error, not the full default experiment) and ``objects``, when given, must name
+    at least one object (leave it out for all ten).
+
+    Raises:
+        InvalidConfigError: invalid TOML, no name, an empty object list, or any bad value.
+    """
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise InvalidConfigError(f"{path} is not valid TOML: {error}") from error
-    return config_from_dict(data)
+        raise InvalidConfigError(f"{source} is not valid TOML: {error}") from error
+    if "name" not in data:
+        raise InvalidConfigError(
+            f"{source} has no experiment name; add e.g. name = \"monotonicity\" (one of "
+            f"{', '.join(EXPERIMENTS)})")
+    if data.get("objects") == []:
+        raise InvalidConfigError(
+            f"{source}: objects = [] names no object; list built-in objects (`softgrasp "
+            f"objects`) or leave the key out for all ten")
+    try:
+        return config_from_dict(data)
+    except InvalidConfigError as error:
+        raise InvalidConfigError(f"{source}: {error}") from error
+
+
+def load_config(path: str | os.PathLike) -> ExperimentConfig:
+    """Read a TOML experiment configuration (see :func:`parse_config`)."""
+    return parse_config(read_config_text(path), str(path))
 
 
 def _toml_value(value: Any) -> str:
@@ -358,6 +651,8 @@ def _toml_value(value: Any) -> str:
 def config_toml(config: ExperimentConfig) -> str:
     """The resolved configuration as TOML that :func:`load_config` reads back (None is omitted)."""
     data = config.to_dict()
+    if not data["objects"]:
+        data.pop("objects")  # absent: all built-in objects (an empty list is refused)
     lines = [f"{k} = {_toml_value(v)}" for k, v in data.items()
              if not isinstance(v, dict) and v is not None]
     for key, table in data.items():

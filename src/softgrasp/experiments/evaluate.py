@@ -1,9 +1,10 @@
 """Per-grasp evaluation: squeeze, metrics at the target force, optional shake ground truth.
 
 Everything here is module-level and picklable, so :func:`softgrasp.experiments.runner.run_tasks`
-(process pool) and the Ray path can ship it to workers. A task's payload is a plain JSON dict
-built by :func:`grasp_payload`; :func:`evaluate_grasp` turns it into one flat result row whose
-column names carry their units (``q_sec_n``, ``volume_n6``, ``linear_instability_m_s2``, ...).
+(process pool) and the Ray path can ship it to workers. A task's payload is a
+:class:`~softgrasp.experiments.payload.GraspPayload` built by :func:`grasp_payload`;
+:func:`evaluate_grasp` turns it into one flat result row whose column names carry their budget
+and units (``q_sec_bf_n``, ``volume_b1_n6``, ``linear_instability_m_s2``, ...).
 
 Per grasp:
 
@@ -11,9 +12,11 @@ Per grasp:
    :class:`~softgrasp.fem.Material` and the :class:`~softgrasp.sim.scene.Grasp`;
 2. the squeeze to the target total force (DefGraspSim's F* unless given) in ``steps`` load steps,
    or through explicit force levels (a force sweep), with the ground truth (shake) when enabled;
-3. metrics of every load step (B1 and, if enabled, B3), so a row carries the whole curve
-   (``curve_*`` columns, for protocol P1 and the force sweeps) and the values at the frame where
-   the total squeeze force first reaches the target (protocol P2);
+3. metrics of every load step with the configured budget (the default BF), the paper's B1 and,
+   if enabled, B3, so a row carries the whole curve (``curve_*`` columns, for protocol P1 and
+   the force sweeps) and the values at the frame where the total squeeze force first reaches
+   the target (protocol P2). Every metric column names its budget (:func:`metric_column`);
+   ``docs/metrics.md`` defines them;
 4. the trajectory saved (atomically) to ``run_dir/trajectories/<task_id>.h5``.
 
 The simulation is a parameter (``simulate``), so orchestration tests pass a fake and the ground
@@ -37,50 +40,24 @@ from typing import Any, Protocol
 import numpy as np
 
 from softgrasp._version import __version__
+from softgrasp.constants import (
+    DIRECTION_COUNT,
+    GRAVITY,
+    SHAKE_MAX_ACCELERATION,
+    SHAKE_RELATIVE_RESOLUTION,
+    SHAKE_RESOLUTION,
+    SHAKE_TIME_STEP,
+)
 from softgrasp.errors import ContactDataWarning, InvalidConfigError
+from softgrasp.experiments.budget_columns import curve_columns, metric_columns
 from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.experiments.payload import GraspPayload
 from softgrasp.experiments.runner import Task
 from softgrasp.fem.material import Material
 from softgrasp.geometry.mesh import TetMesh
+from softgrasp.ground_truth import is_censored
 
 logger = logging.getLogger(__name__)
-
-GRAVITY = 9.81
-"""|g| [m/s^2] for the object weight columns (the metrics' STANDARD_GRAVITY)."""
-
-DIRECTION_COUNT = 16
-"""Shake / gravity directions (the Deserno set)."""
-
-CURVE_COLUMNS = {  # row column -> FrameMetrics field
-    "curve_epsilon_n": "epsilon",
-    "curve_volume_n6": "volume",
-    "curve_q_sec_n": "q_sec",
-    "curve_q_dir_n": "q_dir",
-    "curve_q_sec_b3_n": "q_sec_b3",
-    "curve_q_dir_b3_n": "q_dir_b3",
-    "curve_finger_count": "finger_count",
-}
-"""Per-load-step metric columns (lists, one value per load step)."""
-
-METRIC_COLUMNS = {  # row column -> FrameMetrics field, at the target frame
-    "epsilon_n": "epsilon",
-    "volume_n6": "volume",
-    "force_closure": "force_closure",
-    "hull_status": "hull_status",
-    "q_sec_n": "q_sec",
-    "q_dir_n": "q_dir",
-    "q_sec_uncapped_n": "q_sec_uncapped",
-    "q_dir_uncapped_n": "q_dir_uncapped",
-    "q_sec_b3_n": "q_sec_b3",
-    "q_dir_b3_n": "q_dir_b3",
-    "q_sec_b3_uncapped_n": "q_sec_b3_uncapped",
-    "q_dir_b3_uncapped_n": "q_dir_b3_uncapped",
-    "q_proj_n": "q_proj",
-    "contact_count": "contact_count",
-    "finger_count": "finger_count",
-    "metric_flags": "flags",
-}
-"""Metric columns at the target frame."""
 
 
 class GroundTruth(Protocol):
@@ -96,23 +73,86 @@ class GroundTruth(Protocol):
 
 Simulate = Callable[..., tuple[Any, GroundTruth | None]]
 """``simulate(mesh, material, grasp, *, target_force, steps, levels, settings, shake,
-max_acceleration, resolution, relative_resolution, criterion, time_step, callback) ->
-(Trajectory, ShakeResult | None)``; ``callback`` is called after every squeeze load step (it
-times the end of the squeeze)."""
+max_acceleration, resolution, relative_resolution, criterion, time_step, callback, settle_cache)
+-> (Trajectory, ShakeResult | None)``; ``callback`` is called after every squeeze load step (it
+times the end of the squeeze); ``settle_cache`` is the run's folder of settled objects
+(:func:`settled_object`) or None."""
 
-CENSORED_STATUSES = ("censored", "held")
-"""Statuses of a direction that held at the cap ("held" in results written before censoring
-was recorded)."""
+SETTLE_DIR = "settled"
+"""Sub-folder of a run directory with the objects' rest states (one file per object)."""
+
+_SETTLED: dict[str, Any] = {}
+"""This process's settled objects (or the error their settle raised), by settle key."""
+
+
+def settled_object(mesh: TetMesh, material: Material, settings: Any = None,
+                   cache_dir: str | os.PathLike | None = None) -> Any:
+    """The object's rest state on the platform, computed once per object and reused by every
+    grasp on it (``docs/engine.md#settle``).
+
+    Looked up in this process, then in ``cache_dir`` (a file per object, written atomically, so
+    the workers of a run share it and a resumed run reuses it), else computed with
+    :func:`softgrasp.sim.protocols.settle` and stored in both. A settle that fails raises its
+    :class:`~softgrasp.errors.SolverDivergedError` for every grasp of the object, without being
+    recomputed in this process.
+
+    Args:
+        mesh, material: The object.
+        settings: :class:`~softgrasp.sim.settings.SolverSettings` (default ones).
+        cache_dir: The run's folder of settled objects, or None (this process only).
+    """
+    from softgrasp.sim.protocols import Settled, settle, settle_key
+    from softgrasp.sim.settings import SolverSettings
+
+    settings = SolverSettings() if settings is None else settings
+    key = settle_key(mesh, material, settings.model_settings)
+    found = _SETTLED.get(key)
+    if isinstance(found, Exception):
+        raise found
+    if found is not None:
+        return found
+    path = None if not cache_dir else Path(cache_dir) / f"{key[:32]}.npz"
+    if path is not None and path.exists():
+        with np.load(path) as data:
+            if str(data["key"]) == key:
+                found = Settled(data["positions"], key, int(data["iterations"]),
+                                float(data["residual"]), float(data["wall_time_s"]))
+    if found is None:
+        from softgrasp.errors import SolverDivergedError
+
+        try:
+            found = settle(mesh, material, settings=settings.model_settings,
+                           options=settings.solve_options)
+        except SolverDivergedError as error:
+            _SETTLED[key] = error
+            raise
+        logger.info("settled %d vertices in %d Newton iterations (%.2f s)", mesh.vertex_count,
+                    found.iterations, found.wall_time)
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+            np.savez(temporary, positions=found.positions, key=key, iterations=found.iterations,
+                     residual=found.residual, wall_time_s=found.wall_time)
+            os.replace(temporary, path)
+    if len(_SETTLED) >= 16:
+        _SETTLED.pop(next(iter(_SETTLED)))
+    _SETTLED[key] = found
+    return found
 
 
 def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
                      target_force: float | None, steps: int, levels: Sequence[float] | None,
-                     settings: Any = None, shake: bool = False, max_acceleration: float = 50.0,
-                     resolution: float = 0.1, relative_resolution: float = 0.01,
-                     criterion: str = "slip-onset", time_step: float = 2e-3,
-                     callback: Callable | None = None) -> tuple[Any, GroundTruth | None]:
+                     settings: Any = None, shake: bool = False,
+                     max_acceleration: float = SHAKE_MAX_ACCELERATION,
+                     resolution: float = SHAKE_RESOLUTION,
+                     relative_resolution: float = SHAKE_RELATIVE_RESOLUTION,
+                     criterion: str = "slip-onset", time_step: float = SHAKE_TIME_STEP,
+                     callback: Callable | None = None,
+                     settle_cache: str | os.PathLike | None = None
+                     ) -> tuple[Any, GroundTruth | None]:
     """The simulator: :func:`~softgrasp.sim.protocols.simulate_squeeze`, or, with ``shake``,
-    :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake).
+    :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake), both
+    from the object's rest state (:func:`settled_object`, once per object).
 
     Raises:
         InvalidConfigError: ``shake`` with explicit force levels, or when
@@ -124,8 +164,10 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
     if not shake:
         from softgrasp.sim.protocols import simulate_squeeze
 
+        settled = settled_object(mesh, material, settings, settle_cache)
         return simulate_squeeze(mesh, material, grasp, target_force=target_force, steps=steps,
-                                levels=levels, settings=settings, callback=callback), None
+                                levels=levels, settings=settings, callback=callback,
+                                settled=settled), None
     if levels:
         raise InvalidConfigError("the shake ground truth needs a target force and steps, not "
                                  "explicit squeeze.force_levels; set shake.enabled = false")
@@ -138,7 +180,8 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
     return simulate_grasp_test(mesh, material, grasp, target_force=target_force, steps=steps,
                                settings=settings, shake=True, max_acceleration=max_acceleration,
                                resolution=resolution, relative_resolution=relative_resolution,
-                               criterion=criterion, time_step=time_step, callback=callback)
+                               criterion=criterion, time_step=time_step, callback=callback,
+                               settled=settled_object(mesh, material, settings, settle_cache))
 
 
 @functools.lru_cache(maxsize=8)
@@ -161,8 +204,8 @@ def object_seed(seed: int, object_index: int) -> int:
 
 def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, grasp_index: int,
                   pose: Sequence[float], sampler_seed: int, run_dir: str | os.PathLike | None,
-                  task_id: str, object_name: str | None = None) -> dict[str, Any]:
-    """The JSON payload of one grasp task.
+                  task_id: str, object_name: str | None = None) -> GraspPayload:
+    """The payload of one grasp task.
 
     Args:
         config: The experiment configuration (material, squeeze, metrics, shake sections).
@@ -171,27 +214,20 @@ def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, gra
         grasp_index: Index of the grasp among the object's candidates.
         pose: DefGraspSim pose [px, py, pz, qw, qx, qy, qz] [m].
         sampler_seed: Seed the candidates were sampled with (recorded in the row).
-        run_dir: Run directory (trajectories go to ``run_dir/trajectories``); None: not saved.
+        run_dir: Run directory (trajectories go to ``run_dir/trajectories``, the objects'
+            rest states to ``run_dir/settled``); None: not saved.
         task_id: The task id (names the trajectory file).
         object_name: Name in the tables (default: ``source``'s stem).
     """
     trajectory = ""
     if run_dir is not None and config.save_trajectories:
         trajectory = str(Path(run_dir) / "trajectories" / f"{task_id}.h5")
-    return {
-        "source": str(source),
-        "object": object_name or Path(str(source)).stem,
-        "resolution": resolution,
-        "grasp_index": int(grasp_index),
-        "pose": [float(v) for v in pose],
-        "sampler_seed": int(sampler_seed),
-        "material": dataclasses.asdict(config.material),
-        "squeeze": {"target_force": config.squeeze.target_force, "steps": config.squeeze.steps,
-                    "force_levels": list(config.squeeze.force_levels)},
-        "metrics": dataclasses.asdict(config.metrics),
-        "shake": dataclasses.asdict(config.shake),
-        "trajectory_path": trajectory,
-    }
+    return GraspPayload(
+        source=str(source), object=object_name or Path(str(source)).stem,
+        resolution=resolution, grasp_index=int(grasp_index), pose=tuple(float(v) for v in pose),
+        sampler_seed=int(sampler_seed), material=config.material, squeeze=config.squeeze,
+        metrics=config.metrics, shake=config.shake, trajectory_path=trajectory,
+        settle_cache="" if run_dir is None else str(Path(run_dir) / SETTLE_DIR))
 
 
 def _target_frame(applied: np.ndarray, target: float) -> int | None:
@@ -208,7 +244,8 @@ def _float(value: Any) -> Any:
     return float(value)
 
 
-def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str, Any]:
+def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
+                   ) -> dict[str, Any]:
     """Evaluate one grasp task (see the module docstring); the runner's ``evaluate``.
 
     Args:
@@ -217,11 +254,13 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
 
     Returns:
         One flat row: identifiers and seeds, ``vertex_count``, the target and reached force,
-        metrics at the target frame (``epsilon_n``, ``volume_n6``, ``q_sec_n``, ``q_dir_n``,
-        their B3 and uncapped variants, ``radial_load_00_n``..``15``), the damage measures at
-        the target frame (``peak_von_mises_pa``, ``mean_von_mises_pa``, ``max_deformation_m``,
+        metrics at the target frame (:func:`metric_columns`: ``epsilon_bf_n``,
+        ``volume_bf_n6``, ``q_sec_bf_n``, ``q_dir_bf_n``, their uncapped variants, the same with
+        ``_b1_``, the B3 ones, ``q_sec_<budget>_over_weight``; ``radial_load_00_n``..``15`` of
+        the configured budget), the damage measures at the target frame
+        (``peak_von_mises_pa``, ``mean_von_mises_pa``, ``max_deformation_m``,
         ``mean_deformation_m``, ``strain_energy_j``; :mod:`softgrasp.metrics.damage`), the
-        per-step curves
+        per-step curves (:func:`curve_columns`)
         (``curve_*``), the ground truth (``linear_instability_m_s2``,
         ``failure_accel_00_m_s2``..``15``, ``pickup_success``; NaN without a shake) and wall
         times (``squeeze_wall_time_s`` up to the last squeeze step, ``metrics_wall_time_s``,
@@ -239,30 +278,26 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
 
     simulate = default_simulate if simulate is None else simulate
     p = task.payload
-    mesh = load_mesh(p["source"], p["resolution"])
-    material = Material(**p["material"])
-    grasp = Grasp.from_pose(p["pose"], grasp_id=p["grasp_index"])
-    metric_options = dict(p["metrics"])
-    friction = float(metric_options["friction"])
+    mesh = load_mesh(p.source, p.resolution)
+    material = Material(**dataclasses.asdict(p.material))
+    grasp = Grasp.from_pose(p.pose, grasp_id=p.grasp_index)
+    metric_options = dataclasses.asdict(p.metrics)
+    budget = p.metrics.budget
+    friction = p.metrics.friction
     settings = SolverSettings(friction=friction)
-    squeeze = p["squeeze"]
-    levels = [float(v) for v in squeeze.get("force_levels") or ()] or None
-    target = squeeze.get("target_force")
+    levels = list(p.squeeze.force_levels) or None
+    target = p.squeeze.target_force
     if target is None:
         target = max(levels) if levels else defgraspsim_target_force(mesh, material, friction)
-    shake = p["shake"]
     marks: list[float] = []
     start, cpu_start = time.perf_counter(), time.process_time()
     trajectory, truth = simulate(
         mesh, material, grasp, target_force=None if levels else target,
-        steps=int(squeeze["steps"]), levels=levels, settings=settings,
-        shake=bool(shake["enabled"]), max_acceleration=float(shake["max_acceleration"]),
-        resolution=float(shake["resolution"]),
-        # payloads of runs started before these existed have the old protocol's values
-        relative_resolution=float(shake.get("relative_resolution", 0.0)),
-        criterion=str(shake.get("criterion", "slip-onset")),
-        time_step=float(shake.get("time_step", 2e-3)),
-        callback=lambda *_: marks.append(time.perf_counter()))
+        steps=p.squeeze.steps, levels=levels, settings=settings, shake=p.shake.enabled,
+        max_acceleration=p.shake.max_acceleration, resolution=p.shake.resolution,
+        relative_resolution=p.shake.relative_resolution, criterion=str(p.shake.criterion),
+        time_step=p.shake.time_step, callback=lambda *_: marks.append(time.perf_counter()),
+        settle_cache=p.settle_cache or None)
     end = time.perf_counter()
     simulate_cpu = time.process_time() - cpu_start
     # ShakeResult.cpu_time_s is the CPU time of pickup + shake; the wall split comes from the
@@ -286,23 +321,24 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     frame_index = _target_frame(applied, float(target))
     mass = float(trajectory.frames[0].object_mass)
     row: dict[str, Any] = {
-        "object": p["object"], "grasp_index": p["grasp_index"], "resolution": p["resolution"],
-        "source": p["source"], "sampler_seed": p["sampler_seed"], "pose": list(p["pose"]),
+        "object": p.object, "grasp_index": p.grasp_index, "resolution": p.resolution,
+        "source": p.source, "sampler_seed": p.sampler_seed, "pose": list(p.pose),
         "vertex_count": mesh.vertex_count, "tet_count": mesh.tet_count,
         "object_mass_kg": mass, "weight_n": mass * GRAVITY,
         "target_force_n": float(target), "target_frame": -1 if frame_index is None else frame_index,
-        "budget": metric_options["budget"], "friction": friction,
+        "budget": budget, "friction": friction,
         "youngs_modulus_pa": material.youngs_modulus, "softgrasp_version": __version__,
     }
+    columns = metric_columns(budget)
     if frame_index is None:  # the target force was never reached: metrics are NaN
         logger.warning("%s: the squeeze never reached %.3f N", task.task_id, target)
-        row.update({name: math.nan for name in METRIC_COLUMNS})
+        row.update({name: math.nan for name in columns})
         row.update({"reached_force_n": math.nan, "grip_force_n": math.nan})
         row.update({f"radial_load_{j:02d}_n": math.nan for j in range(DIRECTION_COUNT)})
     else:
         at = series[frame_index]
         values = at.as_dict()
-        row.update({column: _float(values[name]) for column, name in METRIC_COLUMNS.items()})
+        row.update({column: _float(values[name]) for column, name in columns.items()})
         row["reached_force_n"] = float(applied[frame_index])
         row["grip_force_n"] = float(at.grip_force)
         row.update({f"radial_load_{j:02d}_n": float(v) for j, v in enumerate(at.radial_loads)})
@@ -311,11 +347,11 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     row.update((DamageMeasures.missing() if frame_index is None else trajectory_damage(
         trajectory, mesh.rest_positions, mesh.tets, frame_index, mesh.rest_volumes)).as_columns())
     weight = row["weight_n"]
-    row["q_sec_over_weight"] = row["q_sec_n"] / weight
-    row["q_sec_b3_over_weight"] = row["q_sec_b3_n"] / weight
+    for tag in dict.fromkeys((budget.lower(), "b1", "b3")):
+        row[f"q_sec_{tag}_over_weight"] = row[f"q_sec_{tag}_n"] / weight
     row["curve_force_n"] = applied.tolist()
     row["curve_grip_force_n"] = [float(v) for v in trajectory.grip_force]
-    for column, name in CURVE_COLUMNS.items():
+    for column, name in curve_columns(budget).items():
         row[column] = [_float(v) for v in series.column(name)]
     accelerations = (np.full(DIRECTION_COUNT, math.nan) if truth is None
                      else np.asarray(truth.failure_accelerations, dtype=float))
@@ -323,8 +359,8 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     row["min_failure_accel_m_s2"] = math.nan if truth is None else float(truth.minimum)
     row["pickup_success"] = None if truth is None else bool(truth.pickup_success)
     row["shake_statuses"] = "" if truth is None else ";".join(truth.statuses)
-    censored = 0 if truth is None else sum(str(s) in CENSORED_STATUSES for s in truth.statuses)
-    row["shake_criterion"] = "" if truth is None else str(shake.get("criterion", "slip-onset"))
+    censored = 0 if truth is None else sum(is_censored(s) for s in truth.statuses)
+    row["shake_criterion"] = "" if truth is None else str(p.shake.criterion)
     row["shake_censored_count"] = censored
     row["ground_truth_censored"] = None if truth is None else censored > 0
     pickup = getattr(truth, "pickup", None)
@@ -343,8 +379,8 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     row["contact_warning_count"] = len(contact_warnings)
     row["contact_warning_first"] = contact_warnings[0] if contact_warnings else ""
     row["trajectory"] = ""
-    if p.get("trajectory_path"):
-        path = Path(p["trajectory_path"])
+    if p.trajectory_path:
+        path = Path(p.trajectory_path)
         path.parent.mkdir(parents=True, exist_ok=True)
         trajectory.save(path)
         row["trajectory"] = str(Path("trajectories") / path.name)
@@ -364,13 +400,21 @@ def object_sources(config: ExperimentConfig) -> list[tuple[str, str]]:
     return [(name, name) for name in names]
 
 
+DEFGRASPSIM_SAMPLING = {"order": "rolls_first", "min_width": 0.002}
+"""Sampler options of the paper experiments: DefGraspSim's candidate order (every roll of a pair
+first) and the 2 mm minimum width they were run with, so their candidates stay as published."""
+
+
 def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None, *,
                     resolution: str | None = None, count: int | None = None,
-                    id_suffix: str = "") -> list[Task]:
+                    id_suffix: str = "", sampling: dict[str, Any] | None = None
+                    ) -> list[Task[GraspPayload]]:
     """Sample ``count`` antipodal candidates per object and make one task per grasp.
 
-    The sampler seed of object i is :func:`object_seed` (config.seed, i), so adding objects or
-    candidates never changes earlier ones; it is recorded in every row. Task ids are
+    ``sampling`` holds options of :func:`~softgrasp.sampling.sample_antipodal_grasps`
+    (:data:`DEFGRASPSIM_SAMPLING` when None). The sampler seed of object i is
+    :func:`object_seed` (config.seed, i), so adding objects or candidates never changes earlier
+    ones; it is recorded in every row. Task ids are
     ``<object><id_suffix>-g<index:03d>``. The tasks interleave the objects (grasp 0 of every
     object, then grasp 1, ...), so a run that is stopped early still covers every object.
     """
@@ -378,14 +422,15 @@ def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None,
 
     resolution = resolution or config.resolution
     count = count or config.grasps_per_object
-    per_object = []
+    per_object: list[list[Task[GraspPayload]]] = []
     for object_index, (source, name) in enumerate(object_sources(config)):
-        tasks = []
+        tasks: list[Task[GraspPayload]] = []
         per_object.append(tasks)
         mesh = load_mesh(source, resolution)
         seed = object_seed(config.seed, object_index)
-        candidates = sample_antipodal_grasps(mesh, count=count, friction=config.metrics.friction,
-                                             rng=seed)
+        candidates = sample_antipodal_grasps(
+            mesh, count=count, friction=config.metrics.friction, rng=seed,
+            **(DEFGRASPSIM_SAMPLING if sampling is None else sampling))
         if len(candidates.poses) < count:
             logger.warning("%s: only %d of %d grasp candidates found", name,
                            len(candidates.poses), count)

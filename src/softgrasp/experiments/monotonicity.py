@@ -5,16 +5,19 @@ target force and shaken (ground truth: linear instability = mean failure acceler
 directions [m/s^2], higher = better). For every metric this module reports, per object and
 averaged over objects:
 
-* protocol P2 (``metrics-spec.md`` §6.3): the metric at the frame where the total squeeze force
-  reaches the target, sorted by ascending ground truth (ties: ``analysis.gs_ties``), signed
-  monotonicity Mon_s and Mon_CH, and Spearman rho / Kendall tau_b over the grasps with
-  percentile bootstrap intervals (``analysis.bootstrap`` resamples, ``analysis.seed``);
-* protocol P1: per grasp, Mon_CH of the metric over its squeeze (from the first load step with
-  both fingers in contact to the target step), keyed by the total squeeze force
-  (``analysis.p1_key``), averaged over grasps, then over objects.
+* protocol P2 (``docs/experiments-protocols.md#protocol-p2``): the metric at the frame where the
+  total squeeze force reaches the target, sorted by ascending ground truth (ties:
+  ``analysis.gs_ties``), signed monotonicity Mon_s and Mon_CH, and Spearman rho / Kendall tau_b
+  over the grasps with percentile bootstrap intervals (``analysis.bootstrap`` resamples,
+  ``analysis.seed``);
+* protocol P1 (``docs/experiments-protocols.md#protocol-p1``): per grasp, Mon_CH of the metric
+  over its squeeze (from the first load step with both fingers in contact to the target step),
+  keyed by the total squeeze force (``analysis.p1_key``), averaged over grasps, then over
+  objects.
 
-Mon uses the spec defaults: tie tolerance tau = 1e-9 max|y|, ties ``"strict"`` (denominator
-n - 1), moving-mean window ``analysis.window``. Grasps whose squeeze failed (status not ok), whose
+Mon (``docs/experiments-protocols.md#monotonicity-score``) uses the defaults: tie tolerance
+tau = 1e-9 max|y|, ties ``"strict"`` (denominator n - 1), moving-mean window
+``analysis.window``. Grasps whose squeeze failed (status not ok), whose
 ground truth is missing, or whose metric is NaN are left out of that metric's scores (counted).
 The means over objects are given twice: over every object with a defined score (the paper's
 way) and over the objects with at least :data:`MIN_HELD` grasps whose ground truth is above 0.
@@ -35,25 +38,47 @@ from typing import Any
 
 import numpy as np
 
-from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.constants import DIRECTION_COUNT
+from softgrasp.experiments.budget_columns import metric_column
+from softgrasp.experiments.config import ExperimentConfig, ExperimentKind, P1Key
 from softgrasp.experiments.evaluate import candidate_tasks
-from softgrasp.experiments.results import Analysis, FigureSpec, finite, group_by, ok_rows
+from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import (
+    Analysis,
+    FigureKind,
+    FigureSpec,
+    finite,
+    group_by,
+    ok_rows,
+)
 from softgrasp.experiments.runner import Task
+from softgrasp.ground_truth import is_censored
 
-METRICS = {  # metric key -> (column at the target, per-step curve column, label)
-    "epsilon": ("epsilon_n", "curve_epsilon_n", "epsilon (B1)"),
-    "volume": ("volume_n6", "curve_volume_n6", "GWS volume (B1)"),
-    "q_sec": ("q_sec_n", "curve_q_sec_n", "Q_sec (B1)"),
-    "q_dir": ("q_dir_n", "curve_q_dir_n", "Q_dir (B1)"),
-    "q_sec_b3": ("q_sec_b3_n", "curve_q_sec_b3_n", "Q_sec (B3)"),
-    "q_dir_b3": ("q_dir_b3_n", "curve_q_dir_b3_n", "Q_dir (B3)"),
-}
-"""The metrics compared; B1 is the paper-literal budget, B3 the per-contact limit."""
+
+def compared_metrics(budget: str) -> dict[str, tuple[str, str, str]]:
+    """Metric key -> (column at the target, per-step curve column, label) of the metrics
+    compared: those of the run's budget (BF by default; Q_sec also without the weight cap),
+    then the paper's B1 (unless that is the budget), then B3 (``docs/metrics.md#budgets``)."""
+    def entry(name: str, b: str, label: str, uncapped: bool = False) -> tuple[str, str, str]:
+        return (metric_column(name, b, uncapped=uncapped),
+                metric_column(name, b, uncapped=uncapped, curve=True), f"{label} ({b})")
+
+    metrics = {"epsilon": entry("epsilon", budget, "epsilon"),
+               "volume": entry("volume", budget, "GWS volume"),
+               "q_sec": entry("q_sec", budget, "Q_sec"),
+               "q_sec_uncapped": entry("q_sec", budget, "Q_sec uncapped", uncapped=True),
+               "q_dir": entry("q_dir", budget, "Q_dir")}
+    if budget != "B1":
+        metrics.update({f"{key}_b1": entry(key, "B1", label) for key, label in (
+            ("epsilon", "epsilon"), ("volume", "GWS volume"), ("q_sec", "Q_sec"),
+            ("q_dir", "Q_dir"))})
+    metrics.update({"q_sec_b3": ("q_sec_b3_n", "curve_q_sec_b3_n", "Q_sec (B3)"),
+                    "q_dir_b3": ("q_dir_b3_n", "curve_q_dir_b3_n", "Q_dir (B3)")})
+    return metrics
+
 
 GROUND_TRUTH = "linear_instability_m_s2"
-CENSORED_STATUSES = ("censored", "held")
-"""Direction statuses that mean "held at the cap" ("held" in results written before censoring
-was recorded)."""
 
 
 def ground_truth_censored(row: Mapping[str, Any]) -> bool:
@@ -62,8 +87,8 @@ def ground_truth_censored(row: Mapping[str, Any]) -> bool:
     flag = row.get("ground_truth_censored")
     if flag is not None and flag != "":
         return str(flag).lower() in ("true", "1") if isinstance(flag, str) else bool(flag)
-    return any(status in CENSORED_STATUSES
-               for status in str(row.get("shake_statuses") or "").split(";"))
+    return any(is_censored(status) for status in str(row.get("shake_statuses") or "").split(";"))
+
 
 MIN_HELD = 5
 """An object enters the second average (``summary["table_supported"]``) only when at least this
@@ -73,12 +98,16 @@ held the pickup, and every metric got the same Spearman -0.13 there). Both avera
 reported; the first (every object with a defined score) is the paper's."""
 
 PHYSICS_NOTE = (
-    "With the paper-literal budget B1 (unit total normal force, scaled by the squeeze force) "
-    "the gravity metric scales like F/n for n contacts, so Q_sec rarely reaches its m g "
-    "plateau; with B3 (a limit per contact) it does. Both are reported.")
+    "Every metric is reported with the default budget BF (each contact's cone scaled by "
+    "sqrt(F_j n_j lambda_i), mesh-converged, docs/metrics.md section 7) and with the paper's "
+    "budget B1 (scaled by lambda_i), which shrinks like F/n with the contact count n and so "
+    "rarely reaches its m g plateau. The capped Q_sec stops at the weight; its uncapped form "
+    "keeps ranking grasps that hold more than their weight. B3 (a limit per contact) is "
+    "reported when computed.")
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
     """One task per candidate grasp of every object."""
     return candidate_tasks(config, run_dir)
 
@@ -98,7 +127,7 @@ def _p1_curve(row: Mapping[str, Any], curve_column: str, key: str) -> tuple[np.n
     part = slice(int(both[0]), max(int(both[0]), stop))
     y, f = values[part], forces[part]
     keep = np.isfinite(y) & np.isfinite(f)
-    return y[keep], (f[keep] if key == "force" else None)
+    return y[keep], (f[keep] if key == P1Key.FORCE else None)
 
 
 def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Analysis:
@@ -125,7 +154,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     mon_for_legend: dict[str, dict[str, float]] = {name: {} for name in by_object}
     censored_per_object = {name: int(sum(ground_truth_censored(r) for r in group))
                            for name, group in by_object.items()}
-    for metric, (column, curve_column, label) in METRICS.items():
+    for metric, (column, curve_column, label) in compared_metrics(config.metrics.budget).items():
         values, truths, curves, keys, flags = {}, {}, {}, {}, {}
         for name, group in by_object.items():
             m = finite([r.get(column) for r in group])
@@ -186,14 +215,15 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         shown = {k: figure_metrics[name][k] for k in ("epsilon", "volume", "q_sec", "q_dir")
                  if k in figure_metrics[name]}
         figures.append(FigureSpec(
-            kind="metric_vs_ground_truth", stem=f"monotonicity_{name}",
-            caption=f"{name}: normalised metrics of {len(group)} grasps sorted by the shake "
-                    "ground truth (Fig. 4); legend: P2 signed monotonicity Mon_s",
+            kind=FigureKind.METRIC_VS_GROUND_TRUTH, stem=f"monotonicity_{name}",
+            caption=f"{name}: normalised metrics (budget {config.metrics.budget}) of "
+                    f"{len(group)} grasps sorted by the shake ground truth (Fig. 4); legend: "
+                    "P2 signed monotonicity Mon_s",
             args={"ground_truth": [float(r[GROUND_TRUTH]) for r in group], "metrics": shown,
                   "title": name, "monotonicity": {k: v for k, v in mon_for_legend[name].items()
                                                   if k in shown}}))
     parameters = {
-        "P1": {"key": "total squeeze force" if a.p1_key == "force" else "load step",
+        "P1": {"key": "total squeeze force" if a.p1_key == P1Key.FORCE else "load step",
                "frames": "first step with both fingers in contact .. the target step",
                "score": "Mon_CH (|n+ - n-| / (n - 1))", "tau": "1e-9 max|y|",
                "ties": "strict", "window": a.window, "average": "grasps, then objects"},
@@ -202,7 +232,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                "scores": "Mon_s (signed), Mon_CH", "tau": "1e-9 max|y|", "window": a.window,
                "correlations": "Spearman rho, Kendall tau_b",
                "bootstrap": a.bootstrap, "confidence": a.confidence, "bootstrap_seed": a.seed},
-        "ground_truth": "mean failure acceleration over 16 shake directions (m/s^2, capped at "
+        "ground_truth": f"mean failure acceleration over {DIRECTION_COUNT} shake directions "
+                        "(m/s^2, capped at "
                         f"{config.shake.max_acceleration:g}, resolution "
                         f"{config.shake.resolution:g}, relative resolution "
                         f"{config.shake.relative_resolution:g}, criterion "
@@ -232,9 +263,26 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         "a lower bound); the Kendall column for censored data counts a pair whose order that "
         "hides as a tie, the other correlations take the lower bound as the value.",
         PHYSICS_NOTE]
-    return Analysis(experiment="monotonicity", summary=summary, parameters=parameters,
+    return Analysis(experiment=ExperimentKind.MONOTONICITY, summary=summary, parameters=parameters,
                     tables=(("Average over objects (Table I)", summary_rows),
                             (f"Average over objects with at least {MIN_HELD} grasps that "
                              "held", supported_rows),
                             ("Per object", per_object_rows)),
                     figures=tuple(figures), paragraphs=tuple(paragraphs), headline_tables=2)
+
+
+class Monotonicity(GraspExperiment):
+    """Table I / Fig. 4: how each metric ranks grasps against the shake ground truth."""
+
+    kind = ExperimentKind.MONOTONICITY
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
+
+
+EXPERIMENT = Monotonicity()
+"""The experiment ``softgrasp run`` runs for ``name = "monotonicity"``."""

@@ -4,7 +4,8 @@ mesh (built-in object or tet mesh file) -> ``candidates`` antipodal grasps (defa
 squeeze to the target force with metrics at every load step (no shake) -> the damage measures
 at the target force (:mod:`softgrasp.metrics.damage`) -> grasps over ``plan.max_stress`` or
 ``plan.max_deformation`` are excluded -> rank the rest by ``metric`` (``gravity`` = Q_sec with
-the configured budget, ``gravity_b3``, ``epsilon`` or ``volume``) -> with ``plan.pickup`` the top
+the configured budget (BF by default) without the weight cap, ``gravity_b1`` the paper's B1,
+``gravity_b3``, ``epsilon`` or ``volume``) -> with ``plan.pickup`` the top
 ``top`` grasps are squeezed again and lifted under gravity (the shake test's pickup), which says
 whether each holds -> the top ``top`` as a DefGraspSim grasp file (``top_grasps.h5``, dataset
 ``poses``) and as JSON (``top_grasps.json`` poses, ``ranking.json`` with scores, strict JSON).
@@ -31,25 +32,52 @@ from typing import Any
 import numpy as np
 
 from softgrasp._files import write_text_atomic
+from softgrasp.constants import (
+    DIRECTION_COUNT,
+    SHAKE_MAX_ACCELERATION,
+    SHAKE_RELATIVE_RESOLUTION,
+    SHAKE_RESOLUTION,
+    SHAKE_TIME_STEP,
+)
+from softgrasp.experiments.budget_columns import curve_of, metric_column, plan_column
 from softgrasp.experiments.columns import column, format_value, is_missing, strict
 from softgrasp.experiments.config import (
-    PLAN_METRICS,
     ExperimentConfig,
+    ExperimentKind,
     PlanConfig,
     SqueezeConfig,
 )
-from softgrasp.experiments.evaluate import candidate_tasks, evaluate_grasp, grasp_payload
+from softgrasp.experiments.evaluate import (
+    SETTLE_DIR,
+    candidate_tasks,
+    evaluate_grasp,
+    grasp_payload,
+    object_sources,
+)
 from softgrasp.experiments.force_sweep import plateau_onset
-from softgrasp.experiments.results import Analysis, FigureSpec, finite, ok_rows
-from softgrasp.experiments.runner import Task, run_tasks
+from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import Analysis, FigureKind, FigureSpec, finite, ok_rows
+from softgrasp.experiments.runner import Task, TaskStatus, run_tasks
 from softgrasp.experiments.table import write_csv
+from softgrasp.ground_truth import PickupReason
 
-CURVE_OF = {"q_sec_n": "curve_q_sec_n", "q_sec_b3_n": "curve_q_sec_b3_n",
-            "epsilon_n": "curve_epsilon_n", "volume_n6": "curve_volume_n6"}
 
-RANKED_COLUMNS = ("q_sec_n", "q_sec_over_weight", "q_sec_b3_n", "epsilon_n", "volume_n6",
-                  "peak_von_mises_pa", "max_deformation_m", "plateau_onset_n")
-"""Columns of the ranked table after the ranking metric (which comes first and once)."""
+def ranked_columns(budget: str) -> tuple[str, ...]:
+    """Columns of the ranked table after the ranking metric (which comes first and once): Q_sec
+    of the run's budget (capped, uncapped, over the weight), the paper's Q_sec (B1), Q_sec (B3),
+    epsilon and volume of the run's budget, the damage measures, the plateau onset."""
+    tag = budget.lower()
+    return tuple(dict.fromkeys((
+        metric_column("q_sec", budget), metric_column("q_sec", budget, uncapped=True),
+        f"q_sec_{tag}_over_weight", metric_column("q_sec", "B1"), "q_sec_b3_n",
+        metric_column("epsilon", budget), metric_column("volume", budget),
+        "peak_von_mises_pa", "max_deformation_m", "plateau_onset_n")))
+
+
+def ranking_column(config: ExperimentConfig) -> str:
+    """The result column ``config.plan.metric`` ranks by (``budget_columns.plan_column``)."""
+    return plan_column(config.plan.metric, config.metrics.budget)
 
 KEPT_COLUMNS = ("object", "grasp_index", "weight_n", "target_force_n", "mean_von_mises_pa",
                 "mean_deformation_m", "strain_energy_j", "q_dir_b3_uncapped_n")
@@ -64,25 +92,34 @@ PICKUP_DIR = "pickup"
 
 PICKUP_COLUMNS = ("pickup_success", "pickup_reason", "pickup_sag_m")
 
+PICKUP_REASONS: dict[str, str] = {PickupReason.LOST_CONTACT: "a finger lost contact",
+                                  PickupReason.DIVERGED: "no equilibrium"}
+"""How a plan's sentence names the reason a lifted grasp dropped (others: their value)."""
+
 
 def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str = "gravity",
                 quality: float | None = None, seed: int = 0, workers: int = 0, steps: int = 10,
                 resolution: str = "coarse", max_stress: float | None = None,
-                max_deformation: float | None = None, pickup: bool = True,
-                base: ExperimentConfig | None = None) -> ExperimentConfig:
-    """The configuration of a planning run on a built-in object name or a tet mesh file."""
+                max_deformation: float | None = None, pickup: bool = True, grasps: str = "",
+                rolls: int = 4, base: ExperimentConfig | None = None) -> ExperimentConfig:
+    """The configuration of a planning run on a built-in object name or a tet mesh file.
+
+    ``grasps`` is a grasp file to score instead of sampling ``candidates``; ``rolls`` the rolls
+    per contact pair of the sampler.
+    """
     from softgrasp.objects import list_objects
 
     base = base or ExperimentConfig()
     builtin = source in list_objects() and not Path(source).exists()
     return dataclasses.replace(
-        base, name="plan", objects=(source,) if builtin else (),
+        base, name=ExperimentKind.PLAN, objects=(source,) if builtin else (),
         mesh="" if builtin else str(source), resolution=resolution,
         grasps_per_object=candidates, seed=seed, workers=workers,
         squeeze=dataclasses.replace(base.squeeze, steps=steps),
         shake=dataclasses.replace(base.shake, enabled=False),
         plan=PlanConfig(metric=metric, top=top, quality=quality, max_stress=max_stress,
-                        max_deformation=max_deformation, pickup=pickup))
+                        max_deformation=max_deformation, pickup=pickup, grasps=str(grasps),
+                        rolls=rolls))
 
 
 def _squeeze_only(config: ExperimentConfig) -> ExperimentConfig:
@@ -93,16 +130,35 @@ def _squeeze_only(config: ExperimentConfig) -> ExperimentConfig:
     return config
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
-    """One task per candidate (the shake is off whatever the configuration says)."""
-    return candidate_tasks(_squeeze_only(config), run_dir)
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
+    """One task per candidate (the shake is off whatever the configuration says).
+
+    Candidates are sampled spread over the surface (distinct contact pairs first, then
+    ``plan.rolls`` rolls), or read from ``plan.grasps``.
+    """
+    config = _squeeze_only(config)
+    if not config.plan.grasps:
+        return candidate_tasks(config, run_dir, sampling={"order": "pairs_first",
+                                                          "roll_count": config.plan.rolls})
+    from softgrasp.io.grasps import read_grasps
+
+    (source, name), = object_sources(config)
+    poses = read_grasps(config.plan.grasps)
+    tasks: list[Task[GraspPayload]] = []
+    for index, pose in enumerate(poses):
+        task_id = f"{name}-g{index:03d}"
+        tasks.append(Task(task_id, grasp_payload(
+            config, source=source, resolution=config.resolution, grasp_index=index, pose=pose,
+            sampler_seed=-1, run_dir=run_dir, task_id=task_id, object_name=name)))
+    return tasks
 
 
 def min_force_for_quality(row: Mapping[str, Any], column: str, quality: float
                           ) -> tuple[float, float]:
     """Smallest (total squeeze force, mean finger grip force) [N] at which ``column``'s curve
     reaches ``quality``; (NaN, NaN) if it never does."""
-    values = finite(row.get(CURVE_OF[column]) or [])
+    values = finite(row.get(curve_of(column)) or [])
     forces = finite(row.get("curve_force_n") or [])
     grips = finite(row.get("curve_grip_force_n") or [])
     reached = np.flatnonzero(np.isfinite(values) & (values >= quality))
@@ -178,16 +234,16 @@ def rank_rows(rows: Sequence[Mapping[str, Any]], column: str,
 def ranking(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> list[dict[str, Any]]:
     """The ranking table: every scored grasp within the limits with its rank, scores, damage,
     force to quality, the pickup outcome (if lifted) and its pose."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     out = []
     for rank, row in enumerate(rank_rows(rows, column, config.plan), start=1):
         entry: dict[str, Any] = {"rank": rank, "task_id": row["task_id"],
                                  column: float(row[column])}
-        for name in RANKED_COLUMNS:
+        for name in ranked_columns(config.metrics.budget):
             if name != column and name in row:
                 entry[name] = row[name]
         entry["plateau_onset_n"] = plateau_onset(row.get("curve_force_n") or [],
-                                                 row.get(CURVE_OF[column]) or [],
+                                                 row.get(curve_of(column)) or [],
                                                  config.analysis.plateau_fraction)
         if config.plan.quality is not None:
             total, grip = min_force_for_quality(row, column, config.plan.quality)
@@ -206,7 +262,7 @@ def ranking(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> list
 def excluded(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
              ) -> list[dict[str, Any]]:
     """Scored grasps left out of the ranking by a limit, with the limit and their measures."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     out = []
     for row in scored_rows(rows, column):
         over = limit_violations(row, config.plan)
@@ -222,10 +278,10 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
              ) -> list[dict[str, Any]]:
     """Candidates without a score and why: a failed simulation (its message) or a ranking
     metric that is undefined at the target force."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     out = []
     for row in rows:
-        if row.get("status", "ok") != "ok":
+        if row.get("status", TaskStatus.OK) != TaskStatus.OK:
             why = str(row.get("message") or row.get("status"))
         elif not math.isfinite(_number(row, column)):
             never = not _number(row, "target_frame") >= 0
@@ -233,7 +289,8 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
                    else f"{column} undefined at the target force")
         else:
             continue
-        entry = {"task_id": row["task_id"], "status": row.get("status", "ok"), "message": why}
+        entry = {"task_id": row["task_id"], "status": row.get("status", TaskStatus.OK),
+                 "message": why}
         for name in ("contact_count", "reached_force_n"):
             if not is_missing(row.get(name)):
                 entry[name] = row[name]
@@ -244,7 +301,7 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
 def sentence(entry: Mapping[str, Any], config: ExperimentConfig) -> str:
     """One plain sentence about a ranked grasp (its pickup, quality against the weight, force
     to the asked quality, damage)."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     weight = _number(entry, "weight_n")
     force = _number(entry, "target_force_n")
     parts = []
@@ -252,8 +309,8 @@ def sentence(entry: Mapping[str, Any], config: ExperimentConfig) -> str:
     if held is True:
         parts.append("held when lifted in simulation")
     elif held is False:
-        reason = {"lost_contact": "a finger lost contact", "diverged": "no equilibrium"}.get(
-            str(entry.get("pickup_reason")), str(entry.get("pickup_reason") or "failed"))
+        reason = PICKUP_REASONS.get(str(entry.get("pickup_reason")),
+                                    str(entry.get("pickup_reason") or "failed"))
         parts.append(f"dropped when lifted in simulation ({reason})")
     value = float(entry[column])
     label, unit = column_label(column), column_unit(column)
@@ -300,20 +357,20 @@ def _shown(entry: Mapping[str, Any]) -> dict[str, Any]:
 def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Analysis:
     """The ranking (top ``plan.top`` tabled, one sentence each), exclusions by limit, failed
     candidates, and the best grasps' quality against force."""
-    column = PLAN_METRICS[config.plan.metric]
+    column = ranking_column(config)
     table = ranking(rows, config)
     top = table[:config.plan.top]
     over = excluded(rows, config)
     failed = failures(rows, config)
     by_id = {r["task_id"]: r for r in rows}
-    curves = {f"#{e['rank']} {e['task_id']}": finite(by_id[e["task_id"]][CURVE_OF[column]])
+    curves = {f"#{e['rank']} {e['task_id']}": finite(by_id[e["task_id"]][curve_of(column)])
               .tolist() for e in top[:3]}
     forces = finite(by_id[top[0]["task_id"]]["curve_force_n"]).tolist() if top else []
     label = column_label(column)
     figures = ()
     if top:
         figures = (FigureSpec(
-            kind="quality_vs_force", stem="plan_quality_vs_force",
+            kind=FigureKind.QUALITY_VS_FORCE, stem="plan_quality_vs_force",
             caption=f"{label} of the three best grasps against the total squeeze force of both "
                     "fingers", args={"forces": forces, "curves": curves, "title": "best grasps",
                                      "ylabel": f"{label} [{column_unit(column)}]",
@@ -359,7 +416,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                "lifted": len(lifted), "held": held,
                "limits": {name: getattr(config.plan, name) for name in LIMITS}}
     return Analysis(
-        experiment="plan", summary=summary,
+        experiment=ExperimentKind.PLAN, summary=summary,
         parameters={"metric": config.plan.metric, "column": column, "top": config.plan.top,
                     "quality": config.plan.quality, "steps": config.squeeze.steps,
                     "target_force": "DefGraspSim F*" if config.squeeze.target_force is None
@@ -379,7 +436,7 @@ class PickupOutcome:
 
     pickup: Any
     cpu_time_s: float
-    failure_accelerations: tuple[float, ...] = (math.nan,) * 16
+    failure_accelerations: tuple[float, ...] = (math.nan,) * DIRECTION_COUNT
     mean: float = math.nan
     minimum: float = math.nan
     statuses: tuple[str, ...] = ()
@@ -390,39 +447,55 @@ class PickupOutcome:
 
 
 def squeeze_and_pickup(mesh, material, grasp, *, target_force, steps, levels, settings=None,
-                       shake=False, max_acceleration=50.0, resolution=0.5,
-                       relative_resolution=0.0, criterion="slip-onset", time_step=2e-3,
-                       callback=None):
-    """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning, then the pickup
-    under gravity with the squeeze force held."""
+                       shake=False, max_acceleration=SHAKE_MAX_ACCELERATION,
+                       resolution=SHAKE_RESOLUTION, relative_resolution=SHAKE_RELATIVE_RESOLUTION,
+                       criterion="slip-onset", time_step=SHAKE_TIME_STEP, callback=None,
+                       settle_cache=None):
+    """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning (from the
+    object's rest state, settled once per object), then the pickup under gravity with the
+    squeeze force held (the shake's options are accepted and not used)."""
+    from softgrasp.experiments.evaluate import settled_object
     from softgrasp.sim.protocols import ProtocolSqueeze
     from softgrasp.sim.scene import Gripper, Scene
+    from softgrasp.sim.settings import SolverSettings
     from softgrasp.sim.shake import run_pickup
     from softgrasp.sim.simulator import Simulator
 
+    settings = SolverSettings() if settings is None else settings
+    settled = settled_object(mesh, material, settings, settle_cache)
     sim = Simulator(Scene(mesh, material, grasp, Gripper()), settings)
-    protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels)
+    sim.set_state(settled.state(sim.model), sim.control)
+    protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels,
+                               settle=False)
     trajectory = protocol.run(sim, callback=callback)
     start = time.process_time()
     held = run_pickup(sim, squeeze_force=protocol.force_levels(sim)[-1])
     return trajectory, PickupOutcome(held, time.process_time() - start)
 
 
-def evaluate_pickup(task: Task) -> dict[str, Any]:
+def evaluate_pickup(task: Task[GraspPayload]) -> dict[str, Any]:
     """The runner's ``evaluate`` of a pickup task (module level, so workers can run it)."""
     row = evaluate_grasp(task, simulate=squeeze_and_pickup)
     return {k: row.get(k) for k in ("object", "grasp_index", "pickup_success", "pickup_reason",
                                     "target_force_n")}
 
 
-def pickup_tasks(config: ExperimentConfig, rows: Sequence[Mapping[str, Any]]) -> list[Task]:
-    """One pickup task per row (no trajectory saved)."""
+def pickup_tasks(config: ExperimentConfig, rows: Sequence[Mapping[str, Any]], *,
+                 settle_cache: str | os.PathLike | None = None) -> list[Task[GraspPayload]]:
+    """One pickup task per row (no trajectory saved); ``settle_cache`` is the run's folder of
+    settled objects (the candidates' squeezes settled them already)."""
     config = _squeeze_only(config)
-    return [Task(str(r["task_id"]), grasp_payload(
-        config, source=str(r["source"]), resolution=str(r["resolution"]),
-        grasp_index=int(r["grasp_index"]), pose=r["pose"], sampler_seed=int(r["sampler_seed"]),
-        run_dir=None, task_id=str(r["task_id"]), object_name=str(r["object"])))
-        for r in rows]
+    tasks = []
+    for r in rows:
+        payload = grasp_payload(
+            config, source=str(r["source"]), resolution=str(r["resolution"]),
+            grasp_index=int(r["grasp_index"]), pose=r["pose"],
+            sampler_seed=int(r["sampler_seed"]), run_dir=None, task_id=str(r["task_id"]),
+            object_name=str(r["object"]))
+        payload = dataclasses.replace(
+            payload, settle_cache="" if settle_cache is None else str(settle_cache))
+        tasks.append(Task(str(r["task_id"]), payload))
+    return tasks
 
 
 def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
@@ -433,7 +506,8 @@ def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
     ``run_dir/pickup/tasks`` (a resumed run skips them)."""
     top = ranking(rows, config)[:config.plan.top]
     by_id = {r["task_id"]: r for r in rows}
-    tasks = pickup_tasks(config, [by_id[e["task_id"]] for e in top])
+    tasks = pickup_tasks(config, [by_id[e["task_id"]] for e in top],
+                         settle_cache=Path(run_dir) / SETTLE_DIR)
     if not tasks:
         return [dict(r) for r in rows]
     progress = sys.stderr.isatty() if progress is None else progress
@@ -446,7 +520,7 @@ def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
         row = dict(row)
         outcome = lifted.get(row["task_id"])
         if outcome is not None:
-            if outcome.get("status", "ok") == "ok":
+            if outcome.get("status", TaskStatus.OK) == TaskStatus.OK:
                 row["pickup_success"] = bool(outcome["pickup_success"])
                 row["pickup_reason"] = str(outcome.get("pickup_reason", ""))
             else:  # the second squeeze failed: the outcome is unknown
@@ -478,7 +552,7 @@ def finish(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
         entry["sentence"] = sentence(entry, config)
     top = table[:config.plan.top]
     written["ranking"] = write_text_atomic(run_dir / "ranking.json", json.dumps(strict(
-        {"metric": config.plan.metric, "column": PLAN_METRICS[config.plan.metric],
+        {"metric": config.plan.metric, "column": ranking_column(config),
          "quality": config.plan.quality,
          "limits": {name: getattr(config.plan, name) for name in LIMITS},
          "grasps": table, "excluded": excluded(rows, config),
@@ -490,3 +564,23 @@ def finish(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
             write_grasps(path, poses)
             written[f"top_grasps{suffix}"] = path
     return written
+
+
+class Plan(GraspExperiment):
+    """Rank the candidates of one object, lift the best, export them (``softgrasp plan``)."""
+
+    kind = ExperimentKind.PLAN
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
+
+    def finish(self, run_dir: Path, rows: Rows, config: ExperimentConfig) -> Mapping[str, Path]:
+        return finish(run_dir, rows, config)
+
+
+EXPERIMENT = Plan()
+"""The experiment ``softgrasp run`` runs for ``name = "plan"``."""

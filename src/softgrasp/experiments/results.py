@@ -15,11 +15,16 @@ import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from softgrasp.errors import RunDirectoryError
+from softgrasp.experiments.budget_columns import upgrade_row
+from softgrasp.experiments.config import ExperimentKind
+from softgrasp.experiments.runner import TaskStatus
 from softgrasp.experiments.table import read_csv
 
 LIST_COLUMN_PREFIXES = ("curve_", "pose")
@@ -43,11 +48,19 @@ def parse_cell(column: str, text: str) -> Any:
 
 
 def read_results(path_or_run_dir: str | os.PathLike) -> list[dict[str, Any]]:
-    """Typed rows of ``results.csv`` (a file, a run directory, or a folder of parts)."""
+    """Typed rows of ``results.csv`` (a file, a run directory, or a folder of parts).
+
+    Raises:
+        RunDirectoryError: no such table, or a damaged one (empty file, a cut row).
+    """
     path = Path(path_or_run_dir)
     if path.is_dir() and (path / "results.csv").exists():
         path = path / "results.csv"
-    return [{k: parse_cell(k, v) for k, v in row.items()} for row in read_csv(path)]
+    elif path.is_dir() and not any(path.glob("part-*.csv")):
+        raise RunDirectoryError(f"{path}: no results.csv; finish the run with `softgrasp run`, "
+                                f"or table a stopped one with `softgrasp report --partial`")
+    # files from before the budget was in the column names load under today's names
+    return [upgrade_row({k: parse_cell(k, v) for k, v in row.items()}) for row in read_csv(path)]
 
 
 def finite(values: Sequence[Any]) -> np.ndarray:
@@ -56,7 +69,8 @@ def finite(values: Sequence[Any]) -> np.ndarray:
 
 
 def min_max(values: Sequence[float]) -> np.ndarray:
-    """Min-max normalisation to [0, 1] (``metrics-spec.md`` §5); constant -> 0, NaN kept."""
+    """Min-max normalisation to [0, 1] (``docs/metrics.md#normalisation``); constant -> 0, NaN
+    kept."""
     v = finite(values)
     good = v[np.isfinite(v)]
     if good.size == 0 or good.max() == good.min():
@@ -64,21 +78,37 @@ def min_max(values: Sequence[float]) -> np.ndarray:
     return (v - good.min()) / (good.max() - good.min())
 
 
+class FigureKind(StrEnum):
+    """The figures an analysis can ask for; each is drawn by one
+    :mod:`softgrasp.plotting.figures` function (``softgrasp.cli._report.FIGURE_FUNCTIONS``)."""
+
+    METRIC_VS_GROUND_TRUTH = "metric_vs_ground_truth"  # Fig. 4
+    QUALITY_VS_FORCE = "quality_vs_force"              # Figs. 5 and 7, plan
+    TIMING = "timing"                                  # Table II
+    SUCCESS_RATES = "success_rates"                    # planning
+
+
 @dataclass(frozen=True)
 class FigureSpec:
     """A figure to draw: ``kind`` names a :mod:`softgrasp.plotting.figures` function.
 
     Attributes:
-        kind: ``"metric_vs_ground_truth"``, ``"quality_vs_force"`` or ``"timing"``.
+        kind: Which figure (a :class:`FigureKind`, or its value).
         stem: Output path under ``figures/`` without suffix.
         caption: Caption in the report.
         args: Keyword arguments of the plotting function (JSON values; no ``out_stem``).
+
+    Raises:
+        ValueError: an unknown kind.
     """
 
-    kind: str
+    kind: FigureKind
     stem: str
     caption: str
     args: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", FigureKind(self.kind))
 
 
 @dataclass(frozen=True)
@@ -86,7 +116,8 @@ class Analysis:
     """An experiment's results after the runs.
 
     Attributes:
-        experiment: Experiment kind.
+        experiment: Experiment kind (a :class:`~softgrasp.experiments.config.ExperimentKind`,
+            or its value).
         summary: Headline numbers (JSON values).
         parameters: The stated analysis parameters (protocols, tolerances, seeds).
         tables: (caption, rows) pairs.
@@ -96,13 +127,16 @@ class Analysis:
             prints them; the report shows every table).
     """
 
-    experiment: str
+    experiment: ExperimentKind
     summary: Mapping[str, Any] = field(default_factory=dict)
     parameters: Mapping[str, Any] = field(default_factory=dict)
     tables: Sequence[tuple[str, Sequence[Mapping[str, Any]]]] = ()
     figures: Sequence[FigureSpec] = ()
     paragraphs: Sequence[str] = ()
     headline_tables: int = 1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "experiment", ExperimentKind(self.experiment))
 
     def to_json(self) -> str:
         """Strict JSON text: a NaN or infinite number is written as null."""
@@ -135,13 +169,29 @@ def _plain(value: Any) -> Any:
 
 
 def load_analysis(run_dir: str | os.PathLike) -> Analysis:
-    """The ``analysis.json`` of a run."""
-    return Analysis.from_json((Path(run_dir) / "analysis.json").read_text())
+    """The ``analysis.json`` of a run.
+
+    Raises:
+        RunDirectoryError: missing or damaged (with the command that rebuilds it).
+    """
+    path = Path(run_dir) / "analysis.json"
+    rebuild = f"rebuild it with `softgrasp report {Path(run_dir)} --reanalyse`"
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as error:
+        raise RunDirectoryError(f"{path}: no analysis of this run; {rebuild}") from error
+    except (OSError, UnicodeDecodeError) as error:
+        raise RunDirectoryError(f"{path}: cannot be read ({error}); {rebuild}") from error
+    try:
+        return Analysis.from_json(text)
+    except (ValueError, KeyError, TypeError, AttributeError) as error:
+        raise RunDirectoryError(f"{path}: damaged ({type(error).__name__}: {error}); "
+                                f"{rebuild}") from error
 
 
 def ok_rows(rows: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    """Rows with status ``ok``."""
-    return [r for r in rows if r.get("status", "ok") == "ok"]
+    """Rows whose status is :attr:`TaskStatus.OK` (a row without a status counts as ok)."""
+    return [r for r in rows if r.get("status", TaskStatus.OK) == TaskStatus.OK]
 
 
 def group_by(rows: Sequence[Mapping[str, Any]], key: str) -> dict[Any, list[Mapping[str, Any]]]:

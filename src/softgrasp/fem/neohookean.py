@@ -1,8 +1,8 @@
 """Stable Neo-Hookean elasticity on linear tets: energy, gradient, PSD-projected Hessian, stresses.
 
 :class:`ElasticModel` precomputes everything that depends only on the rest mesh (inverse rest edge
-matrices, rest volumes, the CSR pattern of the global Hessian and the scatter map from element
-blocks into it), so a Newton iteration costs one numba pass over the tets. DOFs are row-major:
+matrices, rest volumes, the CSR pattern of the global Hessian and where each element block's
+entries sit in it), so a Newton iteration costs one numba pass over the tets. DOFs are row-major:
 vertex i's x, y, z are entries 3i, 3i+1, 3i+2 (as in ipctk); ``gradient.reshape(-1)`` gives the
 flat vector.
 
@@ -83,20 +83,23 @@ class ElasticModel:
     # -- sparsity pattern --------------------------------------------------------------------
 
     @cached_property
-    def _pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int64]]:
-        """CSR (indptr, indices) of the 3n x 3n Hessian and the (m, 144) scatter map."""
-        n_dof = 3 * self.mesh.vertex_count
-        dofs = (3 * self._tets[:, :, None] + np.arange(3)).reshape(-1, 12)  # (m, 12)
-        rows = np.repeat(dofs, 12, axis=1)  # entry 12 i + k -> row dofs[i]
-        cols = np.tile(dofs, (1, 12))  # entry 12 i + k -> col dofs[k]
-        keys = rows.astype(np.int64).ravel() * n_dof + cols.ravel()
-        unique, inverse = np.unique(keys, return_inverse=True)  # sorted: row-major CSR order
-        unique_rows = unique // n_dof
-        indices = (unique % n_dof).astype(np.int32)
-        indptr = np.zeros(n_dof + 1, dtype=np.int32)
-        np.cumsum(np.bincount(unique_rows, minlength=n_dof), out=indptr[1:])
-        scatter = np.ascontiguousarray(inverse.reshape(-1, 144), dtype=np.int64)
-        return _readonly(indptr), _readonly(indices), _readonly(scatter)
+    def _pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]:
+        """CSR (indptr, indices) of the 3n x 3n Hessian and the (m, 16) vertex-pair ranks.
+
+        The sorted row-major CSR of all DOF pairs that share a tet, built from the vertex
+        adjacency (16 vertex pairs per tet instead of 144 DOF pairs, no global sort) by
+        :func:`~softgrasp.fem._snh_kernels.hessian_pattern`. Entry (3 a_l + r, 3 b_l + c) of
+        tet e's block sits at ``indptr[3 a + r] + 3 rank[e, 4 a_l + b_l] + c``: 16 small
+        integers per tet locate its 144 entries.
+        """
+        indptr, indices, rank = _k.hessian_pattern(self._tets, self.mesh.vertex_count)
+        return _readonly(indptr), _readonly(indices), _readonly(rank)
+
+    @property
+    def hessian_pattern(self) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
+        """CSR (indptr, indices) of the Hessian, the same (read-only) arrays on every call."""
+        indptr, indices, _ = self._pattern
+        return indptr, indices
 
     @cached_property
     def diagonal_positions(self) -> NDArray[np.int64]:
@@ -160,17 +163,27 @@ class ElasticModel:
             ``(energy, gradient, hessian)``; the Hessian has canonical CSR format (sorted
             indices, no duplicates) and the same pattern on every call.
         """
-        indptr, indices, scatter = self._pattern
-        value, grad, data = _k.energy_gradient_hessian(
-            self._x(positions), self._tets, self.dm_inv, self.rest_volumes, *self._params,
-            self._psi0, bool(project), scatter, len(indices),
-        )
+        indptr, indices, _ = self._pattern
+        value, grad, data = self.energy_gradient_hessian_data(positions, project=project)
         n = self.dof_count
         # Copies of the pattern so callers may modify the matrix in place.
         hessian = sp.csr_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
         hessian.has_sorted_indices = True
         hessian.has_canonical_format = True
         return float(value), grad, hessian
+
+    def energy_gradient_hessian_data(
+        self, positions: ArrayLike, *, project: bool = True
+    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`energy_gradient_hessian` without the matrix object: energy [J], gradient [N]
+        (vertex_count, 3) and the Hessian's CSR data [N/m], shape (:attr:`hessian_nnz`,), in
+        the fixed :attr:`hessian_pattern` (a new array the caller may modify)."""
+        indptr, indices, rank = self._pattern
+        value, grad, data = _k.energy_gradient_hessian(
+            self._x(positions), self._tets, self.dm_inv, self.rest_volumes, *self._params,
+            self._psi0, bool(project), indptr, rank, len(indices),
+        )
+        return float(value), grad, data
 
     def element_hessians(self, positions: ArrayLike, *, project: bool = True) -> NDArray:
         """Per-tet Hessians [N/m], shape (tet_count, 12, 12), DOFs (local node, coordinate)."""

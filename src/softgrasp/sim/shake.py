@@ -50,6 +50,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp.constants import (
+    SHAKE_MAX_ACCELERATION,
+    SHAKE_RELATIVE_RESOLUTION,
+    SHAKE_RESOLUTION,
+    SHAKE_TIME_STEP,
+)
 from softgrasp.contacts import Trajectory
 from softgrasp.errors import InvalidConfigError, SolverDivergedError
 from softgrasp.fem.material import Material
@@ -74,7 +80,7 @@ from softgrasp.sim.model import (
     SimModel,
     SimState,
 )
-from softgrasp.sim.protocols import ProtocolSqueeze
+from softgrasp.sim.protocols import ProtocolSqueeze, Settled
 from softgrasp.sim.scene import Grasp, Gripper, Scene
 from softgrasp.sim.search import ramp_search
 from softgrasp.sim.settings import SolveOptions, SolverSettings
@@ -88,14 +94,13 @@ __all__ = ["DynamicShake", "PickupOutcome", "PickupResult", "ShakeOutcome", "Sha
 
 logger = logging.getLogger(__name__)
 
-DEFAULT_MAX_ACCELERATION = 50.0
+DEFAULT_MAX_ACCELERATION = SHAKE_MAX_ACCELERATION
 """DefGraspSim's acceleration cap [m/s^2]."""
-DEFAULT_RESOLUTION = 0.1
+DEFAULT_RESOLUTION = SHAKE_RESOLUTION
 """Smallest width of a direction's final bracket [m/s^2] (see
 :data:`DEFAULT_RELATIVE_RESOLUTION`)."""
-DEFAULT_RELATIVE_RESOLUTION = 0.01
-"""Width of a direction's final bracket as a fraction of the answer: the answer lies within it
-below the onset of failure along the ramp, so two ramps agree to about this."""
+DEFAULT_RELATIVE_RESOLUTION = SHAKE_RELATIVE_RESOLUTION
+"""Width of a direction's final bracket as a fraction of the answer."""
 DEFAULT_MAX_ANGULAR_ACCELERATION = 1250.0
 """DefGraspSim's twist cap [rad/s^2]."""
 DEFAULT_ANGULAR_RESOLUTION = 10.0
@@ -125,9 +130,8 @@ STEP_FRACTION = 0.8
 held state (never less than the bracket width)."""
 DEFGRASPSIM_JERK = 100.0
 """DefGraspSim's shake ramp rate [m/s^3]."""
-DYNAMIC_TIME_STEP = 2e-3
-"""Implicit-Euler step of the contact-loss test [s]: within 1 % of the answer at 0.5 ms on the
-convergence check of ``docs/ground-truth.md#contact-loss`` (DefGraspSim's FleX uses 1/1500 s)."""
+DYNAMIC_TIME_STEP = SHAKE_TIME_STEP
+"""Implicit-Euler step of the contact-loss test [s] (``docs/ground-truth.md#contact-loss``)."""
 
 @dataclass(frozen=True, eq=False)
 class PickupOutcome:
@@ -801,7 +805,7 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
                         relative_resolution: float = DEFAULT_RELATIVE_RESOLUTION,
                         criterion: ShakeCriterion | str = ShakeCriterion.SLIP_ONSET,
                         time_step: float = DYNAMIC_TIME_STEP,
-                        callback=None, workers: int = 1
+                        callback=None, workers: int = 1, settled: Settled | None = None
                         ) -> tuple[Trajectory, ShakeResult | None]:
     """Squeeze, then (optionally) pickup and shake: the metric data and its ground truth.
 
@@ -816,13 +820,17 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
         criterion, time_step: The failure criterion and the contact-loss time step.
         callback: Per-squeeze-step callback (see :meth:`ProtocolSqueeze.run`).
         workers: Processes for the shake's directions (see :func:`shake_test`).
+        settled: The object's rest state (:func:`~softgrasp.sim.protocols.settle`, once per
+            object); None settles it here.
     """
     settings = SolverSettings() if settings is None else settings
     model = SimModel(Scene(mesh, material, grasp, Gripper() if gripper is None else gripper),
                      settings.model_settings)
     options = settings.solve_options
-    squeezed = ProtocolSqueeze(target_force=target_force, steps=steps).squeeze(
-        model, options=options, callback=callback)
+    squeezed = ProtocolSqueeze(target_force=target_force, steps=steps,
+                               settle=settled is None).squeeze(
+        model, None if settled is None else settled.state(model), options=options,
+        callback=callback)
     if not shake:
         return squeezed.trajectory, None
     outcome = shake_test(model, squeezed.state, squeeze_force=squeezed.force,

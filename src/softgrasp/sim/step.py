@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from softgrasp.errors import InvalidConfigError
 from softgrasp.fem.inertia import EnergyInertia, gravity_energy, gravity_gradient
+from softgrasp.fem.linear_solver import SolverMatrix
 from softgrasp.sim import _ipc
 from softgrasp.sim.model import (
     Control,
@@ -92,6 +93,31 @@ def _force_change(forces: NDArray, reference: NDArray) -> float:
     return moved / total
 
 
+FORCE_FLOOR = 1e-10
+"""Forces below this fraction of E L^2 (the force that strains the object by 1e-10) count as
+round-off in the load scale of the convergence rule (``docs/engine.md#convergence-rule``)."""
+
+
+def _force_sum(vector: NDArray) -> float:
+    """Sum of the per-vertex force magnitudes of a DOF vector (3 n + 1,) plus |closing| [N]."""
+    return float(np.linalg.norm(vector[:-1].reshape(-1, 3), axis=1).sum() + abs(vector[-1]))
+
+
+def _held_modes(model: SimModel, state: SimState) -> NDArray:
+    """The rigid modes a frictionless, unsupported solve holds, (3 n + 1, 5), zero on the
+    closing DOF: translations along the lateral and approach axes, where frictionless pads
+    exert no force, and the three rotations about the centre of mass, whose equilibrium the
+    pads leave neutral or ambiguous; only the translation along the closing axis stays free
+    (``docs/engine.md#rigid-modes``)."""
+    x = state.positions
+    centre = model.masses @ x / model.object_mass
+    grasp = model.scene.grasp
+    fields = [np.broadcast_to(grasp.lateral_axis, x.shape),
+              np.broadcast_to(grasp.approach_axis, x.shape)]
+    fields += [np.cross(axis, x - centre) for axis in np.eye(3)]
+    return np.column_stack([np.append(np.asarray(f).ravel(), 0.0) for f in fields])
+
+
 class _StepProblem:
     """The energy of one load step over q = [u, s] (see the module docstring)."""
 
@@ -105,6 +131,27 @@ class _StepProblem:
         self.contact = contact
         self.collision_rest = model.collision_rest(state.finger_offsets)
         self.timings = {"elastic": 0.0, "contact": 0.0}
+        # The convergence rule's load scale: body loads are constant, contact, drive and
+        # inertia forces are taken at each assembly.
+        self.body_load = float(np.linalg.norm(self.gravity_gradient.reshape(-1, 3),
+                                              axis=1).sum())
+        self.size = float(model.mesh.max_radius)
+        self.force_floor = FORCE_FLOOR * model.scene.material.youngs_modulus * self.size ** 2
+        self.mass_diagonal = np.append(np.repeat(model.masses, 3), model.object_mass)
+        drive_force = abs(self.drive.force) if isinstance(self.drive, ForceDrive) else 0.0
+        self.energy_scale = (model.scene.material.youngs_modulus * model.mesh.volume
+                             + (self.body_load + drive_force) * self.size)
+        self.load = self.body_load
+        self.rigid_modes = None
+        if model.settings.friction == 0 and not control.platform:
+            modes = _held_modes(model, state)
+            # A body load along these modes is a real load nothing can carry: no hold then,
+            # and Newton finds no equilibrium, as it should.
+            rows = (self.mass_diagonal[:, None] * modes).T
+            held = rows.T @ np.linalg.lstsq(rows @ rows.T, rows @ np.append(
+                self.gravity_gradient, 0.0), rcond=None)[0]
+            if _force_sum(held) <= 1e-9 * max(self.body_load, self.force_floor):
+                self.rigid_modes = modes
 
     @classmethod
     def at(cls, model: SimModel, state: SimState, control: Control) -> _StepProblem:
@@ -117,7 +164,7 @@ class _StepProblem:
         return cls(model, state, control, None, contact)
 
     def collision_positions(self, q: NDArray) -> NDArray:
-        return self.collision_rest + (self.model.kinematic_map @ q).reshape(-1, 3)
+        return self.collision_rest + self.model.collision_displacements(q)
 
     def _drive(self, s: float) -> tuple[float, float, float]:
         if isinstance(self.drive, ForceDrive):
@@ -139,41 +186,48 @@ class _StepProblem:
         self.timings["contact"] += time.perf_counter() - t1
         return float(value + self._drive(q[-1])[0])
 
-    def energy_gradient_hessian(self, q: NDArray) -> tuple[float, NDArray, sp.csr_matrix]:
+    def energy_gradient_hessian(self, q: NDArray) -> tuple[float, NDArray, SolverMatrix]:
         model = self.model
         x = model.object_positions(q)
         t0 = time.perf_counter()
-        e_el, g_el, h_el = model.elastic.energy_gradient_hessian(x, project=True)
+        e_el, g_el, h_data = model.elastic.energy_gradient_hessian_data(x, project=True)
         value = e_el + gravity_energy(x, model.masses, self.acceleration)
         g_u = g_el.ravel() + self.gravity_gradient
+        g_inertia = None
         if self.inertia is not None:
             value += self.inertia.value(x)
-            g_u = g_u + self.inertia.gradient(x).ravel()
+            g_inertia = self.inertia.gradient(x).ravel()
+            g_u = g_u + g_inertia
         t1 = time.perf_counter()
-        e_c, g_c, h_c = self.contact.energy_gradient_hessian(self.collision_positions(q))
+        e_c, g_c, h_c = self.contact.derivatives(self.collision_positions(q))
         t2 = time.perf_counter()
         e_d, g_d, h_d = self._drive(q[-1])
-        jt, j = model.kinematic_map_transpose, model.kinematic_map
-        grad = np.concatenate([g_u, [g_d]]) + jt @ g_c
-        n = h_el.shape[0]
+        g_contact = model.kinematic_map_transpose @ g_c
+        grad = np.concatenate([g_u, [g_d]]) + g_contact
+        self.load = self.body_load + _force_sum(g_contact) + abs(g_d)
+        if g_inertia is not None:
+            self.load += _force_sum(np.append(g_inertia, 0.0))
         shift = model.hessian_shift.copy()
         shift[-1] += h_d
         if self.inertia is not None:
             shift[:-1] += np.repeat(self.inertia.masses, 3) / self.inertia.time_step ** 2
-        # The shift goes into the elastic matrix's diagonal entries (a fixed pattern) and the
-        # closing DOF's diagonal is one appended entry, so one large sparse sum remains; the
-        # small contact part is sorted first, so the sum stays canonical (sorted indices).
-        data = h_el.data
-        data[model.elastic.diagonal_positions] += shift[:-1]
-        h = sp.csr_matrix((np.append(data, shift[-1]), np.append(h_el.indices, n),
-                           np.append(h_el.indptr, h_el.indptr[-1] + 1)), shape=(n + 1, n + 1))
-        contact = (jt @ h_c @ j).tocsr()
-        contact.sort_indices()
-        h = h + contact
+        # The shift goes into the elastic matrix's diagonal entries (a fixed pattern); the
+        # contact Hessians are scattered through J into the same pattern and the closing DOF's
+        # border (docs/engine.md#newton-cost).
+        h_data[model.elastic.diagonal_positions] += shift[:-1]
+        h: SolverMatrix | None = model.assembly.assemble(h_data, float(shift[-1]), h_c)
+        if h is None:
+            h = _general_matrix(model, h_data, float(shift[-1]), h_c)
         t3 = time.perf_counter()
         self.timings["elastic"] += (t1 - t0) + (t3 - t2)
         self.timings["contact"] += t2 - t1
         return float(value + e_c + e_d), grad, h
+
+    def force_residual(self, gradient: NDArray) -> tuple[float, float]:
+        """Total unbalanced force [N] and the load scale [N] of the last assembly: the body
+        loads, contact forces, drive force and inertia forces, each as a sum of per-vertex
+        magnitudes, plus a round-off floor (``docs/engine.md#convergence-rule``)."""
+        return _force_sum(gradient), float(self.load + self.force_floor)
 
     def begin_line_search(self, q: NDArray, dq: NDArray) -> float:
         t0 = time.perf_counter()
@@ -187,6 +241,21 @@ class _StepProblem:
 
     def motion(self, q0: NDArray, q: NDArray) -> float:
         return float(np.abs(q[:-1] - q0[:-1]).max(initial=0.0))
+
+
+def _general_matrix(model: SimModel, elastic_data: NDArray, closing_diagonal: float,
+                    contact_hessians: list[sp.csc_matrix]) -> sp.csr_matrix:
+    """The whole Newton matrix by sparse sums and the product J^T H J, for what the fixed
+    pattern cannot hold (object self-contact, exact zeros); canonical CSR."""
+    indptr, indices = model.elastic.hessian_pattern
+    n = len(indptr) - 1
+    h = sp.csr_matrix((np.append(elastic_data, closing_diagonal), np.append(indices, n),
+                       np.append(indptr, indptr[-1] + 1)), shape=(n + 1, n + 1))
+    hc = _ipc.summed_hessian(contact_hessians, 3 * model.contact.vertex_count)
+    # The small contact part is sorted before the one large sparse sum: the sum stays canonical.
+    contact = (model.kinematic_map_transpose @ hc @ model.kinematic_map).tocsr()
+    contact.sort_indices()
+    return h + contact
 
 
 def _predict(problem: _StepProblem, q: NDArray, force: float, history: ForceHistory | None,
@@ -210,7 +279,8 @@ def _predict(problem: _StepProblem, q: NDArray, force: float, history: ForceHist
 
 
 def step(model: SimModel, state: SimState, control: Control,
-         options: SolveOptions | None = None, *, index: int = 0) -> StepResult:
+         options: SolveOptions | None = None, *, index: int = 0,
+         stage: str | None = None) -> StepResult:
     """Solve one load (or time) step from ``state`` under ``control``.
 
     Args:
@@ -219,6 +289,7 @@ def step(model: SimModel, state: SimState, control: Control,
         control: Finger drive, body load, platform, friction anchor.
         options: Newton, friction lag and time-step options (default :class:`SolveOptions`).
         index: Step index used in error messages.
+        stage: What the step is, in words, for error messages (default "step <index>").
 
     Returns:
         The new state and the solve's report. Nothing else changes: the same arguments give the
@@ -241,7 +312,7 @@ def step(model: SimModel, state: SimState, control: Control,
                                            state.velocities)
     q = model.dofs(state)
     rest = model.collision_rest(state.finger_offsets)
-    start = rest + (model.kinematic_map @ q).reshape(-1, 3)
+    start = rest + model.collision_displacements(q)
     anchor = control.friction_anchor
     reference = start if anchor is None else model.collision_positions(anchor)
     lag = FrictionLag(start, reference)
@@ -270,7 +341,8 @@ def step(model: SimModel, state: SimState, control: Control,
             if tolerance is not None:
                 lag_forces = (result_forces if relaxation == 1.0
                               else _normal_forces(model, positions, control))
-        q, report = minimize(problem, q, options=options, solver=model.solver, step=index)
+        q, report = minimize(problem, q, options=options, solver=model.solver, step=index,
+                             stage=stage)
         iterations += report.iterations
         solve_time += report.timings["solve"]
         passes += 1

@@ -1,4 +1,4 @@
-"""Linearised friction cones (``metrics-spec.md`` §2.1), vectorised over contacts and edges."""
+"""Linearised friction cones (``docs/metrics.md#cones``), vectorised over contacts and edges."""
 
 from __future__ import annotations
 
@@ -7,13 +7,14 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from softgrasp.constants import CONE_EDGE_COUNT, FRICTION
 from softgrasp.errors import InvalidInputError
 
-DEFAULT_FRICTION = 0.8
-"""Coulomb friction coefficient mu of the paper (spec §1)."""
+DEFAULT_FRICTION = FRICTION
+"""Coulomb friction coefficient mu of the paper (docs/metrics.md#inputs)."""
 
-DEFAULT_EDGE_COUNT = 8
-"""Edges K of the polyhedral cone (spec D1)."""
+DEFAULT_EDGE_COUNT = CONE_EDGE_COUNT
+"""Edges K of the polyhedral cone (docs/metrics.md#cones)."""
 
 _PARALLEL_TOL = 1e-6
 """Below this |e_g - (e_g . n) n| the lateral axis is treated as parallel to n."""
@@ -34,7 +35,7 @@ def _unit_rows(name: str, values: ArrayLike) -> NDArray[np.float64]:
 def tangent_frames(
     normals: ArrayLike, *, lateral_axis: ArrayLike | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Right-handed tangent bases (t1, t2) with t1 x t2 = n (spec §2.1).
+    """Right-handed tangent bases (t1, t2) with t1 x t2 = n (docs/metrics.md#cones).
 
     t1 = normalize(e_g - (e_g . n) n) for the gripper lateral axis e_g, so that the cone
     discretisation follows the gripper and does not jitter between steps. Where e_g is missing or
@@ -75,7 +76,8 @@ def friction_cone_edges(
     lateral_axis: ArrayLike | None = None,
     circumscribed: bool = False,
 ) -> NDArray[np.float64]:
-    """Edges g_ik = n_i + mu (cos th_k t1_i + sin th_k t2_i) for unit normal force (spec §2.1).
+    """Edges g_ik = n_i + mu (cos th_k t1_i + sin th_k t2_i) for unit normal force
+    (docs/metrics.md#cones).
 
     The edges are not normalised: the normal component is 1 and |g_ik| = sqrt(1 + mu^2)
     (GraspIt!/dex-net convention). The inscribed cone (default) lies inside the circular cone; the
