@@ -60,6 +60,7 @@ class FailureMode(StrEnum):
     CONTACT_LOST = "contact_lost"      # a finger has no contact left
     SLID_OUT = "slid_out"              # a contact patch slid across its pad
     DIVERGED = "diverged"              # a dynamic time step did not converge
+    LAG_UNCONVERGED = "lag_unconverged"  # solved, but the friction lag did not converge
 
 
 class ShakeKind(StrEnum):
@@ -131,8 +132,9 @@ class ShakeResult:
         relative_resolution: The final bracket's width as a fraction of the level (0 in files
             written before it existed).
         levels: Levels solved per direction, shape (k,) (0 when not recorded).
-        lag_unconverged: Per direction, how many levels that held did not reach the friction
-            lag tolerance in the allowed passes, shape (k,) (``docs/ground-truth.md#levels``).
+        lag_unconverged: Per direction, how many levels solved but did not reach the friction
+            lag tolerance in the allowed passes (counted as failures), shape (k,)
+            (``docs/ground-truth.md#levels``).
         failure_modes: Per direction, how the first level above the answer failed
             (:class:`FailureMode`; empty when censored or not recorded).
 

@@ -176,8 +176,9 @@ def test_patch_slip_is_the_translation_of_the_patch_on_its_pad_not_its_rotation(
 def test_closing_axis_failure_is_contact_loss_at_the_preload_quasi_static_and_dynamic(cylinder):
     # Along the closing axis the load pushes the object away from one finger, whose normal
     # force N falls by half the load until it is gone: a = 2 N / m (both fingers equally
-    # compliant). DefGraspSim's slow ramp (the first elastic mode is about 20 Hz) loses the
-    # contact at about the same level.
+    # compliant). DefGraspSim's ramp with inertia loses the contact a little later: the
+    # response lags the load (measured 18.6 against 17.7 quasi-static and 16.8 for a = 2 N / m;
+    # 18.6 / 18.6 / 18.45 at time steps of 2 / 1 / 0.5 ms: docs/ground-truth.md#contact-loss).
     closing = gravity_directions(16)[[4]]
     sim = squeezed(cylinder, force=5.0)
     quasi = run_shake(sim, squeeze_force=5.0, pickup=False, directions=closing)
@@ -190,7 +191,8 @@ def test_closing_axis_failure_is_contact_loss_at_the_preload_quasi_static_and_dy
     dynamic = run_shake(squeezed(cylinder, force=5.0), squeeze_force=5.0, pickup=False,
                         directions=closing, criterion="contact-loss")
     assert dynamic.criterion == "contact-loss" and dynamic.failure_modes == ("contact_lost",)
-    assert dynamic.failure_accelerations[0] == pytest.approx(expected, rel=0.10)
+    assert quasi.failure_accelerations[0] <= dynamic.failure_accelerations[0] \
+        <= 1.10 * quasi.failure_accelerations[0]
     run = run_dynamic_shake(sim, direction=closing[0])  # from the base state, the same ramp
     assert run.mode == "contact_lost" and run.level == dynamic.failure_accelerations[0]
 

@@ -419,7 +419,14 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
         if patch_slip(model, result.state, anchor, found).max() > slide_limit:
             modes[level] = FailureMode.SLID_OUT
             return False
-        unconverged += not result.lag_converged
+        if not result.lag_converged:
+            # No normal forces consistent with the equilibrium they give: the friction lag
+            # oscillates, as it does at the onset of slip. Counted as a failure, so that a
+            # hold never rests on an inconsistent lag (it made answers depend on the path:
+            # docs/ground-truth.md#levels).
+            unconverged += 1
+            modes[level] = FailureMode.LAG_UNCONVERGED
+            return False
         state, normal, at = result.state, found, level
         return True
 
