@@ -109,3 +109,16 @@ def test_smallest_force_reaching_a_quality_on_a_trajectory():
     assert index == int(np.flatnonzero(q >= wanted)[0])
     assert grip == pytest.approx(trajectory.grip_force[index]) and total == pytest.approx(2 * grip)
     assert smallest_force_reaching(trajectory, 1e9)[2] is None
+
+
+def test_a_ground_truth_held_at_the_cap_is_censored_in_new_and_old_rows():
+    from softgrasp.experiments.monotonicity import ground_truth_censored
+    from softgrasp.ground_truth import is_censored
+
+    assert ground_truth_censored({"ground_truth_censored": True, "shake_statuses": ""})
+    assert not ground_truth_censored({"ground_truth_censored": "False",
+                                      "shake_statuses": "censored"})  # the column wins
+    # results.csv files written before the column: the statuses, "held" meaning censored
+    assert ground_truth_censored({"shake_statuses": "failed;held;failed"})
+    assert not ground_truth_censored({"shake_statuses": "failed;no_grasp"})
+    assert is_censored("held") and is_censored("censored") and not is_censored("wobbly")

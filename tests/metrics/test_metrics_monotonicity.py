@@ -121,3 +121,26 @@ def test_protocol_p2():
     assert by_id.per_object["cube"].mon_signed == pytest.approx(1 / 3)   # [10, 25, 20, 30]
     with pytest.raises(InvalidInputError, match="same objects"):
         protocol_p2(metric, {"cube": truth["cube"]})
+
+
+def test_censored_kendall_is_tau_b_without_censoring_and_hides_unknown_orders():
+    from scipy.stats import kendalltau
+
+    from softgrasp.metrics.monotonicity import censored_kendall
+
+    rng = np.random.default_rng(3)
+    x, y = rng.normal(size=12), rng.integers(0, 5, size=12).astype(float)  # ties in y
+    tau, _ = censored_kendall(x, y, np.zeros(12, bool), bootstrap=0)
+    assert tau == pytest.approx(kendalltau(x, y).statistic, abs=1e-12)
+    # Pairs by hand (metric increasing): (5c, 6) hidden -> tie; (5c, 1) and (6, 1) discordant.
+    tau, _ = censored_kendall([1, 2, 3], [5, 6, 1], [True, False, False], bootstrap=0)
+    assert tau == pytest.approx(-2 / np.sqrt(3 * 2))
+    # Observed as values the first pair would count as concordant.
+    assert kendalltau([1, 2, 3], [5, 6, 1]).statistic == pytest.approx(-1 / 3)
+    # An exact value equal to a censored one lies below it.
+    tau, _ = censored_kendall([1, 2], [5, 5], [False, True], bootstrap=0)
+    assert tau == 1.0
+    tau, (low, high) = censored_kendall(x, y, y >= 4, bootstrap=200, seed=1)
+    assert low <= tau <= high
+    with pytest.raises(InvalidInputError):
+        censored_kendall([1, 2], [1, 2], [True], bootstrap=0)

@@ -1,0 +1,137 @@
+"""Benchmark: the two shake criteria on the same grasps (issue 15, item 4.3): the quasi-static
+slip onset against DefGraspSim's contact loss on its dynamic ramp
+(``docs/ground-truth.md#contact-loss``).
+
+Run (the 50-grasp comparison, 5 objects x 10 grasps; several hours of one core, see the doc):
+``PYTHONPATH=src nice -n 10 python benchmarks/criteria_comparison.py --out criteria.jsonl``
+Smoke run: ``... --objects short_cylinder --grasps 1 --directions 4 12 --out /tmp/c.jsonl``
+
+The grasps are the monotonicity experiment's candidates (its configuration's defaults:
+DefGraspSim's sampler, target force F*, coarse meshes, seed 0). Each grasp is squeezed once
+(from the object's rest state) and shaken from that squeezed state with both criteria. One JSON
+line per grasp is appended to ``--out`` (a rerun skips the grasps already there, so the run can
+be stopped and resumed). At the end, over the grasps whose pickup held: Spearman's rho between
+the two linear instabilities, and per direction class the median and quartiles of the ratio
+contact-loss / slip-onset of the per-direction failure accelerations: pad plane
+(|d . closing axis| < 0.2), closing axis (> 0.8) and oblique (the rest).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_OBJECTS = ("tall_cylinder", "short_cylinder", "box", "sphere_flat_base", "torus")
+
+
+def shaken(task, directions, time_step: float) -> dict:
+    from softgrasp.experiments.evaluate import load_mesh, settled_object
+    from softgrasp.fem.material import Material
+    from softgrasp.geometry.directions import gravity_directions
+    from softgrasp.sim.model import SimModel
+    from softgrasp.sim.protocols import ProtocolSqueeze, defgraspsim_target_force
+    from softgrasp.sim.scene import Grasp, Gripper, Scene
+    from softgrasp.sim.settings import SolverSettings
+    from softgrasp.sim.shake import shake_test
+
+    p = task.payload
+    mesh = load_mesh(p.source, p.resolution)
+    material = Material(**dataclasses.asdict(p.material))
+    grasp = Grasp.from_pose(p.pose, grasp_id=p.grasp_index)
+    settings = SolverSettings(friction=p.metrics.friction)
+    target = p.squeeze.target_force or defgraspsim_target_force(mesh, material,
+                                                                p.metrics.friction)
+    model = SimModel(Scene(mesh, material, grasp, Gripper()), settings.model_settings)
+    settled = settled_object(mesh, material, settings)
+    squeezed = ProtocolSqueeze(target_force=target, steps=p.squeeze.steps, settle=False).squeeze(
+        model, settled.state(model), options=settings.solve_options)
+    table = gravity_directions(16)[directions]
+    row = {"task_id": task.task_id, "vertex_count": mesh.vertex_count,
+           "directions": list(directions),
+           "closing_axis_dot": (table @ model.closing_axis).tolist()}
+    for criterion in ("slip-onset", "contact-loss"):
+        wall = time.perf_counter()
+        result = shake_test(model, squeezed.state, squeeze_force=squeezed.force,
+                            control=squeezed.control, options=settings.solve_options,
+                            directions=table, criterion=criterion, time_step=time_step).result
+        row[criterion] = {"failure": result.failure_accelerations.tolist(),
+                          "statuses": [str(s) for s in result.statuses],
+                          "modes": [str(m) for m in result.failure_modes],
+                          "mean": result.mean, "pickup": bool(result.pickup_success),
+                          "cpu_s": result.cpu_time_s, "wall_s": time.perf_counter() - wall}
+    return row
+
+
+def summary(rows: list[dict]) -> None:
+    from scipy.stats import spearmanr
+
+    held = [r for r in rows if r["slip-onset"]["pickup"]]
+    print(f"{len(rows)} grasps, {len(held)} with a pickup that held")
+    if len(held) >= 3:
+        rho = spearmanr([r["slip-onset"]["mean"] for r in held],
+                        [r["contact-loss"]["mean"] for r in held]).statistic
+        print(f"Spearman rho (linear instability, slip onset vs contact loss): {rho:.3f}")
+    classes: dict[str, list[float]] = {"pad plane": [], "closing axis": [], "oblique": []}
+    for r in held:
+        for dot, slip, loss in zip(r["closing_axis_dot"], r["slip-onset"]["failure"],
+                                   r["contact-loss"]["failure"], strict=True):
+            if slip <= 0:
+                continue
+            name = ("pad plane" if abs(dot) < 0.2 else "closing axis" if abs(dot) > 0.8
+                    else "oblique")
+            classes[name].append(loss / slip)
+    for name, ratios in classes.items():
+        if ratios:
+            q = np.percentile(ratios, [25, 50, 75])
+            print(f"contact loss / slip onset, {name:12s}: median {q[1]:.2f} "
+                  f"(quartiles {q[0]:.2f}-{q[2]:.2f}, {len(ratios)} directions)")
+    cpu = {c: sum(r[c]["cpu_s"] for r in rows) / max(1, len(rows))
+           for c in ("slip-onset", "contact-loss")}
+    print(f"mean CPU per grasp: slip onset {cpu['slip-onset']:.0f} s, contact loss "
+          f"{cpu['contact-loss']:.0f} s")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--objects", nargs="+", default=list(DEFAULT_OBJECTS))
+    parser.add_argument("--grasps", type=int, default=10, help="grasps per object")
+    parser.add_argument("--directions", type=int, nargs="+", default=list(range(16)))
+    parser.add_argument("--time-step", type=float, default=2e-3, help="contact-loss dt [s]")
+    parser.add_argument("--out", type=Path, required=True, help="JSON lines, appended")
+    args = parser.parse_args()
+    from softgrasp.experiments.config import ExperimentConfig
+    from softgrasp.experiments.evaluate import candidate_tasks
+    from softgrasp.sim import configure_threads
+
+    configure_threads()
+    config = ExperimentConfig(name="monotonicity", objects=tuple(args.objects),
+                              grasps_per_object=args.grasps)
+    done = {}
+    if args.out.exists():
+        for line in args.out.read_text().splitlines():
+            row = json.loads(line)
+            done[row["task_id"]] = row
+    for task in candidate_tasks(config, None):
+        if task.task_id in done:
+            continue
+        try:
+            row = shaken(task, args.directions, args.time_step)
+        except Exception as error:  # a failed squeeze is a row, not the end of the run
+            print(f"{task.task_id}: {type(error).__name__}: {error}", flush=True)
+            continue
+        done[task.task_id] = row
+        with args.out.open("a") as out:
+            out.write(json.dumps(row) + "\n")
+        print(f"{task.task_id}: slip onset {row['slip-onset']['mean']:.2f}, contact loss "
+              f"{row['contact-loss']['mean']:.2f} m/s^2 ({row['slip-onset']['cpu_s']:.0f} + "
+              f"{row['contact-loss']['cpu_s']:.0f} s CPU)", flush=True)
+    summary(list(done.values()))
+
+
+if __name__ == "__main__":
+    main()
