@@ -57,7 +57,9 @@ is max(SHAKE_RESOLUTION, SHAKE_RELATIVE_RESOLUTION * level)
 
 SHAKE_TIME_STEP = 2e-3
 """Implicit-Euler time step of the contact-loss criterion's dynamic ramp [s]
-(``docs/ground-truth.md#contact-loss``: the answer moves by under 1 % down to 0.5 ms)."""
+(``docs/ground-truth.md#contact-loss``: converged for a loss of contact, 0.8 % from 0.5 ms; an
+object that slides far along the pads first leaves them at a level that moves by up to 10 %
+with the step)."""
 
 YOUNGS_MODULUS = 2e5
 """Young's modulus E [Pa] of the paper's default soft object."""
