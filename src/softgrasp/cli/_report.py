@@ -29,7 +29,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 FIGURE_FUNCTIONS = {"metric_vs_ground_truth": "plot_metric_vs_ground_truth",
                     "quality_vs_force": "plot_quality_vs_force", "timing": "plot_timing",
-                    "success_rates": "plot_success_rates"}
+                    "success_rates": "plot_success_rates", "convergence": "plot_convergence"}
 
 
 def draw_figures(run_dir: str | os.PathLike, figures) -> dict[str, Path]:

@@ -1,4 +1,5 @@
-"""Run an experiment (monotonicity, force_sweep, timing, plan, planning) into a run directory.
+"""Run an experiment (monotonicity, force_sweep, timing, plan, planning, convergence) into a run
+directory.
 
 EXPERIMENT is a configuration file (``.toml``) or an experiment name, looked up as
 ``configs/<name>.toml`` (working directory, then the package's ``softgrasp/configs/``) or else
@@ -27,8 +28,8 @@ from softgrasp.cli._types import (
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("experiment", metavar="EXPERIMENT|CONFIG.toml",
-                        help="monotonicity, force_sweep, timing, plan, planning, ci_small, "
-                             "planning_ci or a .toml file")
+                        help="monotonicity, force_sweep, timing, plan, planning, convergence, "
+                             "ci_small, planning_ci, convergence_ci or a .toml file")
     parser.add_argument("--out-dir", type=Path, default=None,
                         help="run directory (default: runs/<config name>-<seed>)")
     parser.add_argument("--objects", default=None, metavar="A,B",

@@ -225,6 +225,42 @@ class TimingConfig:
 
 
 @dataclass(frozen=True)
+class ConvergenceConfig:
+    """Mesh-convergence study (``softgrasp run convergence``): the same grasps at several
+    resolutions of the built-in objects (``docs/experiments-protocols.md#convergence``).
+
+    Attributes:
+        resolutions: Mesh resolutions, coarse to fine in the catalogue's order (~400, 1500,
+            3000, 5500 vertices), at least three: the observed order of convergence needs
+            three successive ones. The grasps are sampled on the first.
+        shake_resolutions: The resolutions at which the ground truth (pickup + shake) runs when
+            ``shake.enabled`` (it costs about 30 s per grasp at ~400 vertices and 10 min at
+            ~5500); the others are squeezed and scored only.
+    """
+
+    resolutions: tuple[str, ...] = RESOLUTIONS
+    shake_resolutions: tuple[str, ...] = RESOLUTIONS
+
+    def __post_init__(self) -> None:
+        _check(len(self.resolutions) >= 3,
+               f"convergence.resolutions needs at least three resolutions (the observed order "
+               f"of convergence takes three successive ones), got {list(self.resolutions)}; "
+               f"list three or four of {', '.join(RESOLUTIONS)}")
+        for resolution in (*self.resolutions, *self.shake_resolutions):
+            _choice(resolution, "every convergence.resolutions / shake_resolutions entry",
+                    RESOLUTIONS)
+        _check(len(set(self.resolutions)) == len(self.resolutions),
+               f"convergence.resolutions repeats a resolution: {list(self.resolutions)}")
+        ordered = sorted(self.resolutions, key=RESOLUTIONS.index)
+        _check(list(self.resolutions) == ordered,
+               f"convergence.resolutions must go from coarse to fine, got "
+               f"{list(self.resolutions)}; write {ordered}")
+        extra = [r for r in self.shake_resolutions if r not in self.resolutions]
+        _check(not extra, f"convergence.shake_resolutions {extra} are not in "
+                          f"convergence.resolutions {list(self.resolutions)}")
+
+
+@dataclass(frozen=True)
 class PlanConfig:
     """Grasp planning.
 
@@ -299,8 +335,8 @@ class ExperimentConfig:
     """One experiment, resolved.
 
     Attributes:
-        name: Experiment kind: ``monotonicity``, ``force_sweep``, ``timing``, ``plan`` or
-            ``planning``.
+        name: Experiment kind: ``monotonicity``, ``force_sweep``, ``timing``, ``plan``,
+            ``planning`` or ``convergence``.
         objects: Built-in object names (empty = all ten).
         resolution: Mesh resolution of the built-in objects.
         grasps_per_object: Grasp candidates sampled per object.
@@ -325,6 +361,7 @@ class ExperimentConfig:
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     timing: TimingConfig = field(default_factory=TimingConfig)
+    convergence: ConvergenceConfig = field(default_factory=ConvergenceConfig)
     plan: PlanConfig = field(default_factory=PlanConfig)
     planning: PlanningConfig = field(default_factory=PlanningConfig)
 
@@ -345,7 +382,7 @@ class ExperimentConfig:
         _count(self.workers, "workers", 0, MAX_WORKERS)
         _check(isinstance(self.mesh, str), f"mesh must be a path, got {self.mesh!r}")
         for section in ("material", "squeeze", "metrics", "shake", "analysis", "sweep",
-                        "timing", "plan", "planning"):
+                        "timing", "convergence", "plan", "planning"):
             value = getattr(self, section)
             expected = typing.get_type_hints(type(self))[section]
             _check(isinstance(value, expected),
@@ -362,8 +399,12 @@ class ExperimentConfig:
         if self.name == "planning" and not self.shake.enabled:
             raise InvalidConfigError("the planning experiment executes every grasp (pickup and "
                                      "shake): set shake.enabled = true (and drop --no-shake)")
+        if self.name == "convergence" and self.mesh:
+            raise InvalidConfigError(
+                f"the convergence study compares the built-in objects at several resolutions; "
+                f"mesh {self.mesh!r} has one: leave mesh out and list objects")
         if self.shake.enabled and self.squeeze.force_levels and \
-                self.name in ("monotonicity", "timing", "planning"):  # others: shake off
+                self.name in ("monotonicity", "timing", "planning", "convergence"):  # others: off
             raise InvalidConfigError(
                 "the shake ground truth needs a target force and steps, not explicit "
                 "squeeze.force_levels; set shake.enabled = false (or --no-shake)")
@@ -422,7 +463,7 @@ class ExperimentConfig:
             raise InvalidConfigError(f"[metrics] {error}") from error
 
 
-EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan", "planning")
+EXPERIMENTS = ("monotonicity", "force_sweep", "timing", "plan", "planning", "convergence")
 """Experiment kinds (``name``)."""
 
 ANALYSIS_SECTIONS = ("analysis", "sweep", "plan", "planning")

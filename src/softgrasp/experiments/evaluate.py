@@ -189,6 +189,9 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
         the configured budget), the damage measures at the target frame
         (``peak_von_mises_pa``, ``mean_von_mises_pa``, ``max_deformation_m``,
         ``mean_deformation_m``, ``strain_energy_j``; :mod:`softgrasp.metrics.damage`), the
+        squeeze at the target frame (``closing_displacement_m``, ``contact_area_m2``,
+        ``contact_area_faces_m2``, ``patch_centre_<finger>_<axis>_m``) and ``mesh_size_m``
+        (:mod:`softgrasp.experiments.patch`), the
         per-step curves (:func:`curve_columns`)
         (``curve_*``), the ground truth (``linear_instability_m_s2``,
         ``failure_accel_00_m_s2``..``15``, ``pickup_success``; NaN without a shake) and wall
@@ -276,6 +279,7 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
 
     row.update((DamageMeasures.missing() if frame_index is None else trajectory_damage(
         trajectory, mesh.rest_positions, mesh.tets, frame_index, mesh.rest_volumes)).as_columns())
+    row.update(_squeeze_state(trajectory, mesh, frame_index))
     weight = row["weight_n"]
     for tag in dict.fromkeys((budget.lower(), "b1", "b3")):
         row[f"q_sec_{tag}_over_weight"] = row[f"q_sec_{tag}_n"] / weight
@@ -311,6 +315,35 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
         trajectory.save(path)
         row["trajectory"] = str(Path("trajectories") / path.name)
     return row
+
+
+def _squeeze_state(trajectory: Any, mesh: TetMesh, frame_index: int | None) -> dict[str, Any]:
+    """The squeeze at the target frame beyond the metrics: ``closing_displacement_m`` (per
+    finger, from first contact), the contact patch (:mod:`softgrasp.experiments.patch`:
+    ``contact_area_m2``, ``contact_area_faces_m2``, ``patch_centre_<finger>_<axis>_m``) and the
+    mesh size ``mesh_size_m``; NaN where the target was not reached or the trajectory lacks the
+    data."""
+    from softgrasp.experiments.patch import (
+        PatchMeasures,
+        mesh_size,
+        patch_centres,
+        patch_measures,
+    )
+
+    columns: dict[str, Any] = {"mesh_size_m": mesh_size(mesh), "closing_displacement_m": math.nan}
+    patch = PatchMeasures.missing()
+    if frame_index is not None:
+        frame = trajectory.frames[frame_index]
+        closing = trajectory.scalars.get("closing_displacement_m")
+        if closing is not None:
+            columns["closing_displacement_m"] = float(closing[frame_index])
+        positions = trajectory.fields.get("positions")
+        if positions is not None and np.shape(positions)[1:] == mesh.rest_positions.shape:
+            patch = patch_measures(mesh, positions[frame_index], frame)
+        else:
+            patch = PatchMeasures(math.nan, math.nan, patch_centres(frame))
+    columns.update(patch.as_columns())
+    return columns
 
 
 def object_sources(config: ExperimentConfig) -> list[tuple[str, str]]:

@@ -432,6 +432,7 @@ def _glyph_rows(analysis: Analysis, rows: Sequence[Mapping[str, Any]],
     if chosen is None:
         return [], quality
     same = [r for r in ok_rows(rows) if r.get("object") == chosen.get("object")
+            and r.get("resolution") == chosen.get("resolution")  # one mesh per 3D view
             and math.isfinite(_finite(r, quality))]
     same.sort(key=lambda r: -float(r[quality]))
     shown = same[:MAX_GLYPHS]

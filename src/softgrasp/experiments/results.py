@@ -80,7 +80,8 @@ class FigureSpec:
     """A figure to draw: ``kind`` names a :mod:`softgrasp.plotting.figures` function.
 
     Attributes:
-        kind: ``"metric_vs_ground_truth"``, ``"quality_vs_force"`` or ``"timing"``.
+        kind: ``"metric_vs_ground_truth"``, ``"quality_vs_force"``, ``"timing"``,
+            ``"success_rates"`` or ``"convergence"``.
         stem: Output path under ``figures/`` without suffix.
         caption: Caption in the report.
         args: Keyword arguments of the plotting function (JSON values; no ``out_stem``).

@@ -65,7 +65,14 @@ from softgrasp.errors import (
     RunDirectoryError,
     RunFailedError,
 )
-from softgrasp.experiments import force_sweep, monotonicity, plan, planning, timing
+from softgrasp.experiments import (
+    convergence,
+    force_sweep,
+    monotonicity,
+    plan,
+    planning,
+    timing,
+)
 from softgrasp.experiments.config import (
     ExperimentConfig,
     config_from_dict,
@@ -93,7 +100,7 @@ logger = logging.getLogger(__name__)
 
 EXPERIMENT_MODULES: dict[str, ModuleType] = {
     "monotonicity": monotonicity, "force_sweep": force_sweep, "timing": timing, "plan": plan,
-    "planning": planning}
+    "planning": planning, "convergence": convergence}
 """Experiment kind -> module with ``build_tasks(config, run_dir)`` and ``analyse(rows, config)``
 (and optionally ``finish(run_dir, rows, config)``)."""
 

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from softgrasp._files import atomic_path
+from softgrasp.errors import InvalidInputError
 
 METRIC_LABELS = {"epsilon": "epsilon", "volume": "volume$^{1/6}$", "q_sec": "Q (ours, Q_sec)",
                  "q_dir": "Q_dir"}
@@ -183,4 +184,75 @@ def plot_success_rates(levels: Sequence[str], rates: Mapping[str, Sequence[float
     ax.set_title(title)
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(alpha=0.3, axis="y")
+    return _save(fig, out_stem)
+
+
+def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[float | None]]]],
+                     out_stem: str | os.PathLike, *, mode: str = "value",
+                     title: str = "") -> list[Path]:
+    """A mesh-convergence study, one panel per quantity and one line per grasp.
+
+    Args:
+        panels: Quantity label -> {"sizes_mm": grasp -> mesh size h per resolution [mm],
+            "values": grasp -> the quantity per resolution}, resolutions coarse to fine (None
+            or NaN: missing).
+        mode: ``"value"``: the quantity divided by its value on the finest mesh, against h;
+            ``"error"``: |q(h) - q(h_min)| / |q(h_min)| against h on log-log axes, with dashed
+            slopes 1 and 2 through the median coarsest point.
+    """
+    if mode not in ("value", "error"):
+        raise InvalidInputError(f"plot_convergence: mode must be 'value' or 'error', got "
+                                f"{mode!r}")
+    plt = _pyplot()
+
+    def numbers(values) -> np.ndarray:
+        return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
+
+    count = max(1, len(panels))
+    columns = min(4, count)
+    rows = -(-count // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.0 * columns, 2.5 * rows), squeeze=False)
+    grasps = sorted({g for panel in panels.values() for g in panel["values"]})
+    colours = {g: f"C{i % 10}" for i, g in enumerate(grasps)}
+    for ax, (label, panel) in zip(axes.flat, panels.items(), strict=False):
+        starts = []
+        for grasp, raw in panel["values"].items():
+            h, v = numbers(panel["sizes_mm"][grasp]), numbers(raw)
+            finest = v[-1]
+            if not np.isfinite(finest) or finest == 0:
+                continue
+            if mode == "value":
+                ax.plot(h, v / finest, "o-", ms=3, lw=1, color=colours[grasp], label=grasp)
+            else:
+                error = np.abs(v[:-1] - finest) / abs(finest)
+                keep = np.isfinite(error) & (error > 0)
+                ax.plot(h[:-1][keep], error[keep], "o-", ms=3, lw=1, color=colours[grasp],
+                        label=grasp)
+                if keep[0]:
+                    starts.append((h[0], error[0]))
+        if mode == "error" and starts:
+            h0, e0 = float(np.median([s[0] for s in starts])), float(np.median([s[1] for s in
+                                                                                  starts]))
+            hs = np.array([h0 / 2.5, h0])
+            for slope, style in ((1, "--"), (2, ":")):
+                ax.plot(hs, e0 * (hs / h0) ** slope, style, color="0.5", lw=1)
+            ax.set_yscale("log")
+        ax.set_xscale("log")
+        ax.set_title(label, fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3, which="both")
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("mesh size h [mm]", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("q / q(finest)" if mode == "value" else "|q - q(finest)| / |q(finest)|",
+                      fontsize=8)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=min(6, len(labels)),
+                   bbox_to_anchor=(0.5, -0.02 - 0.03 * ((len(labels) - 1) // 6)))
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
     return _save(fig, out_stem)
