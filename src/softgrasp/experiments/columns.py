@@ -140,6 +140,21 @@ COLUMNS: dict[str, Column] = {
                              "the platform was removed under gravity.", short="lifted"),
     "pickup_reason": Column("pickup outcome", "", "ok, diverged (no equilibrium) or "
                             "lost_contact."),
+    # the squeeze at the target frame (experiments.patch)
+    "closing_displacement_m": Column("finger displacement", "mm", "Closing displacement of "
+                                     "each finger at the target force, from first contact.",
+                                     scale=1e3, short="disp"),
+    "contact_area_m2": Column("contact area", "mm^2", "Sum of the lumped surface areas (a "
+                              "third of each adjacent surface triangle, deformed) of the "
+                              "vertices that carry finger force, both fingers; overestimates "
+                              "the patch by about half a ring of elements.", scale=1e6,
+                              short="area"),
+    "contact_area_faces_m2": Column("contact area (full triangles)", "mm^2", "Area of the "
+                                    "surface triangles whose three vertices are loaded by one "
+                                    "finger; underestimates the patch by about half a ring.",
+                                    scale=1e6, short="area.faces"),
+    "mesh_size_m": Column("mesh size h", "mm", "Median rest length of the tet edges.",
+                          scale=1e3, short="h"),
     # times
     "squeeze_wall_time_s": Column("squeeze time", "s", "Wall time of the squeeze."),
     "shake_wall_time_s": Column("pickup + shake time", "s", "Wall time of the ground truth."),
@@ -229,6 +244,29 @@ COLUMNS: dict[str, Column] = {
                                        "the chosen grasps of their largest deformation (rigid "
                                        "motion removed).", scale=1e3, short="deform"),
     "candidates": Column("candidates", "", "Grasp candidates per object.", digits=0),
+    # convergence tables
+    "quantity": Column("quantity", "", "The per-grasp number compared across resolutions.",
+                       short="quantity"),
+    "column": Column("column", "", "Its result column (unit in the suffix, SI).",
+                     short="column"),
+    "behaviour": Column("behaviour", "", "How the three finest values behave: monotone "
+                        "(differences of one sign that shrink, p > 0), diverging (p <= 0), "
+                        "oscillating (the differences change sign: scatter), exact (no change) "
+                        "or missing.", short="behaviour"),
+    "limit": Column("Richardson limit", "", "q3 + (q3 - q2) / ((h2/h3)^p - 1) from the three "
+                    "finest resolutions, where they converge monotonically (the quantity's "
+                    "unit, SI).", short="limit"),
+    "limit_error": Column("finest mesh from the limit", "", "|q(finest) / limit - 1|.",
+                          short="limit.err"),
+    "limit_error_median": Column("finest mesh from the limit, median", "", "Median over the "
+                                 "grasps of |q(finest) / limit - 1|.", short="limit.err"),
+    "order_median": Column("observed order p, median", "", "Median of p (three finest "
+                           "resolutions) over the grasps that converge monotonically.",
+                           short="p"),
+    "monotone": Column("monotone", "", "Grasps whose three finest values converge "
+                       "monotonically.", digits=0),
+    "oscillating": Column("oscillating", "", "Grasps whose three finest values oscillate.",
+                          digits=0),
 }
 """Column name -> how it is shown. One line per column."""
 
@@ -287,6 +325,9 @@ PATTERNS: tuple[tuple[re.Pattern[str], Column], ...] = (
                                                     "direction.")),
     (re.compile(r"\d+(\.\d+)?_n"), Column("normalised quality at this total squeeze force", "",
                                           "Force sweep: mean min-max normalised quality.")),
+    (re.compile(r"patch_centre_[01]_[xyz]_m"), Column("patch centre", "mm", "Force-weighted "
+                                                      "mean of a finger's contact points "
+                                                      "(object frame).", scale=1e3)),
     (re.compile(r"success_pickup"), Column("success at pickup", "", "Share of the chosen "
                                            "grasps whose pickup held [95 % bootstrap "
                                            "interval].", short="pickup")),
@@ -306,6 +347,27 @@ SUFFIX_UNITS = (("_m_s2", "m/s^2"), ("_n6", "N^6"), ("_pa", "Pa"), ("_kg", "kg")
 """Unit of a column without an entry, from its name's suffix (longest first)."""
 
 
+_RESOLUTION = r"(coarse|medium|fine|timing)"
+_CONVERGENCE = (  # the convergence tables' columns named after resolutions
+    (re.compile(rf"at_{_RESOLUTION}"), lambda m: Column(
+        f"at {m[1]}", "", f"The quantity on the {m[1]} mesh (its unit, SI).", short=m[1])),
+    (re.compile(rf"change_{_RESOLUTION}_to_{_RESOLUTION}"), lambda m: Column(
+        f"relative change {m[1]} -> {m[2]}", "", f"(q_{m[2]} - q_{m[1]}) / |q_{m[1]}|.",
+        short=f"{m[1][0]}->{m[2][0]}")),
+    (re.compile(rf"change_{_RESOLUTION}_to_{_RESOLUTION}_(median|max)"), lambda m: Column(
+        f"|relative change| {m[1]} -> {m[2]}, {m[3]}", "", f"{m[3].capitalize()} over the "
+        f"grasps of |q_{m[2]} - q_{m[1]}| / |q_{m[1]}|.", short=f"{m[1][0]}->{m[2][0]}.{m[3]}")),
+    (re.compile(rf"order_{_RESOLUTION}_{_RESOLUTION}_{_RESOLUTION}"), lambda m: Column(
+        f"observed order p ({m[1]}, {m[2]}, {m[3]})", "", "Root of (h1^p - h2^p) / (h2^p - "
+        "h3^p) = (q1 - q2) / (q2 - q3) for these three resolutions.",
+        short=f"p.{m[1][0]}{m[2][0]}{m[3][0]}")),
+    (re.compile(rf"offset_{_RESOLUTION}_m"), lambda m: Column(
+        f"patch centre offset, {m[1]}", "mm", f"Largest distance of a finger's force-weighted "
+        f"patch centre on the {m[1]} mesh from the finest mesh's.", scale=1e3,
+        short=f"offset.{m[1]}")),
+)
+
+
 def column(name: str) -> Column:
     """How column ``name`` is shown (an entry, a family, or a fallback from the suffix)."""
     if name in COLUMNS:
@@ -316,6 +378,10 @@ def column(name: str) -> Column:
     match = _SHAKE_SUCCESS.fullmatch(name)
     if match:
         return _shake_success(match["level"])
+    for pattern, make in _CONVERGENCE:
+        match = pattern.fullmatch(name)
+        if match:
+            return make(match)
     unit = next((u for suffix, u in SUFFIX_UNITS if name.endswith(suffix)), "")
     return Column(name, unit, "(no description yet)")
 
