@@ -228,14 +228,19 @@ def test_convergence_figures_draw(tmp_path):
 
 
 # ---------------------------------------------------------------- the CI-sized run
-BF_MEDIUM_TO_FINE = 0.25
-"""Bound on |relative change| of a default-budget (BF) metric of one grasp from medium to fine.
+BF_MEDIUM_TO_FINE = 0.10
+"""Bound on |relative change| of a default-budget (BF) metric of the CI run's two grasps from
+medium to fine: not the 5 % goal, which these grasps miss.
 
-Not the 5 % goal: BF's scales are sqrt(F_j n_j lambda_i), so its metrics follow the square root
-of the patch's peak-to-mean nodal force, a pointwise nodal quantity that does not converge (it
-changed by up to a factor 1.36 between the medium and fine meshes of the budget study's grasps,
-17 % in its square root), on top of the squeeze's own change (B3's Q_sec moved by up to 6.6 %):
-1.17 x 1.066 - 1 = 0.25 (docs/experiments.md#convergence)."""
+Measured (``softgrasp run convergence_ci``, docs/experiments.md#convergence): the box's grasp
+moves by 7.4 % (epsilon), 6.1 % (Q_sec) and 6.4 % (Q_dir), the tall cylinder's by 3.4-3.9 %;
+before main's contact-layer rule (d^ = 0.05 h) the largest was 7.3 %, although that change
+moved single values by up to 17 %. The change is scatter (the box's Q_sec fell by 7.2 % from
+medium to fine before the rule and rises by 6.1 % after it), BF's (1 + e_i)^(1/2) share of the
+nodal-area noise on top of the squeeze's own change (the cylinder's finger displacement rises by
+9 % from medium to fine). 10 % is the measured 7.4 % with room for such physics changes; the
+budget study's ten grasps (docs/metrics.md#convergence) reached 15.5 %, so it is no bound for
+every grasp."""
 
 
 def parse(module, argv):
@@ -294,8 +299,10 @@ def test_convergence_ci_end_to_end(tmp_path, capsys):
           if r["column"] in ("epsilon_bf_n", "q_sec_bf_n", "q_dir_bf_n")]
     b1 = [abs(r["change_medium_to_fine"]) for r in detail
           if r["column"] in ("epsilon_b1_n", "q_sec_b1_n", "q_dir_b1_n")]
-    # pooled, BF moves by less than half as much as B1 (budget study: 4.6 % against 17.7 %)
+    # pooled, BF moves by less than half as much as B1 (measured medians: 5.0 % against
+    # 22.8 %; 2.6 % against 26 % before the contact-layer rule; B1's is a trend, ~F / n)
     assert np.median(bf) < 0.5 * np.median(b1), (bf, b1)
     assert {"convergence_values", "convergence_errors"} <= {
         p.stem for p in (run_dir / "figures").glob("*.svg")}
-    assert "convergence_errors" in (run_dir / "report.html").read_text()
+    report = (run_dir / "report.html").read_text()  # figures inlined, found by caption
+    assert "Relative difference from the finest mesh" in report and "<svg" in report

@@ -8,6 +8,7 @@ import ipctk
 import numpy as np
 import pytest
 
+from softgrasp.constants import GRAVITY
 from softgrasp.sim import DisplacementDrive, ForceDrive, ProtocolSqueeze, SolverSettings
 from softgrasp.sim.step import _StepProblem
 from softgrasp.sim.threads import configure_threads
@@ -38,11 +39,12 @@ def test_total_energy_gradient_matches_central_differences(single_thread_squeeze
     problem = _StepProblem.at(model, sim.state, dataclasses.replace(sim.control, drive=drive))
     q0 = model.dofs(sim.state)
     q = q0 + 2e-6 * rng.standard_normal(q0.shape)
-    energy, gradient, hessian = problem.energy_gradient_hessian(q)
+    energy, gradient, matrix = problem.energy_gradient_hessian(q)
+    hessian = matrix.tocsr()  # a BorderedMatrix (or a CSR matrix off the fixed pattern)
     assert problem.contact.collision_count(problem.collision_positions(q)) > 0
     for _ in range(3):
         direction = rng.standard_normal(q.shape)
-        h = 1e-8
+        h = 1e-9  # the default barrier's pressure rises over ~1 um of gap (engine.md#barrier-rule)
         fd = (problem.energy(q + h * direction) - problem.energy(q - h * direction)) / (2 * h)
         exact = float(gradient @ direction)
         assert fd == pytest.approx(exact, rel=1e-5, abs=1e-9)  # measured: ~1e-6 (h limited)
@@ -62,10 +64,10 @@ def test_rest_state_is_stress_free(small_box):
 
 
 def test_object_settles_on_platform(small_box):
-    sim = make_sim(small_box, settings=SolverSettings(newton_tolerance=1e-8))
+    sim = make_sim(small_box, settings=SolverSettings(residual_tolerance=1e-6))
     sim.step(DisplacementDrive(0.0))
     report = sim.contact_report()
-    weight = sim.object_mass * 9.80665
+    weight = sim.object_mass * GRAVITY
     assert report.ground_normal.sum(axis=0)[2] == pytest.approx(weight, rel=0.01)
-    gap = sim.state.positions[:, 2].min() - sim.scene.platform_height
-    assert 0 < gap < sim.settings.dhat
+    gap = sim.state.positions[:, 2].min() - sim.model.platform_height
+    assert 0 < gap < sim.model.dhat

@@ -31,6 +31,7 @@ finest mesh against h on log-log axes (``docs/experiments-protocols.md#convergen
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import logging
 import math
@@ -44,11 +45,14 @@ from numpy.typing import NDArray
 
 from softgrasp.errors import InvalidConfigError
 from softgrasp.experiments.budget_columns import metric_column
-from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.experiments.config import ExperimentConfig, ExperimentKind
 from softgrasp.experiments.evaluate import candidate_tasks, load_mesh
-from softgrasp.experiments.results import Analysis, FigureSpec, ok_rows
+from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import Analysis, FigureKind, FigureSpec, ok_rows
 from softgrasp.experiments.runner import Task
 from softgrasp.geometry.mesh import TetMesh
+from softgrasp.objects.catalogue import Resolution
 
 logger = logging.getLogger(__name__)
 
@@ -140,8 +144,8 @@ def closing_line_contacts(mesh: TetMesh, pose: Sequence[float]) -> NDArray[np.fl
     return hits
 
 
-def _same_grasp(meshes: Mapping[str, TetMesh], base: str, pose: Sequence[float]
-                ) -> tuple[bool, float]:
+def _same_grasp(meshes: Mapping[Resolution, TetMesh], base: Resolution,
+                pose: Sequence[float]) -> tuple[bool, float]:
     """Whether ``pose`` meets every mesh where it meets ``meshes[base]``, and the largest offset
     of a closing-line contact from the base mesh's [m]."""
     from softgrasp.experiments.patch import mesh_size
@@ -161,7 +165,8 @@ def _same_grasp(meshes: Mapping[str, TetMesh], base: str, pose: Sequence[float]
     return worst <= SAME_GRASP_TOLERANCE * mesh_size(meshes[base]), worst
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
     """One task per grasp and resolution (ids ``<object>-g<i>-<resolution>``), coarse ones first.
 
     The candidates are sampled on the first resolution (``SPARE_CANDIDATES`` per wanted grasp);
@@ -179,28 +184,28 @@ def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Ta
     count = config.grasps_per_object
     candidates = candidate_tasks(config, run_dir, resolution=base,
                                  count=SPARE_CANDIDATES * count)
-    by_object: dict[str, list[Task]] = {}
+    by_object: dict[str, list[Task[GraspPayload]]] = {}
     for task in candidates:
-        by_object.setdefault(task.payload["object"], []).append(task)
-    kept: dict[str, list[tuple[Task, float]]] = {}
+        by_object.setdefault(task.payload.object, []).append(task)
+    kept: dict[str, list[Task[GraspPayload]]] = {}
     for name, tasks in by_object.items():
-        source = tasks[0].payload["source"]
-        meshes = {r: load_mesh(source, r) for r in study.resolutions}
+        first = tasks[0].payload
+        meshes = {r: load_mesh(first.source, r) for r in study.resolutions}
         target: float | None = config.squeeze.target_force  # None with force_levels: their max
         if target is None and not config.squeeze.force_levels:
-            target = defgraspsim_target_force(meshes[base], Material(**tasks[0].payload[
-                "material"]), config.metrics.friction)
+            target = defgraspsim_target_force(meshes[base], Material(
+                **dataclasses.asdict(first.material)), config.metrics.friction)
         kept[name] = []
         for task in tasks:
-            same, offset = _same_grasp(meshes, base, task.payload["pose"])
+            same, offset = _same_grasp(meshes, base, task.payload.pose)
             if not same:
                 logger.warning("%s: candidate %d is not the same grasp on every mesh (closing-"
                                "line contact offset %.2g m); the next candidate replaces it",
-                               name, task.payload["grasp_index"], offset)
+                               name, task.payload.grasp_index, offset)
                 continue
-            payload = dict(task.payload, squeeze=dict(task.payload["squeeze"],
-                                                      target_force=target))
-            kept[name].append((Task(task.task_id, payload), offset))
+            squeeze = dataclasses.replace(task.payload.squeeze, target_force=target)
+            kept[name].append(Task(task.task_id, dataclasses.replace(task.payload,
+                                                                     squeeze=squeeze)))
             if len(kept[name]) == count:
                 break
         if not kept[name]:
@@ -214,21 +219,36 @@ def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Ta
         for round_ in range(count):
             for name in kept:
                 if round_ < len(kept[name]):
-                    tasks_out.append(_at_resolution(kept[name][round_][0], resolution, config,
+                    tasks_out.append(_at_resolution(kept[name][round_], resolution, config,
                                                     run_dir))
     return tasks_out
 
 
-def _at_resolution(task: Task, resolution: str, config: ExperimentConfig,
-                   run_dir: str | os.PathLike | None) -> Task:
+def _at_resolution(task: Task[GraspPayload], resolution: Resolution, config: ExperimentConfig,
+                   run_dir: str | os.PathLike | None) -> Task[GraspPayload]:
+    """The task of one sampled grasp at ``resolution`` (the shake where the study asks for it)."""
     p = task.payload
     task_id = f"{task.task_id}-{resolution}"
-    shake = bool(p["shake"]["enabled"]) and resolution in config.convergence.shake_resolutions
+    shake = p.shake.enabled and resolution in config.convergence.shake_resolutions
     trajectory = ""
-    if p.get("trajectory_path") and run_dir is not None:
+    if p.trajectory_path and run_dir is not None:
         trajectory = str(Path(run_dir) / "trajectories" / f"{task_id}.h5")
-    return Task(task_id, dict(p, resolution=resolution, shake=dict(p["shake"], enabled=shake),
-                              trajectory_path=trajectory))
+    return Task(task_id, dataclasses.replace(
+        p, resolution=resolution, shake=dataclasses.replace(p.shake, enabled=shake),
+        trajectory_path=trajectory))
+
+
+class Convergence(GraspExperiment):
+    """The same grasps at several resolutions: changes, observed orders, Richardson limits."""
+
+    kind = ExperimentKind.CONVERGENCE
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
 
 
 # --------------------------------------------------------------------- analysis
@@ -443,11 +463,11 @@ def _figures(detail: Sequence[Mapping[str, Any]], sizes: Mapping[str, Mapping[st
     caption = ("{what} against the mesh size h (median tet edge length), one line per grasp, "
                "the same grasps on every mesh")
     return (
-        FigureSpec(kind="convergence", stem="convergence_values",
+        FigureSpec(kind=FigureKind.CONVERGENCE, stem="convergence_values",
                    caption=caption.format(what="Each quantity relative to its value on the "
                                                f"finest mesh ({resolutions[-1]})"),
                    args={"panels": panels, "mode": "value"}),
-        FigureSpec(kind="convergence", stem="convergence_errors",
+        FigureSpec(kind=FigureKind.CONVERGENCE, stem="convergence_errors",
                    caption=caption.format(what="Relative difference from the finest mesh, "
                                                "|q(h) - q(h_min)| / |q(h_min)|, log-log, with "
                                                "slopes 1 and 2 dashed,"),
@@ -514,7 +534,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         "volume), so it is tabled but left out of the pooled sentences.",
     )
     return Analysis(
-        experiment="convergence",
+        experiment=ExperimentKind.CONVERGENCE,
         summary={"grasps": len(grasps), "grasps_complete": complete, "rows": len(rows),
                  "rows_ok": len(good), "resolutions": resolutions,
                  "default_metrics_within_tolerance": within, "table": summary},
@@ -542,3 +562,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         figures=_figures(detail, sizes, resolutions),
         paragraphs=paragraphs,
     )
+
+
+EXPERIMENT = Convergence()
+"""The experiment ``softgrasp run`` runs for ``name = "convergence"``."""

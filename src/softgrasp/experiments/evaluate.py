@@ -1,10 +1,10 @@
 """Per-grasp evaluation: squeeze, metrics at the target force, optional shake ground truth.
 
 Everything here is module-level and picklable, so :func:`softgrasp.experiments.runner.run_tasks`
-(process pool) and the Ray path can ship it to workers. A task's payload is a plain JSON dict
-built by :func:`grasp_payload`; :func:`evaluate_grasp` turns it into one flat result row whose
-column names carry their budget and units (``q_sec_bf_n``, ``volume_b1_n6``,
-``linear_instability_m_s2``, ...).
+(process pool) and the Ray path can ship it to workers. A task's payload is a
+:class:`~softgrasp.experiments.payload.GraspPayload` built by :func:`grasp_payload`;
+:func:`evaluate_grasp` turns it into one flat result row whose column names carry their budget
+and units (``q_sec_bf_n``, ``volume_b1_n6``, ``linear_instability_m_s2``, ...).
 
 Per grasp:
 
@@ -40,21 +40,17 @@ from typing import Any, Protocol
 import numpy as np
 
 from softgrasp._version import __version__
+from softgrasp.constants import DIRECTION_COUNT, GRAVITY, SHAKE_MAX_ACCELERATION, SHAKE_RESOLUTION
 from softgrasp.errors import ContactDataWarning, InvalidConfigError
 from softgrasp.experiments.budget_columns import curve_columns, metric_columns
 from softgrasp.experiments.config import ExperimentConfig
+from softgrasp.experiments.payload import GraspPayload
 from softgrasp.experiments.runner import Task
 from softgrasp.fem.material import Material
 from softgrasp.geometry.mesh import TetMesh
-from softgrasp.wrench.gws import DEFAULT_BUDGET
 
 logger = logging.getLogger(__name__)
 
-GRAVITY = 9.81
-"""|g| [m/s^2] for the object weight columns (the metrics' STANDARD_GRAVITY)."""
-
-DIRECTION_COUNT = 16
-"""Shake / gravity directions (the Deserno set)."""
 
 class GroundTruth(Protocol):
     """What the shake returns (:class:`softgrasp.sim.shake.ShakeResult`'s fields used here)."""
@@ -69,17 +65,82 @@ class GroundTruth(Protocol):
 
 Simulate = Callable[..., tuple[Any, GroundTruth | None]]
 """``simulate(mesh, material, grasp, *, target_force, steps, levels, settings, shake,
-max_acceleration, resolution, callback) -> (Trajectory, ShakeResult | None)``; ``callback`` is
-called after every squeeze load step (it times the end of the squeeze)."""
+max_acceleration, resolution, callback, settle_cache) -> (Trajectory, ShakeResult | None)``;
+``callback`` is called after every squeeze load step (it times the end of the squeeze);
+``settle_cache`` is the run's folder of settled objects (:func:`settled_object`) or None."""
+
+SETTLE_DIR = "settled"
+"""Sub-folder of a run directory with the objects' rest states (one file per object)."""
+
+_SETTLED: dict[str, Any] = {}
+"""This process's settled objects (or the error their settle raised), by settle key."""
+
+
+def settled_object(mesh: TetMesh, material: Material, settings: Any = None,
+                   cache_dir: str | os.PathLike | None = None) -> Any:
+    """The object's rest state on the platform, computed once per object and reused by every
+    grasp on it (``docs/engine.md#settle``).
+
+    Looked up in this process, then in ``cache_dir`` (a file per object, written atomically, so
+    the workers of a run share it and a resumed run reuses it), else computed with
+    :func:`softgrasp.sim.protocols.settle` and stored in both. A settle that fails raises its
+    :class:`~softgrasp.errors.SolverDivergedError` for every grasp of the object, without being
+    recomputed in this process.
+
+    Args:
+        mesh, material: The object.
+        settings: :class:`~softgrasp.sim.settings.SolverSettings` (default ones).
+        cache_dir: The run's folder of settled objects, or None (this process only).
+    """
+    from softgrasp.sim.protocols import Settled, settle, settle_key
+    from softgrasp.sim.settings import SolverSettings
+
+    settings = SolverSettings() if settings is None else settings
+    key = settle_key(mesh, material, settings.model_settings)
+    found = _SETTLED.get(key)
+    if isinstance(found, Exception):
+        raise found
+    if found is not None:
+        return found
+    path = None if not cache_dir else Path(cache_dir) / f"{key[:32]}.npz"
+    if path is not None and path.exists():
+        with np.load(path) as data:
+            if str(data["key"]) == key:
+                found = Settled(data["positions"], key, int(data["iterations"]),
+                                float(data["residual"]), float(data["wall_time_s"]))
+    if found is None:
+        from softgrasp.errors import SolverDivergedError
+
+        try:
+            found = settle(mesh, material, settings=settings.model_settings,
+                           options=settings.solve_options)
+        except SolverDivergedError as error:
+            _SETTLED[key] = error
+            raise
+        logger.info("settled %d vertices in %d Newton iterations (%.2f s)", mesh.vertex_count,
+                    found.iterations, found.wall_time)
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+            np.savez(temporary, positions=found.positions, key=key, iterations=found.iterations,
+                     residual=found.residual, wall_time_s=found.wall_time)
+            os.replace(temporary, path)
+    if len(_SETTLED) >= 16:
+        _SETTLED.pop(next(iter(_SETTLED)))
+    _SETTLED[key] = found
+    return found
 
 
 def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
                      target_force: float | None, steps: int, levels: Sequence[float] | None,
-                     settings: Any = None, shake: bool = False, max_acceleration: float = 50.0,
-                     resolution: float = 0.5, callback: Callable | None = None
+                     settings: Any = None, shake: bool = False,
+                     max_acceleration: float = SHAKE_MAX_ACCELERATION,
+                     resolution: float = SHAKE_RESOLUTION, callback: Callable | None = None,
+                     settle_cache: str | os.PathLike | None = None
                      ) -> tuple[Any, GroundTruth | None]:
     """The simulator: :func:`~softgrasp.sim.protocols.simulate_squeeze`, or, with ``shake``,
-    :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake).
+    :func:`softgrasp.sim.shake.simulate_grasp_test` (squeeze, then DefGraspSim's shake), both
+    from the object's rest state (:func:`settled_object`, once per object).
 
     Raises:
         InvalidConfigError: ``shake`` with explicit force levels, or when
@@ -91,8 +152,10 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
     if not shake:
         from softgrasp.sim.protocols import simulate_squeeze
 
+        settled = settled_object(mesh, material, settings, settle_cache)
         return simulate_squeeze(mesh, material, grasp, target_force=target_force, steps=steps,
-                                levels=levels, settings=settings, callback=callback), None
+                                levels=levels, settings=settings, callback=callback,
+                                settled=settled), None
     if levels:
         raise InvalidConfigError("the shake ground truth needs a target force and steps, not "
                                  "explicit squeeze.force_levels; set shake.enabled = false")
@@ -104,7 +167,8 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
             f"({error}); set shake.enabled = false (or --no-shake)") from error
     return simulate_grasp_test(mesh, material, grasp, target_force=target_force, steps=steps,
                                settings=settings, shake=True, max_acceleration=max_acceleration,
-                               resolution=resolution, callback=callback)
+                               resolution=resolution, callback=callback,
+                               settled=settled_object(mesh, material, settings, settle_cache))
 
 
 @functools.lru_cache(maxsize=8)
@@ -127,8 +191,8 @@ def object_seed(seed: int, object_index: int) -> int:
 
 def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, grasp_index: int,
                   pose: Sequence[float], sampler_seed: int, run_dir: str | os.PathLike | None,
-                  task_id: str, object_name: str | None = None) -> dict[str, Any]:
-    """The JSON payload of one grasp task.
+                  task_id: str, object_name: str | None = None) -> GraspPayload:
+    """The payload of one grasp task.
 
     Args:
         config: The experiment configuration (material, squeeze, metrics, shake sections).
@@ -137,27 +201,20 @@ def grasp_payload(config: ExperimentConfig, *, source: str, resolution: str, gra
         grasp_index: Index of the grasp among the object's candidates.
         pose: DefGraspSim pose [px, py, pz, qw, qx, qy, qz] [m].
         sampler_seed: Seed the candidates were sampled with (recorded in the row).
-        run_dir: Run directory (trajectories go to ``run_dir/trajectories``); None: not saved.
+        run_dir: Run directory (trajectories go to ``run_dir/trajectories``, the objects'
+            rest states to ``run_dir/settled``); None: not saved.
         task_id: The task id (names the trajectory file).
         object_name: Name in the tables (default: ``source``'s stem).
     """
     trajectory = ""
     if run_dir is not None and config.save_trajectories:
         trajectory = str(Path(run_dir) / "trajectories" / f"{task_id}.h5")
-    return {
-        "source": str(source),
-        "object": object_name or Path(str(source)).stem,
-        "resolution": resolution,
-        "grasp_index": int(grasp_index),
-        "pose": [float(v) for v in pose],
-        "sampler_seed": int(sampler_seed),
-        "material": dataclasses.asdict(config.material),
-        "squeeze": {"target_force": config.squeeze.target_force, "steps": config.squeeze.steps,
-                    "force_levels": list(config.squeeze.force_levels)},
-        "metrics": dataclasses.asdict(config.metrics),
-        "shake": dataclasses.asdict(config.shake),
-        "trajectory_path": trajectory,
-    }
+    return GraspPayload(
+        source=str(source), object=object_name or Path(str(source)).stem,
+        resolution=resolution, grasp_index=int(grasp_index), pose=tuple(float(v) for v in pose),
+        sampler_seed=int(sampler_seed), material=config.material, squeeze=config.squeeze,
+        metrics=config.metrics, shake=config.shake, trajectory_path=trajectory,
+        settle_cache="" if run_dir is None else str(Path(run_dir) / SETTLE_DIR))
 
 
 def _target_frame(applied: np.ndarray, target: float) -> int | None:
@@ -174,7 +231,8 @@ def _float(value: Any) -> Any:
     return float(value)
 
 
-def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str, Any]:
+def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
+                   ) -> dict[str, Any]:
     """Evaluate one grasp task (see the module docstring); the runner's ``evaluate``.
 
     Args:
@@ -210,27 +268,25 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
 
     simulate = default_simulate if simulate is None else simulate
     p = task.payload
-    mesh = load_mesh(p["source"], p["resolution"])
-    material = Material(**p["material"])
-    grasp = Grasp.from_pose(p["pose"], grasp_id=p["grasp_index"])
-    metric_options = dict(p["metrics"])
-    budget = metric_options.setdefault("budget", DEFAULT_BUDGET.value)
-    friction = float(metric_options["friction"])
+    mesh = load_mesh(p.source, p.resolution)
+    material = Material(**dataclasses.asdict(p.material))
+    grasp = Grasp.from_pose(p.pose, grasp_id=p.grasp_index)
+    metric_options = dataclasses.asdict(p.metrics)
+    budget = p.metrics.budget
+    friction = p.metrics.friction
     settings = SolverSettings(friction=friction)
-    squeeze = p["squeeze"]
-    levels = [float(v) for v in squeeze.get("force_levels") or ()] or None
-    target = squeeze.get("target_force")
+    levels = list(p.squeeze.force_levels) or None
+    target = p.squeeze.target_force
     if target is None:
         target = max(levels) if levels else defgraspsim_target_force(mesh, material, friction)
-    shake = p["shake"]
     marks: list[float] = []
     start, cpu_start = time.perf_counter(), time.process_time()
     trajectory, truth = simulate(
         mesh, material, grasp, target_force=None if levels else target,
-        steps=int(squeeze["steps"]), levels=levels, settings=settings,
-        shake=bool(shake["enabled"]), max_acceleration=float(shake["max_acceleration"]),
-        resolution=float(shake["resolution"]),
-        callback=lambda *_: marks.append(time.perf_counter()))
+        steps=p.squeeze.steps, levels=levels, settings=settings, shake=p.shake.enabled,
+        max_acceleration=p.shake.max_acceleration, resolution=p.shake.resolution,
+        callback=lambda *_: marks.append(time.perf_counter()),
+        settle_cache=p.settle_cache or None)
     end = time.perf_counter()
     simulate_cpu = time.process_time() - cpu_start
     # ShakeResult.cpu_time_s is the CPU time of pickup + shake; the wall split comes from the
@@ -254,8 +310,8 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     frame_index = _target_frame(applied, float(target))
     mass = float(trajectory.frames[0].object_mass)
     row: dict[str, Any] = {
-        "object": p["object"], "grasp_index": p["grasp_index"], "resolution": p["resolution"],
-        "source": p["source"], "sampler_seed": p["sampler_seed"], "pose": list(p["pose"]),
+        "object": p.object, "grasp_index": p.grasp_index, "resolution": p.resolution,
+        "source": p.source, "sampler_seed": p.sampler_seed, "pose": list(p.pose),
         "vertex_count": mesh.vertex_count, "tet_count": mesh.tet_count,
         "object_mass_kg": mass, "weight_n": mass * GRAVITY,
         "target_force_n": float(target), "target_frame": -1 if frame_index is None else frame_index,
@@ -309,8 +365,8 @@ def evaluate_grasp(task: Task, *, simulate: Simulate | None = None) -> dict[str,
     row["contact_warning_count"] = len(contact_warnings)
     row["contact_warning_first"] = contact_warnings[0] if contact_warnings else ""
     row["trajectory"] = ""
-    if p.get("trajectory_path"):
-        path = Path(p["trajectory_path"])
+    if p.trajectory_path:
+        path = Path(p.trajectory_path)
         path.parent.mkdir(parents=True, exist_ok=True)
         trajectory.save(path)
         row["trajectory"] = str(Path("trajectories") / path.name)
@@ -366,7 +422,8 @@ first) and the 2 mm minimum width they were run with, so their candidates stay a
 
 def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None, *,
                     resolution: str | None = None, count: int | None = None,
-                    id_suffix: str = "", sampling: dict[str, Any] | None = None) -> list[Task]:
+                    id_suffix: str = "", sampling: dict[str, Any] | None = None
+                    ) -> list[Task[GraspPayload]]:
     """Sample ``count`` antipodal candidates per object and make one task per grasp.
 
     ``sampling`` holds options of :func:`~softgrasp.sampling.sample_antipodal_grasps`
@@ -380,9 +437,9 @@ def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None,
 
     resolution = resolution or config.resolution
     count = count or config.grasps_per_object
-    per_object = []
+    per_object: list[list[Task[GraspPayload]]] = []
     for object_index, (source, name) in enumerate(object_sources(config)):
-        tasks = []
+        tasks: list[Task[GraspPayload]] = []
         per_object.append(tasks)
         mesh = load_mesh(source, resolution)
         seed = object_seed(config.seed, object_index)

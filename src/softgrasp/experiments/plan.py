@@ -32,24 +32,30 @@ from typing import Any
 import numpy as np
 
 from softgrasp._files import write_text_atomic
+from softgrasp.constants import DIRECTION_COUNT, SHAKE_MAX_ACCELERATION, SHAKE_RESOLUTION
 from softgrasp.experiments.budget_columns import curve_of, metric_column, plan_column
 from softgrasp.experiments.columns import column, format_value, is_missing, strict
 from softgrasp.experiments.config import (
     ExperimentConfig,
+    ExperimentKind,
     PlanConfig,
     ShakeConfig,
     SqueezeConfig,
 )
 from softgrasp.experiments.evaluate import (
+    SETTLE_DIR,
     candidate_tasks,
     evaluate_grasp,
     grasp_payload,
     object_sources,
 )
 from softgrasp.experiments.force_sweep import plateau_onset
-from softgrasp.experiments.results import Analysis, FigureSpec, finite, ok_rows
-from softgrasp.experiments.runner import Task, run_tasks
+from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.protocol import GraspExperiment, Rows
+from softgrasp.experiments.results import Analysis, FigureKind, FigureSpec, finite, ok_rows
+from softgrasp.experiments.runner import Task, TaskStatus, run_tasks
 from softgrasp.experiments.table import write_csv
+from softgrasp.ground_truth import PickupReason
 
 
 def ranked_columns(budget: str) -> tuple[str, ...]:
@@ -81,6 +87,10 @@ PICKUP_DIR = "pickup"
 
 PICKUP_COLUMNS = ("pickup_success", "pickup_reason", "pickup_sag_m")
 
+PICKUP_REASONS: dict[str, str] = {PickupReason.LOST_CONTACT: "a finger lost contact",
+                                  PickupReason.DIVERGED: "no equilibrium"}
+"""How a plan's sentence names the reason a lifted grasp dropped (others: their value)."""
+
 
 def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str = "gravity",
                 quality: float | None = None, seed: int = 0, workers: int = 0, steps: int = 10,
@@ -97,7 +107,7 @@ def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str
     base = base or ExperimentConfig()
     builtin = source in list_objects() and not Path(source).exists()
     return dataclasses.replace(
-        base, name="plan", objects=(source,) if builtin else (),
+        base, name=ExperimentKind.PLAN, objects=(source,) if builtin else (),
         mesh="" if builtin else str(source), resolution=resolution,
         grasps_per_object=candidates, seed=seed, workers=workers,
         squeeze=dataclasses.replace(base.squeeze, steps=steps),
@@ -116,7 +126,8 @@ def _squeeze_only(config: ExperimentConfig) -> ExperimentConfig:
     return config
 
 
-def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Task]:
+def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
+                ) -> list[Task[GraspPayload]]:
     """One task per candidate (the shake is off whatever the configuration says).
 
     Candidates are sampled spread over the surface (distinct contact pairs first, then
@@ -130,7 +141,7 @@ def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike) -> list[Ta
 
     (source, name), = object_sources(config)
     poses = read_grasps(config.plan.grasps)
-    tasks = []
+    tasks: list[Task[GraspPayload]] = []
     for index, pose in enumerate(poses):
         task_id = f"{name}-g{index:03d}"
         tasks.append(Task(task_id, grasp_payload(
@@ -266,7 +277,7 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
     column = ranking_column(config)
     out = []
     for row in rows:
-        if row.get("status", "ok") != "ok":
+        if row.get("status", TaskStatus.OK) != TaskStatus.OK:
             why = str(row.get("message") or row.get("status"))
         elif not math.isfinite(_number(row, column)):
             never = not _number(row, "target_frame") >= 0
@@ -274,7 +285,8 @@ def failures(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig
                    else f"{column} undefined at the target force")
         else:
             continue
-        entry = {"task_id": row["task_id"], "status": row.get("status", "ok"), "message": why}
+        entry = {"task_id": row["task_id"], "status": row.get("status", TaskStatus.OK),
+                 "message": why}
         for name in ("contact_count", "reached_force_n"):
             if not is_missing(row.get(name)):
                 entry[name] = row[name]
@@ -293,8 +305,8 @@ def sentence(entry: Mapping[str, Any], config: ExperimentConfig) -> str:
     if held is True:
         parts.append("held when lifted in simulation")
     elif held is False:
-        reason = {"lost_contact": "a finger lost contact", "diverged": "no equilibrium"}.get(
-            str(entry.get("pickup_reason")), str(entry.get("pickup_reason") or "failed"))
+        reason = PICKUP_REASONS.get(str(entry.get("pickup_reason")),
+                                    str(entry.get("pickup_reason") or "failed"))
         parts.append(f"dropped when lifted in simulation ({reason})")
     value = float(entry[column])
     label, unit = column_label(column), column_unit(column)
@@ -354,7 +366,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     figures = ()
     if top:
         figures = (FigureSpec(
-            kind="quality_vs_force", stem="plan_quality_vs_force",
+            kind=FigureKind.QUALITY_VS_FORCE, stem="plan_quality_vs_force",
             caption=f"{label} of the three best grasps against the total squeeze force of both "
                     "fingers", args={"forces": forces, "curves": curves, "title": "best grasps",
                                      "ylabel": f"{label} [{column_unit(column)}]",
@@ -400,7 +412,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                "lifted": len(lifted), "held": held,
                "limits": {name: getattr(config.plan, name) for name in LIMITS}}
     return Analysis(
-        experiment="plan", summary=summary,
+        experiment=ExperimentKind.PLAN, summary=summary,
         parameters={"metric": config.plan.metric, "column": column, "top": config.plan.top,
                     "quality": config.plan.quality, "steps": config.squeeze.steps,
                     "target_force": "DefGraspSim F*" if config.squeeze.target_force is None
@@ -420,7 +432,7 @@ class PickupOutcome:
 
     pickup: Any
     cpu_time_s: float
-    failure_accelerations: tuple[float, ...] = (math.nan,) * 16
+    failure_accelerations: tuple[float, ...] = (math.nan,) * DIRECTION_COUNT
     mean: float = math.nan
     minimum: float = math.nan
     statuses: tuple[str, ...] = ()
@@ -431,37 +443,53 @@ class PickupOutcome:
 
 
 def squeeze_and_pickup(mesh, material, grasp, *, target_force, steps, levels, settings=None,
-                       shake=False, max_acceleration=50.0, resolution=0.5, callback=None):
-    """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning, then the pickup
-    under gravity with the squeeze force held."""
+                       shake=False, max_acceleration=SHAKE_MAX_ACCELERATION,
+                       resolution=SHAKE_RESOLUTION, callback=None, settle_cache=None):
+    """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning (from the
+    object's rest state, settled once per object), then the pickup under gravity with the
+    squeeze force held."""
+    from softgrasp.experiments.evaluate import settled_object
     from softgrasp.sim.protocols import ProtocolSqueeze
     from softgrasp.sim.scene import Gripper, Scene
+    from softgrasp.sim.settings import SolverSettings
     from softgrasp.sim.shake import run_pickup
     from softgrasp.sim.simulator import Simulator
 
+    settings = SolverSettings() if settings is None else settings
+    settled = settled_object(mesh, material, settings, settle_cache)
     sim = Simulator(Scene(mesh, material, grasp, Gripper()), settings)
-    protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels)
+    sim.set_state(settled.state(sim.model), sim.control)
+    protocol = ProtocolSqueeze(target_force=target_force, steps=steps, levels=levels,
+                               settle=False)
     trajectory = protocol.run(sim, callback=callback)
     start = time.process_time()
     held = run_pickup(sim, squeeze_force=protocol.force_levels(sim)[-1])
     return trajectory, PickupOutcome(held, time.process_time() - start)
 
 
-def evaluate_pickup(task: Task) -> dict[str, Any]:
+def evaluate_pickup(task: Task[GraspPayload]) -> dict[str, Any]:
     """The runner's ``evaluate`` of a pickup task (module level, so workers can run it)."""
     row = evaluate_grasp(task, simulate=squeeze_and_pickup)
     return {k: row.get(k) for k in ("object", "grasp_index", "pickup_success", "pickup_reason",
                                     "target_force_n")}
 
 
-def pickup_tasks(config: ExperimentConfig, rows: Sequence[Mapping[str, Any]]) -> list[Task]:
-    """One pickup task per row (no trajectory saved)."""
+def pickup_tasks(config: ExperimentConfig, rows: Sequence[Mapping[str, Any]], *,
+                 settle_cache: str | os.PathLike | None = None) -> list[Task[GraspPayload]]:
+    """One pickup task per row (no trajectory saved); ``settle_cache`` is the run's folder of
+    settled objects (the candidates' squeezes settled them already)."""
     config = _squeeze_only(config)
-    return [Task(str(r["task_id"]), grasp_payload(
-        config, source=str(r["source"]), resolution=str(r["resolution"]),
-        grasp_index=int(r["grasp_index"]), pose=r["pose"], sampler_seed=int(r["sampler_seed"]),
-        run_dir=None, task_id=str(r["task_id"]), object_name=str(r["object"])))
-        for r in rows]
+    tasks = []
+    for r in rows:
+        payload = grasp_payload(
+            config, source=str(r["source"]), resolution=str(r["resolution"]),
+            grasp_index=int(r["grasp_index"]), pose=r["pose"],
+            sampler_seed=int(r["sampler_seed"]), run_dir=None, task_id=str(r["task_id"]),
+            object_name=str(r["object"]))
+        payload = dataclasses.replace(
+            payload, settle_cache="" if settle_cache is None else str(settle_cache))
+        tasks.append(Task(str(r["task_id"]), payload))
+    return tasks
 
 
 def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
@@ -472,7 +500,8 @@ def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
     ``run_dir/pickup/tasks`` (a resumed run skips them)."""
     top = ranking(rows, config)[:config.plan.top]
     by_id = {r["task_id"]: r for r in rows}
-    tasks = pickup_tasks(config, [by_id[e["task_id"]] for e in top])
+    tasks = pickup_tasks(config, [by_id[e["task_id"]] for e in top],
+                         settle_cache=Path(run_dir) / SETTLE_DIR)
     if not tasks:
         return [dict(r) for r in rows]
     progress = sys.stderr.isatty() if progress is None else progress
@@ -485,7 +514,7 @@ def lift_top(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
         row = dict(row)
         outcome = lifted.get(row["task_id"])
         if outcome is not None:
-            if outcome.get("status", "ok") == "ok":
+            if outcome.get("status", TaskStatus.OK) == TaskStatus.OK:
                 row["pickup_success"] = bool(outcome["pickup_success"])
                 row["pickup_reason"] = str(outcome.get("pickup_reason", ""))
             else:  # the second squeeze failed: the outcome is unknown
@@ -529,3 +558,23 @@ def finish(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
             write_grasps(path, poses)
             written[f"top_grasps{suffix}"] = path
     return written
+
+
+class Plan(GraspExperiment):
+    """Rank the candidates of one object, lift the best, export them (``softgrasp plan``)."""
+
+    kind = ExperimentKind.PLAN
+
+    def build_tasks(self, config: ExperimentConfig, run_dir: str | os.PathLike
+                    ) -> list[Task[GraspPayload]]:
+        return build_tasks(config, run_dir)
+
+    def analyse(self, rows: Rows, config: ExperimentConfig) -> Analysis:
+        return analyse(rows, config)
+
+    def finish(self, run_dir: Path, rows: Rows, config: ExperimentConfig) -> Mapping[str, Path]:
+        return finish(run_dir, rows, config)
+
+
+EXPERIMENT = Plan()
+"""The experiment ``softgrasp run`` runs for ``name = "plan"``."""

@@ -366,11 +366,13 @@ def energy_gradient(positions, tets, dm_inv, volumes, lam, mu, alpha, psi0):
 
 @njit(cache=True)
 def energy_gradient_hessian(
-    positions, tets, dm_inv, volumes, lam, mu, alpha, psi0, project, scatter, nnz
+    positions, tets, dm_inv, volumes, lam, mu, alpha, psi0, project, indptr, rank, nnz
 ):
     """Energy [J], gradient [N] (n, 3) and the CSR data (nnz,) of the global Hessian [N/m].
 
-    ``scatter`` (m, 144) maps entry (i, k) of tet e's row-major 12x12 block to its CSR slot.
+    Entry (3 a_l + r, 3 b_l + c) of tet e's 12x12 block goes to CSR slot
+    ``indptr[3 a + r] + 3 rank[e, 4 a_l + b_l] + c`` (a, b the tet's vertices a_l, b_l; see
+    :func:`hessian_pattern`), added in element order, then row-major within the block.
     """
     grad = np.zeros(positions.shape)
     data = np.zeros(nnz)
@@ -386,9 +388,15 @@ def energy_gradient_hessian(
         _first_piola(f, lam, mu, alpha, cof, p)
         _add_gradient(tets, e, p, dm_inv[e], volumes[e], grad)
         _tet_hessian(f, dm_inv[e], volumes[e], lam, mu, alpha, project, h12, mats, vecs, wv)
-        for i in range(12):
-            for k in range(12):
-                data[scatter[e, 12 * i + k]] += h12[i, k]
+        for al in range(4):
+            a = tets[e, al]
+            for r in range(3):
+                row = indptr[3 * a + r]
+                i = 3 * al + r
+                for bl in range(4):
+                    slot = row + 3 * rank[e, 4 * al + bl]
+                    for c in range(3):
+                        data[slot + c] += h12[i, 3 * bl + c]
     return total, grad, data
 
 
@@ -444,3 +452,82 @@ def jacobians(positions, tets, dm_inv):
         _deformation_gradient(positions, tets, dm_inv, e, f)
         out[e] = _det3(f)
     return out
+
+
+@njit(cache=True)
+def hessian_pattern(tets, vertex_count):
+    """CSR (indptr, indices) of the 3n x 3n Hessian of a tet mesh and the (m, 16) ranks.
+
+    The vertex adjacency (vertices sharing a tet, each row sorted) expanded to 3x3 blocks:
+    row 3a + r holds columns 3b + c for every neighbour b of a and c = 0, 1, 2. Entry
+    (i, k) = (3 a_l + r, 3 b_l + c) of tet e (local nodes a_l, b_l) sits in row 3a + r at
+    3 rank(b in a's neighbours) + c; ``rank[e, 4 a_l + b_l]`` holds that rank.
+    """
+    n = vertex_count
+    m = tets.shape[0]
+    # Tets of each vertex (CSR by counting).
+    count = np.zeros(n + 1, dtype=np.int64)
+    for e in range(m):
+        for a in range(4):
+            count[tets[e, a] + 1] += 1
+    for v in range(n):
+        count[v + 1] += count[v]
+    incident = np.empty(4 * m, dtype=np.int64)
+    fill = count[:-1].copy()
+    for e in range(m):
+        for a in range(4):
+            v = tets[e, a]
+            incident[fill[v]] = e
+            fill[v] += 1
+    # Sorted neighbours of each vertex (itself included).
+    mark = np.full(n, -1, dtype=np.int64)
+    degree = np.zeros(n, dtype=np.int64)
+    neighbours = np.empty(16 * m, dtype=np.int64)  # at most 4 per incidence
+    vptr = np.zeros(n + 1, dtype=np.int64)
+    for v in range(n):
+        start = vptr[v]
+        size = 0
+        for t in range(count[v], count[v + 1]):
+            e = incident[t]
+            for b in range(4):
+                w = tets[e, b]
+                if mark[w] != v:
+                    mark[w] = v
+                    # insertion into the sorted run neighbours[start:start + size]
+                    j = start + size
+                    while j > start and neighbours[j - 1] > w:
+                        neighbours[j] = neighbours[j - 1]
+                        j -= 1
+                    neighbours[j] = w
+                    size += 1
+        degree[v] = size
+        vptr[v + 1] = start + size
+    pairs = vptr[n]
+    indptr = np.empty(3 * n + 1, dtype=np.int32)
+    for v in range(n):
+        for r in range(3):
+            indptr[3 * v + r] = 9 * vptr[v] + 3 * r * degree[v]
+    indptr[3 * n] = 9 * pairs
+    indices = np.empty(9 * pairs, dtype=np.int32)
+    for v in range(n):
+        for r in range(3):
+            row = indptr[3 * v + r]
+            for p in range(degree[v]):
+                for c in range(3):
+                    indices[row + 3 * p + c] = 3 * neighbours[vptr[v] + p] + c
+    rank = np.empty((m, 16), dtype=np.int32)
+    for e in range(m):
+        for al in range(4):
+            a = tets[e, al]
+            for bl in range(4):
+                b = tets[e, bl]
+                lo = vptr[a]
+                hi = vptr[a + 1]
+                while lo < hi:  # rank of b among a's sorted neighbours
+                    mid = (lo + hi) // 2
+                    if neighbours[mid] < b:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                rank[e, 4 * al + bl] = lo - vptr[a]
+    return indptr, indices, rank

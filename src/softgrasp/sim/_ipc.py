@@ -47,7 +47,7 @@ if ipctk.__version__ != PINNED_IPCTK:  # the API and several defaults move betwe
                       f"{ipctk.__version__}; install ipctk=={PINNED_IPCTK}")
 
 __all__ = ["PINNED_IPCTK", "ContactEnergy", "ContactModel", "ContactReport", "get_threads",
-           "ipctk_version", "make_plane", "plane_distances", "set_threads"]
+           "ipctk_version", "make_plane", "plane_distances", "set_threads", "summed_hessian"]
 
 _PSD = ipctk.PSDProjectionMethod.CLAMP
 CCD_SKIP_FRACTION = 0.5
@@ -128,21 +128,77 @@ class ContactReport:
     min_distance: float
 
 
-class _Layer:
-    """One collision mesh (build-time; its collision sets are built per call, never stored)."""
+PLANE_CANDIDATE_MARGIN = 1e-6
+"""Relative margin on d^ with which :meth:`_Layer.candidates` picks plane-vertex candidates: a
+superset of ipctk's (its collision sets keep only pairs within d^), so they build the same sets."""
 
-    def __init__(self, mesh: ipctk.CollisionMesh, dhat: float, rows: slice):
+
+FIRST_SEARCH_DHATS = 2.0
+"""Radius of :meth:`ContactModel.finger_distance`'s first query, in d^."""
+
+LAYER_CACHE_SIZE = 2
+"""Collision sets each layer keeps (the report needs those at a step's result and at its
+friction lag, which the previous step's report built)."""
+
+
+class _Layer:
+    """One collision mesh (build-time). It keeps the collision sets of the last positions it
+    built them for from scratch (:meth:`collisions`): a cache, a function of its keys, which
+    lets the friction's tangential sets and the next step's report reuse the set a solve or a
+    report built at the same positions.
+
+    A layer with a ``plane`` holds only plane-vertex pairs (the platform layer: every other pair
+    is filtered out), and its candidates are the vertices near the plane, found with NumPy: the
+    same candidates, in the same (vertex) order, as ipctk's broad phase keeps, which spends its
+    time on the object's own primitive pairs only to filter them all out.
+    """
+
+    def __init__(self, mesh: ipctk.CollisionMesh, dhat: float, rows: slice,
+                 plane: ipctk.Hyperplane | None = None):
         self.mesh = mesh
         self.dhat = dhat
         self.rows = rows  # the collision vertices this mesh holds
+        self.plane = plane
+        self._last: list[tuple[NDArray, ipctk.NormalCollisions]] = []  # most recent last
+        if plane is not None:
+            self._normal = np.asarray(plane.normal(), dtype=float).ravel()
+            self._offset = float(self._normal @ np.asarray(plane.origin(), dtype=float).ravel())
+
+    def candidates(self, positions: NDArray, end: NDArray | None = None) -> ipctk.Candidates:
+        """Candidates (inflation d^) at ``positions``, or of the linear sweep to ``end``."""
+        candidates = ipctk.Candidates()
+        if self.plane is None:
+            if end is None:
+                candidates.build(self.mesh, positions, self.dhat)  # inflation_radius = dhat
+            else:
+                candidates.build(self.mesh, positions, end, inflation_radius=self.dhat)
+            return candidates
+        # The signed distance is affine along a linear sweep: its minimum is at an end.
+        distance = positions @ self._normal - self._offset
+        if end is not None:
+            distance = np.minimum(distance, end @ self._normal - self._offset)
+        near = np.flatnonzero(distance < self.dhat * (1.0 + PLANE_CANDIDATE_MARGIN))
+        plane = self.plane
+        candidates.pv_candidates = [ipctk.PlaneVertexCandidate(plane, int(i)) for i in near]
+        return candidates
 
     def build(self, positions: NDArray, candidates: ipctk.Candidates | None = None
               ) -> ipctk.NormalCollisions:
+        """The collision set at ``positions`` from ``candidates`` (default: built here)."""
         if candidates is None:
-            candidates = ipctk.Candidates()
-            candidates.build(self.mesh, positions, self.dhat)  # inflation_radius = dhat
+            candidates = self.candidates(positions)
         collisions = _new_collisions()
         collisions.build(candidates, self.mesh, positions, self.dhat)
+        return collisions
+
+    def collisions(self, positions: NDArray) -> ipctk.NormalCollisions:
+        """``build(positions)``, reused for the same positions (read-only use)."""
+        for i, (key, collisions) in enumerate(self._last):
+            if np.array_equal(key, positions):
+                self._last.append(self._last.pop(i))
+                return collisions
+        collisions = self.build(positions)
+        self._last = [*self._last[1 - LAYER_CACHE_SIZE:], (np.array(positions), collisions)]
         return collisions
 
 
@@ -169,7 +225,8 @@ class _Friction:
             model = self.model
             if model.friction > 0:
                 v = np.asfortranarray(self.lag_positions[layer.rows])
-                tangential.build(layer.mesh, v, layer.build(v), model.barrier, model.friction)
+                tangential.build(layer.mesh, v, layer.collisions(v), model.barrier,
+                                 model.friction)
             self._tangential[key] = tangential
         return self._tangential[key]
 
@@ -216,6 +273,8 @@ class ContactModel:
         self.rest_positions.flags.writeable = False
         self.vertex_count = offset
         self.faces = np.ascontiguousarray(np.vstack(faces), dtype=np.int32)
+        self._object_faces = faces[0]
+        self._finger_faces = faces[1:]
         self.edges = ipctk.edges(self.faces)
         self.dhat = float(dhat)
         self.barrier_stiffness = float(barrier_stiffness)
@@ -240,7 +299,8 @@ class ContactModel:
             ground.can_collide = ipctk.make_vertex_patches_filter(
                 np.zeros(self.surface_count, dtype=np.int32))
             ground.planes = [self.plane]
-            self._ground = _Layer(ground, self.dhat, slice(0, self.surface_count))
+            self._ground = _Layer(ground, self.dhat, slice(0, self.surface_count),
+                                  plane=self.plane)
         # Per-finger meshes (object <-> finger k only) for the contact report.
         self._finger_layers = []
         for k in range(len(self.finger_slices)):
@@ -302,7 +362,7 @@ class ContactModel:
     def collision_count(self, positions: ArrayLike, *, platform: bool) -> int:
         """Number of active normal collisions (selected layers) at positions (vertex_count, 3)."""
         v = np.asarray(positions, dtype=float)
-        return sum(len(layer.build(np.asfortranarray(v[layer.rows])))
+        return sum(len(layer.collisions(np.asfortranarray(v[layer.rows])))
                    for layer in self._layers(platform))
 
     def has_intersections(self, positions: ArrayLike) -> bool:
@@ -311,16 +371,55 @@ class ContactModel:
                                             np.asfortranarray(positions, dtype=float)))
 
     def finger_distance(self, positions: ArrayLike, finger: int, *, search: float) -> float:
-        """Smallest distance [m] between the object and finger k, inf if above ``search``."""
-        layer = self._finger_layers[finger]
-        v = np.asfortranarray(positions, dtype=float)
+        """Smallest distance [m] between the object and finger k, inf if above ``search``.
+
+        Measured on a mesh of finger k and the object triangles whose boxes come within the
+        search radius of the finger's box, built per query: a large radius makes a broad phase
+        over the whole object enumerate (and filter out) every pair of nearby object
+        primitives. Every object primitive within the radius of the finger belongs to one of
+        those triangles, and each pair's distance is the same computation on either mesh, so
+        the minimum is the one over the whole object. A first query within
+        ``FIRST_SEARCH_DHATS`` d^ finds the distance of a finger that is about to touch (the
+        approach's last queries) among far fewer pairs; the minimum is the same whichever
+        radius finds it.
+        """
+        v = np.asarray(positions, dtype=float)
+        first = FIRST_SEARCH_DHATS * self.dhat
+        if first < search:
+            distance = self._finger_distance(v, finger, first)
+            if np.isfinite(distance):
+                return distance
+        return self._finger_distance(v, finger, search)
+
+    def _finger_distance(self, v: NDArray, finger: int, search: float) -> float:
+        finger_vertices = v[self.finger_slices[finger]]
+        low = finger_vertices.min(axis=0) - search
+        high = finger_vertices.max(axis=0) + search
+        triangles = v[self._object_faces]                             # (f, 3, 3)
+        near = ((triangles.min(axis=1) <= high) & (triangles.max(axis=1) >= low)).all(axis=1)
+        if not near.any():
+            return float("inf")
+        object_faces = self._object_faces[near]
+        object_ids = np.unique(object_faces)
+        finger_ids = np.arange(self.finger_slices[finger].start, self.finger_slices[finger].stop)
+        ids = np.concatenate([object_ids, finger_ids])
+        local = np.full(self.vertex_count, -1, dtype=np.int64)
+        local[ids] = np.arange(len(ids))
+        faces = np.ascontiguousarray(
+            local[np.vstack([object_faces, self._finger_faces[finger]])], dtype=np.int32)
+        mesh = ipctk.CollisionMesh(np.asarray(self.rest_positions[ids]), ipctk.edges(faces),
+                                   faces)
+        patches = np.zeros(len(ids), dtype=np.int32)
+        patches[len(object_ids):] = 1  # object-finger pairs only
+        mesh.can_collide = ipctk.make_vertex_patches_filter(patches)
+        sub = np.asfortranarray(v[ids])
         candidates = ipctk.Candidates()
-        candidates.build(layer.mesh, v, search)
+        candidates.build(mesh, sub, search)
         collisions = _new_collisions()
-        collisions.build(candidates, layer.mesh, v, search)
+        collisions.build(candidates, mesh, sub, search)
         if len(collisions) == 0:
             return float("inf")
-        return float(np.sqrt(collisions.compute_minimum_distance(layer.mesh, v)))
+        return float(np.sqrt(collisions.compute_minimum_distance(mesh, sub)))
 
     # ------------------------------------------------------------------ contact report
     def report(self, positions: ArrayLike, *, lag_positions: ArrayLike | None = None,
@@ -348,13 +447,16 @@ class ContactModel:
         total = np.zeros((fingers, 3))
         min_distance = float("inf")
         for k, layer in enumerate(self._finger_layers):
-            collisions = layer.build(vf)
+            # The lag's sets first: the previous step's report built them (its positions are
+            # this step's lag), and the layer's cache keeps them until this build.
+            tangential = None if friction is None else friction.tangential(layer)
+            collisions = layer.collisions(vf)
             g_n = np.asarray(self.barrier.gradient(collisions, layer.mesh, vf)).reshape(-1, 3)
             g_f = np.zeros_like(g_n)
-            if friction is not None and self.friction > 0 and len(friction.tangential(layer)):
+            if friction is not None and tangential is not None and self.friction > 0 \
+                    and len(tangential):
                 g_f = np.asarray(self.friction_potential.gradient(
-                    friction.tangential(layer), layer.mesh, friction.slip(v, layer))
-                ).reshape(-1, 3)
+                    tangential, layer.mesh, friction.slip(v, layer))).reshape(-1, 3)
             normal[k] = -g_n[:ns]
             frictions[k] = -g_f[:ns]
             total[k] = -(g_n + g_f)[self.finger_slices[k]].sum(axis=0)
@@ -365,7 +467,7 @@ class ContactModel:
         ground_friction = np.zeros((ns, 3))
         if ground is not None:
             vs = np.asfortranarray(v[:ns])
-            collisions = ground.build(vs)
+            collisions = ground.collisions(vs)
             ground_normal = -np.asarray(self.barrier.gradient(collisions, ground.mesh, vs)
                                         ).reshape(-1, 3)
             if friction is not None and self.friction > 0 and len(friction.tangential(ground)):
@@ -376,19 +478,32 @@ class ContactModel:
                              min_distance)
 
 
+def summed_hessian(hessians: Sequence[sp.csc_matrix], size: int) -> sp.csc_matrix:
+    """The sum (size, size) CSC of the potentials' Hessians of
+    :meth:`ContactEnergy.derivatives`, each padded from the first collision DOFs, in order."""
+    hess = sp.csc_matrix((size, size))
+    for h in hessians:
+        if h.shape[0] != size:
+            h = sp.block_diag((h, sp.csc_matrix((size - h.shape[0],) * 2)), format="csc")
+        hess = hess + h
+    return hess
+
+
 class ContactEnergy:
     """Barrier + lagged friction energy of one solve (made by :meth:`ContactModel.energy_term`).
 
     It caches the collision sets of the last positions it was evaluated at, and between
     :meth:`begin_line_search` and :meth:`end_line_search` builds them from the sweep's
     candidates (as ipctk's example solver does); both caches die with the solve, so a solve
-    never sees what an earlier one evaluated.
+    never sees what an earlier one evaluated (the layers' own cache holds sets built from
+    scratch, which are the same whoever builds them).
     """
 
     def __init__(self, model: ContactModel, friction: _Friction, layers: list[_Layer]):
         self.model = model
         self.friction = friction
         self.layers = layers
+        self._sweep: tuple[NDArray, NDArray] | None = None
         self._line_candidates: list[ipctk.Candidates] | None = None
         self._cache: tuple[NDArray, list[ipctk.NormalCollisions]] | None = None
 
@@ -400,11 +515,12 @@ class ContactEnergy:
     def _sets(self, positions: NDArray) -> list[ipctk.NormalCollisions]:
         if self._cache is not None and np.array_equal(positions, self._cache[0]):
             return self._cache[1]
-        candidates = self._line_candidates
+        candidates = None if self._sweep is None else self._sweep_candidates()
         sets = []
         for i, layer in enumerate(self.layers):
-            cand = None if candidates is None else candidates[i]
-            sets.append(layer.build(np.asfortranarray(positions[layer.rows]), cand))
+            v = np.asfortranarray(positions[layer.rows])
+            sets.append(layer.collisions(v) if candidates is None
+                        else layer.build(v, candidates[i]))
         self._cache = (positions.copy(), sets)
         return sets
 
@@ -426,18 +542,20 @@ class ContactEnergy:
                                                   friction.slip(vr, layer))
         return float(value)
 
-    def energy_gradient_hessian(self, positions: ArrayLike, *, hessian: bool = True
-                                ) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:
-        """Energy [J], gradient [N] (3 vertex_count,) and PSD-projected Hessian [N/m].
+    def derivatives(self, positions: ArrayLike, *, hessians: bool = True
+                    ) -> tuple[float, NDArray[np.float64], list[sp.csc_matrix]]:
+        """Energy [J], gradient [N] (3 vertex_count,) and the PSD-projected Hessian [N/m] of
+        each potential (barrier, then friction, per layer) in the order they are summed, or no
+        Hessians with ``hessians=False``.
 
-        The Hessian (3 vertex_count, 3 vertex_count) CSC is None when ``hessian`` is False.
+        Each Hessian is (3 k, 3 k) CSC over the layer's k collision vertices, which are the
+        first k (every layer's ``rows`` starts at 0).
         """
         v = np.asarray(positions, dtype=float)
         model, friction = self.model, self.friction
-        n = 3 * model.vertex_count
         value = 0.0
-        grad = np.zeros(n)
-        hess = sp.csc_matrix((n, n)) if hessian else None
+        grad = np.zeros(3 * model.vertex_count)
+        parts_hessians = []
         for layer, collisions in zip(self.layers, self._sets(v), strict=True):
             rows = layer.rows
             vr = np.asfortranarray(v[rows])
@@ -449,20 +567,28 @@ class ContactEnergy:
             for potential, cset, x in parts:
                 value += potential(cset, layer.mesh, x)
                 grad[dof] += potential.gradient(cset, layer.mesh, x)
-                if hessian:
-                    h = potential.hessian(cset, layer.mesh, x, _PSD)
-                    if dof.stop - dof.start != n:
-                        h = sp.block_diag((h, sp.csc_matrix((n - h.shape[0],) * 2)),
-                                          format="csc")
-                    hess = hess + h
-        return float(value), grad, hess
+                if hessians:
+                    parts_hessians.append(potential.hessian(cset, layer.mesh, x, _PSD))
+        return float(value), grad, parts_hessians
+
+    def energy_gradient_hessian(self, positions: ArrayLike, *, hessian: bool = True
+                                ) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:
+        """Energy [J], gradient [N] (3 vertex_count,) and PSD-projected Hessian [N/m].
+
+        The Hessian (3 vertex_count, 3 vertex_count) CSC is None when ``hessian`` is False.
+        """
+        value, grad, parts = self.derivatives(positions, hessians=hessian)
+        if not hessian:
+            return value, grad, None
+        return value, grad, summed_hessian(parts, len(grad))
 
     # ------------------------------------------------------------------ CCD
     def begin_line_search(self, start: ArrayLike, end: ArrayLike) -> float:
         """Largest collision-free fraction of the linear motion start -> end, in [0, 1].
 
-        Builds sweep candidates (inflation d^) that the following :meth:`energy` calls reuse
-        until :meth:`end_line_search`.
+        The sweep candidates (inflation d^), which the following :meth:`energy` calls reuse
+        until :meth:`end_line_search`, are built when the exact CCD or the first energy needs
+        them: a converged solve's last step, whose CCD the bound below settles, needs none.
         """
         v0 = np.asarray(start, dtype=float)
         v1 = np.asarray(end, dtype=float)
@@ -471,19 +597,25 @@ class ContactEnergy:
         # largest vertex motion), so the narrow phase, most of the CCD's cost, is skipped then.
         motion = float(np.sqrt((np.square(v1 - v0).sum(axis=1)).max(initial=0.0)))
         exact = 2.0 * motion >= CCD_SKIP_FRACTION * self.clearance(v0)
-        step = 1.0
-        candidates = []
-        for layer in self.layers:
-            a = np.asfortranarray(v0[layer.rows])
-            b = np.asfortranarray(v1[layer.rows])
-            cand = ipctk.Candidates()
-            cand.build(layer.mesh, a, b, inflation_radius=self.model.dhat)
-            if exact:
-                step = min(step, cand.compute_collision_free_stepsize(layer.mesh, a, b))
-            candidates.append(cand)
-        self._line_candidates = candidates
+        self._sweep = (v0, v1)
+        self._line_candidates = None
         self._cache = None
+        step = 1.0
+        if exact:
+            for layer, cand in zip(self.layers, self._sweep_candidates(), strict=True):
+                step = min(step, cand.compute_collision_free_stepsize(
+                    layer.mesh, np.asfortranarray(v0[layer.rows]),
+                    np.asfortranarray(v1[layer.rows])))
         return float(step)
+
+    def _sweep_candidates(self) -> list[ipctk.Candidates]:
+        if self._line_candidates is None:
+            assert self._sweep is not None  # only between begin and end of a line search
+            v0, v1 = self._sweep
+            self._line_candidates = [
+                layer.candidates(np.asfortranarray(v0[layer.rows]),
+                                 np.asfortranarray(v1[layer.rows])) for layer in self.layers]
+        return self._line_candidates
 
     def clearance(self, positions: ArrayLike) -> float:
         """Smallest distance [m] between any two primitives that may collide, capped at d^.
@@ -501,4 +633,5 @@ class ContactEnergy:
 
     def end_line_search(self) -> None:
         """Forget the sweep candidates of :meth:`begin_line_search`."""
+        self._sweep = None
         self._line_candidates = None
