@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from softgrasp.constants import GRAVITY
 from softgrasp.fem.material import Material
 from softgrasp.objects._gmsh import mesh_occ_solid
 from softgrasp.sim import (
@@ -57,7 +58,7 @@ def test_default_contact_layer_follows_the_rule(youngs_modulus):
                                               density=density, volume=volume)
     assert isinstance(contact, ContactParameters)
     assert contact.dhat == pytest.approx(DHAT_PER_EDGE * h)
-    assert contact.reference_pressure == pytest.approx(density * 9.80665 * volume ** (1 / 3))
+    assert contact.reference_pressure == pytest.approx(density * GRAVITY * volume ** (1 / 3))
     assert contact.compliance_ratio(contact.reference_pressure, youngs_modulus) == \
         pytest.approx(BARRIER_COMPLIANCE_RATIO)
     assert contact.pressure(contact.approach_gap) == pytest.approx(

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from softgrasp.constants import GRAVITY
 from softgrasp.errors import InvalidConfigError, MeshQualityWarning, SolverDivergedError
 from softgrasp.fem.material import Material
 from softgrasp.sim import (
@@ -37,7 +38,7 @@ def _model(mesh, material=None, **settings):
 def test_settled_once_squeezes_exactly_like_the_squeeze_that_settles(small_box):
     settled = settle(small_box, Material())
     assert settled.iterations > 0 and np.all(np.isfinite(settled.positions))
-    weight = small_box.volume * 1000.0 * 9.80665
+    weight = small_box.volume * 1000.0 * GRAVITY
     assert settled.residual < 1e-4 * 3 * weight   # the convergence rule's tolerance
     own = ProtocolSqueeze(target_force=4.0, steps=2).squeeze(_model(small_box))
     model = _model(small_box)
@@ -110,7 +111,7 @@ def test_settle_converges_on_a_real_scan():
     settled = settle(mesh, Material())
     model = SimModel(Scene(mesh, Material(), Grasp.from_pose(TOP_DOWN)))
     report = model.contact_report(settled.state(model), platform=True)
-    weight = model.object_mass * 9.80665
+    weight = model.object_mass * GRAVITY
     assert report.ground_normal.sum(axis=0)[2] == pytest.approx(weight, rel=1e-3)
     lowest = settled.positions[:, 2].min() - model.platform_height
     assert 0 < lowest < model.dhat
