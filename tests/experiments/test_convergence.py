@@ -227,6 +227,42 @@ def test_convergence_figures_draw(tmp_path):
         plot_convergence({}, tmp_path / "x", mode="both")
 
 
+def test_a_fake_run_has_the_same_grasps_at_every_resolution(tmp_path):
+    """The orchestration without the simulator: registration, typed tasks, resume, analysis."""
+    from _fakes import fake_evaluate
+
+    from softgrasp.experiments.config import ShakeConfig, SqueezeConfig
+    from softgrasp.experiments.payload import read_task_list
+    from softgrasp.experiments.results import load_analysis
+    from softgrasp.experiments.run import EXPERIMENT_REGISTRY, run_experiment
+
+    assert EXPERIMENT_REGISTRY["convergence"].kind == "convergence"
+    config = ExperimentConfig(
+        name="convergence", objects=("box", "tall_cylinder"), grasps_per_object=2, workers=1,
+        squeeze=SqueezeConfig(steps=5), shake=ShakeConfig(enabled=True, resolution=25.0),
+        convergence=ConvergenceConfig(("coarse", "medium", "fine"), ("coarse",)))
+    assert run_experiment(config, tmp_path / "run", evaluate=fake_evaluate,
+                          progress=False).tasks_run == 12
+    tasks = read_task_list(tmp_path / "run")
+    assert [t.task_id for t in tasks[:4]] == ["box-g000-coarse", "tall_cylinder-g000-coarse",
+                                              "box-g001-coarse", "tall_cylinder-g001-coarse"]
+    assert len(tasks) == 12 and [t.payload.resolution for t in tasks[::4]] == [
+        "coarse", "medium", "fine"]
+    by_grasp: dict = {}
+    for task in tasks:
+        by_grasp.setdefault((task.payload.object, task.payload.grasp_index), []).append(task)
+    for same in by_grasp.values():
+        assert len({t.payload.pose for t in same}) == 1
+        assert len({t.payload.squeeze.target_force for t in same}) == 1
+        assert same[0].payload.squeeze.target_force > 0  # F* of the coarse mesh
+        assert [t.payload.shake.enabled for t in same] == [True, False, False]
+    analysis = load_analysis(tmp_path / "run")
+    assert analysis.experiment == "convergence" and analysis.summary["grasps"] == 2  # g001 fails
+    assert [f.kind for f in analysis.figures] == ["convergence", "convergence"]
+    assert run_experiment(config, tmp_path / "run", evaluate=fake_evaluate,  # resumed: done
+                          progress=False).tasks_run == 0
+
+
 # ---------------------------------------------------------------- the CI-sized run
 BF_MEDIUM_TO_FINE = 0.10
 """Bound on |relative change| of a default-budget (BF) metric of the CI run's two grasps from
@@ -239,8 +275,8 @@ moved single values by up to 17 %. The change is scatter (the box's Q_sec fell b
 medium to fine before the rule and rises by 6.1 % after it), BF's (1 + e_i)^(1/2) share of the
 nodal-area noise on top of the squeeze's own change (the cylinder's finger displacement rises by
 9 % from medium to fine). 10 % is the measured 7.4 % with room for such physics changes; the
-budget study's ten grasps (docs/metrics.md#convergence) reached 15.5 %, so it is no bound for
-every grasp."""
+full configuration's 30 BF values (10 grasps) reach 8.4 % from medium to fine and 15.6 % from
+fine to timing, and the budget study's 15.5 %, so it is no bound for every grasp."""
 
 
 def parse(module, argv):

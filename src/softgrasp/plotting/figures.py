@@ -16,6 +16,10 @@ from numpy.typing import ArrayLike
 from softgrasp._files import atomic_path
 from softgrasp.errors import InvalidInputError
 
+EXACT_RELATIVE_DIFFERENCE = 1e-12
+"""Convergence errors at or below this are rounding (e.g. a Q_sec at its cap on both meshes): not
+drawn, so that one 1e-16 point does not stretch a log axis over 14 decades."""
+
 METRIC_LABELS = {"epsilon": "epsilon", "volume": "volume$^{1/6}$", "q_sec": "Q (ours, Q_sec)",
                  "q_dir": "Q_dir"}
 METRIC_COLORS = {"epsilon": "tab:blue", "volume": "tab:orange", "q_sec": "tab:green",
@@ -225,7 +229,7 @@ def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[flo
                 ax.plot(h, v / finest, "o-", ms=3, lw=1, color=colours[grasp], label=grasp)
             else:
                 error = np.abs(v[:-1] - finest) / abs(finest)
-                keep = np.isfinite(error) & (error > 0)
+                keep = np.isfinite(error) & (error > EXACT_RELATIVE_DIFFERENCE)
                 ax.plot(h[:-1][keep], error[keep], "o-", ms=3, lw=1, color=colours[grasp],
                         label=grasp)
                 if keep[0]:
