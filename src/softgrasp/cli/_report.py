@@ -29,7 +29,8 @@ def add_args(parser: argparse.ArgumentParser) -> None:
 
 FIGURE_FUNCTIONS = {"metric_vs_ground_truth": "plot_metric_vs_ground_truth",
                     "quality_vs_force": "plot_quality_vs_force", "timing": "plot_timing",
-                    "success_rates": "plot_success_rates"}
+                    "success_rates": "plot_success_rates",
+                    "convergence": "plot_convergence"}
 """FigureKind value -> the :mod:`softgrasp.plotting.figures` function that draws it (a test
 checks that every :class:`~softgrasp.experiments.results.FigureKind` has one)."""
 

@@ -86,6 +86,7 @@ class FigureKind(StrEnum):
     QUALITY_VS_FORCE = "quality_vs_force"              # Figs. 5 and 7, plan
     TIMING = "timing"                                  # Table II
     SUCCESS_RATES = "success_rates"                    # planning
+    CONVERGENCE = "convergence"                        # the convergence study
 
 
 @dataclass(frozen=True)

@@ -68,7 +68,14 @@ from softgrasp.errors import (
     RunDirectoryError,
     RunFailedError,
 )
-from softgrasp.experiments import force_sweep, monotonicity, plan, planning, timing
+from softgrasp.experiments import (
+    convergence,
+    force_sweep,
+    monotonicity,
+    plan,
+    planning,
+    timing,
+)
 from softgrasp.experiments.config import (
     EXPERIMENTS,
     ExperimentConfig,
@@ -107,7 +114,7 @@ logger = logging.getLogger(__name__)
 EXPERIMENT_REGISTRY: Mapping[ExperimentKind, Experiment] = MappingProxyType({
     experiment.kind: experiment for experiment in (
         monotonicity.EXPERIMENT, force_sweep.EXPERIMENT, timing.EXPERIMENT, plan.EXPERIMENT,
-        planning.EXPERIMENT)})
+        planning.EXPERIMENT, convergence.EXPERIMENT)})
 """Experiment kind -> the :class:`~softgrasp.experiments.protocol.Experiment` that runs it
 (one per :class:`~softgrasp.experiments.config.ExperimentKind`)."""
 
