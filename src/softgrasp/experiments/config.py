@@ -367,7 +367,7 @@ class PlanningConfig:
     """
 
     top: int = 10
-    metrics: tuple[str, ...] = ("epsilon", "volume", "gravity", "gravity_b3")
+    metrics: tuple[str, ...] = ("epsilon", "volume", "gravity_b1", "gravity", "gravity_b3")
     shake_levels: tuple[float, ...] = (2.5, 5.0, 10.0)
 
     def __post_init__(self) -> None:
