@@ -12,8 +12,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["CONE_EDGE_COUNT", "DENSITY", "DIRECTION_COUNT", "FRICTION", "GRAVITY",
-           "GRAVITY_VECTOR", "POISSON_RATIO", "SHAKE_MAX_ACCELERATION", "SHAKE_RESOLUTION",
-           "YOUNGS_MODULUS"]
+           "GRAVITY_VECTOR", "POISSON_RATIO", "SHAKE_MAX_ACCELERATION", "SHAKE_RELATIVE_RESOLUTION",
+           "SHAKE_RESOLUTION", "SHAKE_TIME_STEP", "YOUNGS_MODULUS"]
 
 GRAVITY = 9.81
 """|g| [m/s^2], used by the simulator (the object's weight), DefGraspSim's target force F* and
@@ -42,12 +42,24 @@ CONE_EDGE_COUNT = 8
 """Edges K of the linearised (polyhedral) friction cone of the metrics."""
 
 SHAKE_MAX_ACCELERATION = 50.0
-"""Cap of the shake ground truth [m/s^2]: a direction that holds up to it fails "at" the cap
-(DefGraspSim's largest level; ``docs/ground-truth.md#shake-levels``)."""
+"""Cap of the shake ground truth [m/s^2] (DefGraspSim's largest level): a direction that holds
+there is recorded as censored, its failure level lies above the cap
+(``docs/ground-truth.md#censoring``)."""
 
-SHAKE_RESOLUTION = 0.5
-"""Resolution of the shake's failure acceleration [m/s^2]
-(``docs/ground-truth.md#shake-levels``)."""
+SHAKE_RESOLUTION = 0.1
+"""Smallest width of the final bracket of a shake direction's failure acceleration [m/s^2]
+(``docs/ground-truth.md#failure-search``; 0.5 before the canonical ramp)."""
+
+SHAKE_RELATIVE_RESOLUTION = 0.01
+"""Width of the final bracket of a shake direction as a fraction of its level [-]: the bracket
+is max(SHAKE_RESOLUTION, SHAKE_RELATIVE_RESOLUTION * level)
+(``docs/ground-truth.md#failure-search``)."""
+
+SHAKE_TIME_STEP = 2e-3
+"""Implicit-Euler time step of the contact-loss criterion's dynamic ramp [s]
+(``docs/ground-truth.md#contact-loss``: converged for a loss of contact, 0.8 % from 0.5 ms; an
+object that slides far along the pads first leaves them at a level that moves by up to 10 %
+with the step)."""
 
 YOUNGS_MODULUS = 2e5
 """Young's modulus E [Pa] of the paper's default soft object."""

@@ -48,9 +48,12 @@ def test_shared_defaults_have_one_value():
                  inspect.signature(sample_antipodal_grasps).parameters["friction"].default}
     assert frictions == {constants.FRICTION}
     assert DEFAULT_EDGE_COUNT == MetricsConfig().edge_count == constants.CONE_EDGE_COUNT
-    assert (shake.DEFAULT_MAX_ACCELERATION, shake.DEFAULT_RESOLUTION) == \
-        (ShakeConfig().max_acceleration, ShakeConfig().resolution) == \
-        (constants.SHAKE_MAX_ACCELERATION, constants.SHAKE_RESOLUTION)
+    assert (shake.DEFAULT_MAX_ACCELERATION, shake.DEFAULT_RESOLUTION,
+            shake.DEFAULT_RELATIVE_RESOLUTION, shake.DYNAMIC_TIME_STEP) == \
+        (ShakeConfig().max_acceleration, ShakeConfig().resolution,
+         ShakeConfig().relative_resolution, ShakeConfig().time_step) == \
+        (constants.SHAKE_MAX_ACCELERATION, constants.SHAKE_RESOLUTION,
+         constants.SHAKE_RELATIVE_RESOLUTION, constants.SHAKE_TIME_STEP)
     material = (constants.YOUNGS_MODULUS, constants.POISSON_RATIO, constants.DENSITY)
     assert (Material().youngs_modulus, Material().poisson_ratio, Material().density) == \
         (MaterialConfig().youngs_modulus, MaterialConfig().poisson_ratio,
@@ -66,6 +69,8 @@ def test_shared_defaults_have_one_value():
     ("metrics", "friction", constants.FRICTION), ("metrics", "edges", constants.CONE_EDGE_COUNT),
     ("shake", "max_acceleration", constants.SHAKE_MAX_ACCELERATION),
     ("shake", "resolution", constants.SHAKE_RESOLUTION),
+    ("shake", "relative_resolution", constants.SHAKE_RELATIVE_RESOLUTION),
+    ("shake", "time_step", constants.SHAKE_TIME_STEP),
     ("objects", "resolution", "coarse"),
 ])
 def test_command_line_defaults_are_the_constants(command, option, value):

@@ -119,8 +119,16 @@ def test_committed_task_lists_load_and_keep_their_format(run):
     assert [t.task_id for t in tasks] == [r["task_id"] for r in records]
     for task, record in zip(tasks, records, strict=True):
         written = task_record(task)
-        # every key the old file has comes back with the same value (new fields may be added)
-        assert {k: written[k] for k in record} == record, task.task_id
+        # every key the old file has comes back with the same value (new fields may be added,
+        # also inside a section, e.g. shake.criterion)
+        assert _known_keys(written, record) == record, task.task_id
+
+
+def _known_keys(written, record):
+    """``written`` restricted to the keys of ``record``, in nested tables too."""
+    if not isinstance(record, dict):
+        return written
+    return {k: _known_keys(written[k], v) for k, v in record.items()}
 
 
 def test_a_committed_run_directory_resumes_without_simulating(tmp_path):
@@ -149,8 +157,8 @@ def test_a_committed_run_directory_resumes_without_simulating(tmp_path):
     after = json.loads((run / "tasks.json").read_text())
     assert [r["task_id"] for r in after] == [r["task_id"] for r in before]
     for new, old in zip(after, before, strict=True):
-        assert {k: new[k] for k in old if k != "trajectory_path"} == \
-            {k: v for k, v in old.items() if k != "trajectory_path"}, old["task_id"]
+        old = {k: v for k, v in old.items() if k != "trajectory_path"}
+        assert _known_keys(new, old) == old, old["task_id"]
     def key(row):  # repr: NaN equals NaN
         return row["task_id"], row["status"], repr(row.get("q_sec_n"))
 

@@ -43,6 +43,14 @@ def positive_float(text: str) -> float:
     return value
 
 
+def fraction(text: str) -> float:
+    """A finite number in [0, 1)."""
+    value = _number(text)
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1), got {text!r}")
+    return value
+
+
 def int_in(low: int, high: int = MAX_COUNT, *, meaning: str = ""):
     """An integer in [low, high]; ``meaning`` explains a special value in the message."""
     def parse(text: str) -> int:

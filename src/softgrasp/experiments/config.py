@@ -30,10 +30,13 @@ from softgrasp.constants import (
     FRICTION,
     POISSON_RATIO,
     SHAKE_MAX_ACCELERATION,
+    SHAKE_RELATIVE_RESOLUTION,
     SHAKE_RESOLUTION,
+    SHAKE_TIME_STEP,
     YOUNGS_MODULUS,
 )
 from softgrasp.errors import InvalidConfigError, InvalidMaterialError
+from softgrasp.ground_truth import ShakeCriterion
 from softgrasp.objects.catalogue import RESOLUTIONS, Resolution
 
 # Counts beyond these are typos, not experiments (``squeeze.steps = 1e19`` would run forever).
@@ -182,15 +185,33 @@ class MetricsConfig:
 
 @dataclass(frozen=True)
 class ShakeConfig:
-    """Quasi-static shake ground truth."""
+    """The shake ground truth (``docs/ground-truth.md``).
+
+    Attributes:
+        enabled: Run the pickup and the shake.
+        resolution: Smallest width of a direction's final bracket [m/s^2].
+        max_acceleration: The cap [m/s^2]; a direction that holds there is censored.
+        relative_resolution: Width of the final bracket as a fraction of the level.
+        criterion: ``"slip-onset"`` (quasi-static) or ``"contact-loss"`` (DefGraspSim's
+            dynamic ramp).
+        time_step: Implicit-Euler step of the contact-loss test [s].
+    """
 
     enabled: bool = True
     resolution: float = SHAKE_RESOLUTION
     max_acceleration: float = SHAKE_MAX_ACCELERATION
+    relative_resolution: float = SHAKE_RELATIVE_RESOLUTION
+    criterion: ShakeCriterion = ShakeCriterion.SLIP_ONSET
+    time_step: float = SHAKE_TIME_STEP
 
     def __post_init__(self) -> None:
         _positive(self.resolution, "shake.resolution", "m/s^2")
         _positive(self.max_acceleration, "shake.max_acceleration", "m/s^2")
+        _check(_finite(self.relative_resolution) and 0 <= self.relative_resolution < 1,
+               f"shake.relative_resolution must be a number in [0, 1), got "
+               f"{self.relative_resolution!r}")
+        _set_enum(self, "criterion", ShakeCriterion, "shake.criterion")
+        _positive(self.time_step, "shake.time_step", "s")
 
 
 @dataclass(frozen=True)

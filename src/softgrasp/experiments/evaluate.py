@@ -40,7 +40,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from softgrasp._version import __version__
-from softgrasp.constants import DIRECTION_COUNT, GRAVITY, SHAKE_MAX_ACCELERATION, SHAKE_RESOLUTION
+from softgrasp.constants import (
+    DIRECTION_COUNT,
+    GRAVITY,
+    SHAKE_MAX_ACCELERATION,
+    SHAKE_RELATIVE_RESOLUTION,
+    SHAKE_RESOLUTION,
+    SHAKE_TIME_STEP,
+)
 from softgrasp.errors import ContactDataWarning, InvalidConfigError
 from softgrasp.experiments.budget_columns import curve_columns, metric_columns
 from softgrasp.experiments.config import ExperimentConfig
@@ -48,6 +55,7 @@ from softgrasp.experiments.payload import GraspPayload
 from softgrasp.experiments.runner import Task
 from softgrasp.fem.material import Material
 from softgrasp.geometry.mesh import TetMesh
+from softgrasp.ground_truth import is_censored
 
 logger = logging.getLogger(__name__)
 
@@ -65,9 +73,10 @@ class GroundTruth(Protocol):
 
 Simulate = Callable[..., tuple[Any, GroundTruth | None]]
 """``simulate(mesh, material, grasp, *, target_force, steps, levels, settings, shake,
-max_acceleration, resolution, callback, settle_cache) -> (Trajectory, ShakeResult | None)``;
-``callback`` is called after every squeeze load step (it times the end of the squeeze);
-``settle_cache`` is the run's folder of settled objects (:func:`settled_object`) or None."""
+max_acceleration, resolution, relative_resolution, criterion, time_step, callback, settle_cache)
+-> (Trajectory, ShakeResult | None)``; ``callback`` is called after every squeeze load step (it
+times the end of the squeeze); ``settle_cache`` is the run's folder of settled objects
+(:func:`settled_object`) or None."""
 
 SETTLE_DIR = "settled"
 """Sub-folder of a run directory with the objects' rest states (one file per object)."""
@@ -135,7 +144,10 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
                      target_force: float | None, steps: int, levels: Sequence[float] | None,
                      settings: Any = None, shake: bool = False,
                      max_acceleration: float = SHAKE_MAX_ACCELERATION,
-                     resolution: float = SHAKE_RESOLUTION, callback: Callable | None = None,
+                     resolution: float = SHAKE_RESOLUTION,
+                     relative_resolution: float = SHAKE_RELATIVE_RESOLUTION,
+                     criterion: str = "slip-onset", time_step: float = SHAKE_TIME_STEP,
+                     callback: Callable | None = None,
                      settle_cache: str | os.PathLike | None = None
                      ) -> tuple[Any, GroundTruth | None]:
     """The simulator: :func:`~softgrasp.sim.protocols.simulate_squeeze`, or, with ``shake``,
@@ -167,7 +179,8 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
             f"({error}); set shake.enabled = false (or --no-shake)") from error
     return simulate_grasp_test(mesh, material, grasp, target_force=target_force, steps=steps,
                                settings=settings, shake=True, max_acceleration=max_acceleration,
-                               resolution=resolution, callback=callback,
+                               resolution=resolution, relative_resolution=relative_resolution,
+                               criterion=criterion, time_step=time_step, callback=callback,
                                settled=settled_object(mesh, material, settings, settle_cache))
 
 
@@ -285,7 +298,8 @@ def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
         mesh, material, grasp, target_force=None if levels else target,
         steps=p.squeeze.steps, levels=levels, settings=settings, shake=p.shake.enabled,
         max_acceleration=p.shake.max_acceleration, resolution=p.shake.resolution,
-        callback=lambda *_: marks.append(time.perf_counter()),
+        relative_resolution=p.shake.relative_resolution, criterion=str(p.shake.criterion),
+        time_step=p.shake.time_step, callback=lambda *_: marks.append(time.perf_counter()),
         settle_cache=p.settle_cache or None)
     end = time.perf_counter()
     simulate_cpu = time.process_time() - cpu_start
@@ -349,6 +363,10 @@ def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
     row["min_failure_accel_m_s2"] = math.nan if truth is None else float(truth.minimum)
     row["pickup_success"] = None if truth is None else bool(truth.pickup_success)
     row["shake_statuses"] = "" if truth is None else ";".join(truth.statuses)
+    censored = 0 if truth is None else sum(is_censored(s) for s in truth.statuses)
+    row["shake_criterion"] = "" if truth is None else str(p.shake.criterion)
+    row["shake_censored_count"] = censored
+    row["ground_truth_censored"] = None if truth is None else censored > 0
     pickup = getattr(truth, "pickup", None)
     row["pickup_reason"] = str(getattr(pickup, "reason", ""))
     row.update({f"failure_accel_{j:02d}_m_s2": float(a) for j, a in enumerate(accelerations)})

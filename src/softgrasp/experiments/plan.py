@@ -32,14 +32,19 @@ from typing import Any
 import numpy as np
 
 from softgrasp._files import write_text_atomic
-from softgrasp.constants import DIRECTION_COUNT, SHAKE_MAX_ACCELERATION, SHAKE_RESOLUTION
+from softgrasp.constants import (
+    DIRECTION_COUNT,
+    SHAKE_MAX_ACCELERATION,
+    SHAKE_RELATIVE_RESOLUTION,
+    SHAKE_RESOLUTION,
+    SHAKE_TIME_STEP,
+)
 from softgrasp.experiments.budget_columns import curve_of, metric_column, plan_column
 from softgrasp.experiments.columns import column, format_value, is_missing, strict
 from softgrasp.experiments.config import (
     ExperimentConfig,
     ExperimentKind,
     PlanConfig,
-    ShakeConfig,
     SqueezeConfig,
 )
 from softgrasp.experiments.evaluate import (
@@ -111,8 +116,7 @@ def plan_config(source: str, *, candidates: int = 50, top: int = 10, metric: str
         mesh="" if builtin else str(source), resolution=resolution,
         grasps_per_object=candidates, seed=seed, workers=workers,
         squeeze=dataclasses.replace(base.squeeze, steps=steps),
-        shake=ShakeConfig(enabled=False, resolution=base.shake.resolution,
-                          max_acceleration=base.shake.max_acceleration),
+        shake=dataclasses.replace(base.shake, enabled=False),
         plan=PlanConfig(metric=metric, top=top, quality=quality, max_stress=max_stress,
                         max_deformation=max_deformation, pickup=pickup, grasps=str(grasps),
                         rolls=rolls))
@@ -444,10 +448,12 @@ class PickupOutcome:
 
 def squeeze_and_pickup(mesh, material, grasp, *, target_force, steps, levels, settings=None,
                        shake=False, max_acceleration=SHAKE_MAX_ACCELERATION,
-                       resolution=SHAKE_RESOLUTION, callback=None, settle_cache=None):
+                       resolution=SHAKE_RESOLUTION, relative_resolution=SHAKE_RELATIVE_RESOLUTION,
+                       criterion="slip-onset", time_step=SHAKE_TIME_STEP, callback=None,
+                       settle_cache=None):
     """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning (from the
     object's rest state, settled once per object), then the pickup under gravity with the
-    squeeze force held."""
+    squeeze force held (the shake's options are accepted and not used)."""
     from softgrasp.experiments.evaluate import settled_object
     from softgrasp.sim.protocols import ProtocolSqueeze
     from softgrasp.sim.scene import Gripper, Scene
