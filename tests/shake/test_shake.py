@@ -4,6 +4,7 @@ symmetry, censoring and the contact-loss criterion."""
 
 import dataclasses
 import multiprocessing
+import time
 
 import numpy as np
 import pytest
@@ -120,22 +121,25 @@ def test_cli_shake_prints_sixteen_directions_and_saves_both_files(tmp_path, caps
 
 def test_parallel_direction_chains_give_the_same_answers(cylinder):
     directions = gravity_directions(16)[::4]  # two chains of two directions
-    results, reported = [], []
+    results, reported, own_cpu = [], [], []
     for workers in (1, 2):
         sim = squeezed(cylinder, force=8.0)
         seen: list[tuple[int, float]] = []
+        start = time.process_time()
         results.append(run_shake(sim, squeeze_force=8.0, directions=directions,
                                  workers=workers, progress=lambda j, a, seen=seen:
                                  seen.append((j, a))))
+        own_cpu.append(time.process_time() - start)
         reported.append(sorted(seen))
     serial, parallel = results
     assert np.array_equal(serial.failure_accelerations, parallel.failure_accelerations)
     assert serial.statuses == parallel.statuses
     assert np.array_equal(serial.iterations, parallel.iterations)
     assert reported[0] == reported[1] and [j for j, _ in reported[1]] == [0, 1, 2, 3]
-    # The forked chain's CPU time is counted (measured: 1.16x the serial CPU time with it,
-    # 0.77x without it).
-    assert parallel.cpu_time_s > 0.95 * serial.cpu_time_s
+    # The forked process's CPU time is counted: the parallel result's CPU time exceeds what the
+    # parent alone spent (which holds half of the directions) by the child's share. Compared
+    # within the same run, not with the serial run, whose CPU time moves with the machine's load.
+    assert parallel.cpu_time_s > 1.2 * own_cpu[1]
 
 
 def test_a_grasp_that_holds_at_the_cap_is_censored(cylinder):
