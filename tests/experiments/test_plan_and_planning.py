@@ -106,6 +106,34 @@ def test_plan_with_saved_trajectories_shows_deformed_states(tmp_path):
     assert "deformation (rigid motion removed)" in page
 
 
+def test_plan_samples_candidates_on_the_object_as_it_rests(tmp_path, monkeypatch):
+    """An object that moves when it settles (here: a fake settle that slides it 7 mm along x and
+    lifts it 1 mm) gets candidates that follow it: the same candidates, moved with it."""
+    from softgrasp.experiments import evaluate
+    from softgrasp.sim.protocols import Settled
+
+    seen = []
+
+    def settle_moving_by(shift):
+        def settled(mesh, material, settings=None, cache_dir=None):
+            seen.append(cache_dir)
+            return Settled(mesh.rest_positions + shift, "fake", 1, 0.0, 0.0)
+        return settled
+
+    config = plan_config("box", candidates=5, top=2, workers=1, steps=4)
+    shift = np.array([0.007, 0.0, 0.001])
+    monkeypatch.setattr(evaluate, "settled_object", settle_moving_by(np.zeros(3)))
+    in_place = plan_module.build_tasks(config, tmp_path / "a")
+    monkeypatch.setattr(evaluate, "settled_object", settle_moving_by(shift))
+    moved = plan_module.build_tasks(config, tmp_path / "b")
+    assert seen == [tmp_path / "a" / evaluate.SETTLE_DIR, tmp_path / "b" / evaluate.SETTLE_DIR]
+    assert len(moved) == 5
+    for a, b in zip(in_place, moved, strict=True):
+        np.testing.assert_allclose(np.subtract(b.payload.pose[:3], a.payload.pose[:3]), shift,
+                                   atol=1e-9)
+        assert abs(np.dot(a.payload.pose[3:], b.payload.pose[3:])) == pytest.approx(1.0)
+
+
 def test_plan_limits_must_be_positive():
     with pytest.raises(InvalidConfigError, match="plan.max_stress"):
         config_from_dict({"name": "plan", "plan": {"max_stress": -1.0}})

@@ -73,3 +73,45 @@ def test_provoked_non_convergence_reports_its_numbers(small_box):
     assert error.iterations == 2
     assert np.isfinite(error.residual) and error.residual > 0
     assert "step 4" in str(error)
+
+
+def _recording(distance):
+    samples = []
+
+    def at(travelled):
+        found = distance(travelled)
+        samples.append((travelled, found))
+        return found
+    return at, samples
+
+
+@pytest.mark.parametrize("name, distance", [
+    # A slanted face: closing by the distance gains only 5 % of it per query (the plain
+    # iteration would need about 100 queries).
+    ("slanted", lambda m: max(0.0, 4e-3 - 0.05 * m)),
+    # A corner: the distance falls twice as fast as the travel, so the plain step overshoots
+    # by as much as it corrects and cycles.
+    ("corner", lambda m: max(0.0, 2.0 * (3e-3 - m))),
+])
+def test_bracketed_approach_reaches_the_gap_where_closing_by_the_distance_does_not(name,
+                                                                                  distance):
+    from softgrasp.sim.model import _bracketed_approach
+
+    gap, tolerance = 4e-4, 1e-5
+    at, samples = _recording(distance)
+    moved = 0.0
+    for _ in range(3):                # the plain iteration's first queries
+        moved += at(moved) - gap
+    travelled, found = _bracketed_approach(at, samples, gap, tolerance, travel=0.08)
+    assert abs(found - gap) < tolerance
+    assert found == distance(travelled)
+    assert len(samples) < 3 + 40
+
+
+def test_bracketed_approach_gives_up_when_closing_does_not_change_the_distance():
+    from softgrasp.sim.model import _bracketed_approach
+
+    at, samples = _recording(lambda m: 4e-5)   # a finger's side runs along the object
+    at(0.0)
+    _, found = _bracketed_approach(at, samples, 4e-4, 1e-5, travel=0.08)
+    assert found == 4e-5              # the caller names this case ("its side ... faces")

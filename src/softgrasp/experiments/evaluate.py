@@ -196,6 +196,25 @@ def load_mesh(source: str, resolution: str = "coarse") -> TetMesh:
     return read_tet_mesh(source)
 
 
+def _rest_shape(mesh: TetMesh, config: ExperimentConfig, run_dir: str | os.PathLike | None,
+                name: str) -> TetMesh:
+    """``mesh`` with the positions of its rest state on the platform (as the grasps will see
+    it), or ``mesh`` itself when the settle fails (every grasp then records that failure)."""
+    from softgrasp.errors import SolverDivergedError
+    from softgrasp.sim.settings import SolverSettings
+
+    material = Material(**dataclasses.asdict(config.material))
+    settings = SolverSettings(friction=config.metrics.friction)
+    try:
+        settled = settled_object(mesh, material, settings,
+                                 None if run_dir is None else Path(run_dir) / SETTLE_DIR)
+    except SolverDivergedError as error:
+        logger.warning("%s: candidates sampled on the mesh as read (the settle failed: %s)",
+                       name, error)
+        return mesh
+    return dataclasses.replace(mesh, rest_positions=settled.positions)
+
+
 def object_seed(seed: int, object_index: int) -> int:
     """The sampler seed of object ``object_index``: one independent stream per object."""
     state = np.random.SeedSequence([int(seed), int(object_index)]).generate_state(1)
@@ -440,9 +459,14 @@ first) and the 2 mm minimum width they were run with, so their candidates stay a
 
 def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None, *,
                     resolution: str | None = None, count: int | None = None,
-                    id_suffix: str = "", sampling: dict[str, Any] | None = None
-                    ) -> list[Task[GraspPayload]]:
+                    id_suffix: str = "", sampling: dict[str, Any] | None = None,
+                    on_rest_state: bool = False) -> list[Task[GraspPayload]]:
     """Sample ``count`` antipodal candidates per object and make one task per grasp.
+
+    With ``on_rest_state`` the candidates are sampled on the object as it rests on the platform
+    (:func:`settled_object`, stored in the run's settle folder for the grasps to reuse), not on
+    the mesh as read: an object that tips or rolls when it settles would otherwise carry
+    candidates that no longer touch it, or that start inside it.
 
     ``sampling`` holds options of :func:`~softgrasp.sampling.sample_antipodal_grasps`
     (:data:`DEFGRASPSIM_SAMPLING` when None). The sampler seed of object i is
@@ -461,8 +485,9 @@ def candidate_tasks(config: ExperimentConfig, run_dir: str | os.PathLike | None,
         per_object.append(tasks)
         mesh = load_mesh(source, resolution)
         seed = object_seed(config.seed, object_index)
+        sampled_on = _rest_shape(mesh, config, run_dir, name) if on_rest_state else mesh
         candidates = sample_antipodal_grasps(
-            mesh, count=count, friction=config.metrics.friction, rng=seed,
+            sampled_on, count=count, friction=config.metrics.friction, rng=seed,
             **(DEFGRASPSIM_SAMPLING if sampling is None else sampling))
         if len(candidates.poses) < count:
             logger.warning("%s: only %d of %d grasp candidates found", name,

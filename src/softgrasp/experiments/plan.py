@@ -134,13 +134,14 @@ def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
                 ) -> list[Task[GraspPayload]]:
     """One task per candidate (the shake is off whatever the configuration says).
 
-    Candidates are sampled spread over the surface (distinct contact pairs first, then
-    ``plan.rolls`` rolls), or read from ``plan.grasps``.
+    Candidates are sampled spread over the surface of the object as it rests on the platform
+    (distinct contact pairs first, then ``plan.rolls`` rolls), or read from ``plan.grasps``.
     """
     config = _squeeze_only(config)
     if not config.plan.grasps:
         return candidate_tasks(config, run_dir, sampling={"order": "pairs_first",
-                                                          "roll_count": config.plan.rolls})
+                                                          "roll_count": config.plan.rolls},
+                               on_rest_state=True)
     from softgrasp.io.grasps import read_grasps
 
     (source, name), = object_sources(config)

@@ -25,7 +25,9 @@ J^T grad B and its Hessian J^T hess B J; the generalised contact force on s is t
 
 from __future__ import annotations
 
+import functools
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -203,6 +205,48 @@ class FrictionLag:
 
     positions: NDArray[np.float64]
     reference: NDArray[np.float64]
+
+
+APPROACH_BRACKET_ITERATIONS = 40
+"""Further distance queries of the bracketed approach (:func:`_bracketed_approach`)."""
+
+
+def _bracketed_approach(distance_at: Callable[[float], float],
+                        samples: list[tuple[float, float]], gap: float, tolerance: float,
+                        travel: float) -> tuple[float, float]:
+    """Travel [m] at which a finger is ``gap`` from the object, by bisection, when closing by
+    the measured distance does not settle: a pad that meets a slanted face or a corner sees its
+    distance shrink by only a fraction of each step (or jump across the gap), so the plain
+    iteration crawls or cycles. ``samples`` are the (travel, distance) pairs measured so far.
+
+    Returns the last (travel, distance); the caller checks the tolerance.
+    """
+    def bracket() -> tuple[float | None, float | None]:
+        far = [m for m, d in samples if d > gap]
+        near = [m for m, d in samples if d < gap]
+        return (max(far) if far else None), (min(near) if near else None)
+
+    low, high = bracket()
+    moved, distance = samples[-1]
+    step = 2.0 * max(distance - gap, tolerance)
+    for _ in range(APPROACH_BRACKET_ITERATIONS):
+        if low is None:            # every sample is inside the gap: back off
+            moved = (high or 0.0) - step
+            step *= 2.0
+        elif high is None or high <= low:   # every sample is outside: overshoot, doubling
+            moved = low + step
+            step *= 2.0
+        else:
+            moved = 0.5 * (low + high)
+        if moved >= travel and low is not None and low < travel:
+            moved = 0.5 * (low + travel)   # approach the full opening from below
+        if not 0.0 <= moved < travel:
+            break
+        distance = distance_at(moved)
+        if abs(distance - gap) < tolerance:
+            return moved, distance
+        low, high = bracket()
+    return moved, distance
 
 
 class SimModel:
@@ -483,12 +527,21 @@ class SimModel:
             # Distance queries with a growing search radius (a large inflation is expensive).
             search = max(8 * dhat, 1e-3)
             distance = np.inf
+            samples: list[tuple[float, float]] = []
+
+            def distance_at(travelled: float, radius: float, block: slice = block,
+                            sign: float = sign, k: int = k,
+                            samples: list[tuple[float, float]] = samples) -> float:
+                trial = base.copy()
+                trial[block] += sign * travelled * self.closing_axis
+                found = self.contact.finger_distance(trial, k, search=radius)
+                samples.append((travelled, found))
+                return found
+
             for _ in range(APPROACH_ITERATIONS):
                 if moved >= travel:
                     break
-                trial = base.copy()
-                trial[block] += sign * moved * self.closing_axis
-                distance = self.contact.finger_distance(trial, k, search=search)
+                distance = distance_at(moved, search)
                 if abs(distance - gap) < tolerance:
                     break
                 if np.isfinite(distance):
@@ -496,6 +549,16 @@ class SimModel:
                 else:
                     moved += search - gap
                     search = min(2 * search, margin + 2 * dhat)
+            if moved < travel and abs(distance - gap) >= tolerance and np.isfinite(distance):
+                moved, distance = _bracketed_approach(
+                    functools.partial(distance_at, radius=search), samples, gap, tolerance,
+                    travel)
+            if (moved < travel and np.isfinite(distance) and distance < gap
+                    and abs(distance - gap) >= tolerance):
+                raise InvalidGraspError(
+                    f"finger {k} stays {distance * 1e3:.3f} mm from the object however far it "
+                    f"closes or opens (its side or back, not its pad, faces the object); move "
+                    f"the grasp so that the open fingers clear the object")
             if moved >= travel or abs(distance - gap) >= tolerance:
                 raise InvalidGraspError(
                     f"finger {k} closes {travel * 1e3:.0f} mm without touching the object; "
