@@ -570,6 +570,32 @@ class SimModel:
             grip_force=0.5 * sum(per_finger), friction_forces=np.concatenate(frictions),
             closing_axis=self.closing_axis, lateral_axis=self.scene.grasp.lateral_axis)
 
+    def patch_slip(self, positions: NDArray[np.float64], anchor: NDArray[np.float64],
+                   finger_normal: NDArray[np.float64]) -> NDArray[np.float64]:
+        """How far each finger's contact patch has slid on its pad since ``anchor`` [m], (2,).
+
+        |sum_i lambda_i P (x_i - x_i^anchor)| / sum_i lambda_i over the object surface
+        vertices i that finger k loads (lambda_i > CONTACT_FORCE_MIN), P the projection onto
+        the pad plane (normal to the closing axis): the patch's translation at its centre of
+        pressure; 0 for a finger without contact.
+
+        Args:
+            positions: Object vertex positions [m], (n, 3).
+            anchor: Object vertex positions the slide is measured from [m], (n, 3).
+            finger_normal: Per-vertex finger normal forces [N] that weight the vertices,
+                (2, surface_count, 3).
+        """
+        axis = self.closing_axis
+        moved = (positions - anchor)[self.surface_ids]
+        moved = moved - np.outer(moved @ axis, axis)
+        slides = np.zeros(2)
+        for k in range(2):
+            weights = np.linalg.norm(finger_normal[k], axis=1)
+            weights[weights <= CONTACT_FORCE_MIN] = 0.0
+            if weights.sum() > 0:
+                slides[k] = float(np.linalg.norm(weights @ moved) / weights.sum())
+        return slides
+
     def finger_contact_counts(self, state: SimState) -> tuple[int, int]:
         """Loaded object vertices per finger at a state (normal forces only)."""
         report = self.contact_report(state, platform=False)

@@ -107,8 +107,9 @@ class NewtonProblem(Protocol):
         """Release whatever :meth:`begin_line_search` prepared."""
         ...
 
-    def motion(self, q0: NDArray[np.float64], q: NDArray[np.float64]) -> float:
-        """Largest coordinate change [m] of the physical body between two iterates."""
+    def runaway(self, q0: NDArray[np.float64], q: NDArray[np.float64]) -> str | None:
+        """Why the solve from ``q0`` should stop at the iterate ``q`` as running away (a motion
+        cut-off the options set), in words, or None to go on."""
         ...
 
 
@@ -156,8 +157,8 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
     Args:
         problem: Energy, derivatives, force residual, CCD bound.
         q0: Start DOFs (dof,), collision free.
-        options: Residual tolerance, iteration limit, step clamp, minimum step fraction, motion
-            cut-off.
+        options: Residual tolerance, iteration limit, step clamp, minimum step fraction (the
+            motion cut-offs are the problem's, :meth:`NewtonProblem.runaway`).
         solver: Sparse SPD solver.
         step: Load-step index, for error messages.
         stage: What is being solved, in words, for error messages (default "step <step>").
@@ -167,7 +168,7 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
 
     Raises:
         SolverDivergedError: not converged in ``max_newton_iterations``, a line search without
-            decrease, a failed factorisation or a non-finite energy.
+            decrease, a failed factorisation, a non-finite energy or a run-away iterate.
     """
     q = np.array(q0, dtype=float)
     timings = {"assemble": 0.0, "solve": 0.0, "line_search": 0.0}
@@ -292,13 +293,10 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
                 f"{tolerance:.3e} N{blow_up()}",
                 residual=residual, iterations=iteration + 1, step=step, stage=stage)
         q = trial
-        if options.max_motion is not None:
-            moved = problem.motion(q0, q)
-            if moved > options.max_motion:
-                raise SolverDivergedError(
-                    f"motion grows without bound ({moved * 1e3:.1f} mm > "
-                    f"{options.max_motion * 1e3:.1f} mm in one solve)", residual=residual,
-                    iterations=iteration + 1, step=step, stage=stage)
+        runaway = problem.runaway(q0, q)
+        if runaway is not None:
+            raise SolverDivergedError(runaway, residual=residual, iterations=iteration + 1,
+                                      step=step, stage=stage)
         logger.debug("newton %d: E=%.9e r=%.3e N (tol %.3e) |g|=%.3e |dq|=%.3e alpha=%.3g",
                      iteration, energy, residual, tolerance, g_norm, step_norm, alpha)
     raise SolverDivergedError(

@@ -252,6 +252,13 @@ class SolveOptions:
         extrapolate: Start Newton from the previous force step's increment, scaled by the force
             increments (a linear predictor, kept only if it is collision free and lowers the
             energy). Needs a :class:`~softgrasp.sim.model.ForceDrive`.
+        max_patch_slip: If set (with a friction anchor), a Newton iterate at which a finger's
+            contact patch has slid in the pad plane by more than this since the anchor [m]
+            ends the solve with SolverDivergedError ("the contact patch slides without
+            bound"): the slide of :meth:`~softgrasp.sim.model.SimModel.patch_slip`, weighted
+            by the normal forces the pass is lagged at. The shake sets it to a multiple of its
+            slide-out limit to stop levels that run away early
+            (``docs/ground-truth.md#levels``); None (default) never stops on it.
 
     Raises:
         InvalidConfigError: on a non-finite or out-of-range value (the message names it).
@@ -268,6 +275,7 @@ class SolveOptions:
     time_step: float | None = None
     time_increment: float | None = None
     extrapolate: bool = False
+    max_patch_slip: float | None = None
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
@@ -275,7 +283,7 @@ class SolveOptions:
             _positive(owner, name, getattr(self, name))
         for name in ("max_newton_iterations", "friction_lag_passes"):
             _count(owner, name, getattr(self, name))
-        for name in ("max_motion", "time_step"):
+        for name in ("max_motion", "time_step", "max_patch_slip"):
             _optional_positive(owner, name, getattr(self, name))
         _lag_convergence(owner, self.friction_lag_tolerance, self.friction_lag_relaxation)
         increment = self.time_increment
@@ -306,7 +314,7 @@ class SolveOptions:
 
 _MODEL_FIELDS = tuple(f.name for f in fields(ModelSettings))
 _SOLVE_FIELDS = tuple(f.name for f in fields(SolveOptions) if f.name not in
-                      ("time_increment", "extrapolate"))
+                      ("time_increment", "extrapolate", "max_patch_slip"))
 
 
 @dataclass(frozen=True)
@@ -314,7 +322,8 @@ class SolverSettings:
     """Every build-time setting and the default per-solve options in one frozen value.
 
     The fields are those of :class:`ModelSettings` and :class:`SolveOptions` (without the
-    per-step ``time_increment`` and ``extrapolate``); see there for their meaning.
+    per-step ``time_increment``, ``extrapolate`` and ``max_patch_slip``); see there for their
+    meaning.
     :class:`~softgrasp.sim.simulator.Simulator` takes one; the value-based API takes the two
     parts (:attr:`model_settings`, :attr:`solve_options`).
 

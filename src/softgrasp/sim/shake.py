@@ -123,6 +123,13 @@ The patch's slide is the normal-force-weighted mean of its vertices' tangential 
 since the squeezed state, i.e. the translation of the patch at its centre of pressure;
 rotation about a point of the patch (pivoting) does not count (``docs/ground-truth.md#levels``).
 """
+RUNAWAY_SLIDE = 2.0
+"""A shake level's Newton solve stops as soon as an iterate has slid a contact patch by more
+than this multiple of the slide-out limit (``SolveOptions.max_patch_slip``): such a level has
+no equilibrium within reach and is recorded as ``no_equilibrium``, the mode its solve ends in
+when it runs on (``docs/ground-truth.md#levels``). On the benchmark grasp the iterates of
+levels whose solves converged slid at most 4.1 mm (0.8 x the limit); those of levels without
+equilibrium ran on to 7-200 mm."""
 FIRST_FRACTION = 0.8
 """A ramp's first level is this fraction of the friction capacity estimate of the base state."""
 STEP_FRACTION = 0.8
@@ -267,16 +274,7 @@ def patch_slip(model: SimModel, state: SimState, anchor: SimState,
     """
     if finger_normal is None:
         finger_normal = model.contact_report(state, platform=False).finger_normal
-    axis = model.closing_axis
-    moved = (state.positions - anchor.positions)[model.surface_ids]
-    moved = moved - np.outer(moved @ axis, axis)
-    slides = np.zeros(2)
-    for k in range(2):
-        weights = np.linalg.norm(finger_normal[k], axis=1)
-        weights[weights <= CONTACT_FORCE_MIN] = 0.0
-        if weights.sum() > 0:
-            slides[k] = float(np.linalg.norm(weights @ moved) / weights.sum())
-    return slides
+    return model.patch_slip(state.positions, anchor.positions, finger_normal)
 
 
 def pickup(model: SimModel, squeezed: SimState, *, squeeze_force: float,
@@ -388,6 +386,7 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
     """The largest level that holds on the direction's monotone ramp from ``base``."""
     locked = dataclasses.replace(base_control, drive=DisplacementDrive(base.closing))
     slide_limit = SLIDE_OUT_FRACTION * model.scene.gripper.geometry.pad_width
+    options = dataclasses.replace(options, max_patch_slip=RUNAWAY_SLIDE * slide_limit)
     base_normal = model.contact_report(base, platform=False).finger_normal
     base_totals = np.linalg.norm(base_normal, axis=2).sum(axis=1)
     # The ramp is at the highest level that held (the base state at first).

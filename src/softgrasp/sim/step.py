@@ -239,8 +239,28 @@ class _StepProblem:
     def end_line_search(self) -> None:
         self.contact.end_line_search()
 
-    def motion(self, q0: NDArray, q: NDArray) -> float:
-        return float(np.abs(q[:-1] - q0[:-1]).max(initial=0.0))
+    # Motion cut-offs (SolveOptions.max_motion, max_patch_slip), set by step().
+    max_motion: float | None = None
+    max_patch_slip: float | None = None
+    patch_anchor: NDArray | None = None
+    """Object positions of the friction anchor [m], (n, 3)."""
+    patch_normal: NDArray | None = None
+    """Finger normal forces the pass is lagged at [N], (2, surface_count, 3)."""
+
+    def runaway(self, q0: NDArray, q: NDArray) -> str | None:
+        if self.max_motion is not None:
+            moved = float(np.abs(q[:-1] - q0[:-1]).max(initial=0.0))
+            if moved > self.max_motion:
+                return (f"motion grows without bound ({moved * 1e3:.1f} mm > "
+                        f"{self.max_motion * 1e3:.1f} mm in one solve)")
+        if (self.max_patch_slip is not None and self.patch_anchor is not None
+                and self.patch_normal is not None):
+            slid = float(self.model.patch_slip(self.model.object_positions(q),
+                                               self.patch_anchor, self.patch_normal).max())
+            if slid > self.max_patch_slip:
+                return (f"the contact patch slides without bound ({slid * 1e3:.1f} mm > "
+                        f"{self.max_patch_slip * 1e3:.1f} mm from the friction anchor)")
+        return None
 
 
 def _general_matrix(model: SimModel, elastic_data: NDArray, closing_diagonal: float,
@@ -318,6 +338,12 @@ def step(model: SimModel, state: SimState, control: Control,
     lag = FrictionLag(start, reference)
     contact = model.contact.energy_term(lag.positions, lag.reference, platform=control.platform)
     problem = _StepProblem(model, state, control, inertia, contact)
+    problem.max_motion = options.max_motion
+    watch_patch = options.max_patch_slip is not None and anchor is not None
+    if watch_patch:
+        assert anchor is not None  # watch_patch
+        problem.max_patch_slip = options.max_patch_slip
+        problem.patch_anchor = anchor.positions
     q_start = q.copy()
     if options.extrapolate and isinstance(control.drive, ForceDrive):  # checked above
         q = _predict(problem, q, control.drive.force, state.force_history, options.max_step)
@@ -341,6 +367,10 @@ def step(model: SimModel, state: SimState, control: Control,
             if tolerance is not None:
                 lag_forces = (result_forces if relaxation == 1.0
                               else _normal_forces(model, positions, control))
+        if watch_patch:
+            # The patch is weighted by the normal forces this pass is lagged at.
+            problem.patch_normal = (_normal_forces(model, lag.positions, control)[:2]
+                                    if lag_forces is None else lag_forces[:2])
         q, report = minimize(problem, q, options=options, solver=model.solver, step=index,
                              stage=stage)
         iterations += report.iterations
