@@ -54,6 +54,53 @@ def test_a_failure_seen_from_a_lower_level_is_asked_again_from_a_higher_one():
     assert 11.0 <= search.level <= 12.0 and search.bracket[1] <= search.level + 1.0
 
 
+def test_a_failure_not_worth_retrying_is_asked_again_only_within_a_width(rng):
+    # With retry false (a failure that a higher hold does not change), a known failure far
+    # above the ramp is not asked again from every hold on the way up, only once the ramp is
+    # within a width of it; the answers of a monotone holds are the same as without.
+    skipped = 0
+    for _ in range(200):
+        cap = float(rng.uniform(5, 100))
+        resolution = float(rng.uniform(0.01, 0.1)) * cap
+        relative = float(rng.choice([0.0, 0.01, 0.05]))
+        value = float(rng.uniform(0.0, 1.2)) * cap
+        first = float(rng.uniform(0.05, 1.5)) * cap
+        kwargs = {"cap": cap, "resolution": resolution, "relative_resolution": relative,
+                  "first": first}
+        search = ramp_search(threshold(value), retry=lambda level: False, **kwargs)
+        plain = ramp_search(threshold(value), **kwargs)
+        # Monotone: every skipped ask would have failed again, so the rest is the same: the
+        # asks are the plain search's without some repeated failures.
+        assert search.level == plain.level
+        rest = iter(search.tried)
+        expected = next(rest)
+        for position, item in enumerate(plain.tried):
+            if item == expected:
+                expected = next(rest, None)
+            else:
+                assert not item[1] and item in plain.tried[:position]
+        assert expected is None
+        skipped += len(plain.tried) - len(search.tried)
+        failed, lo = set(), 0.0
+        for level, held in search.tried:
+            if level in failed:
+                assert level <= lo + max(resolution, relative * lo)
+            if held:
+                lo = level
+            else:
+                failed.add(level)
+    assert skipped > 0
+
+
+def test_retry_false_skips_exactly_the_asks_that_fail_again():
+    # 18 failed from 16; asked again from 17 it fails again, so skipping it leaves the rest.
+    plain = ramp_search(threshold(17.3), cap=50.0, resolution=0.5, first=4.0)
+    search = ramp_search(threshold(17.3), cap=50.0, resolution=0.5, first=4.0,
+                         retry=lambda level: False)
+    assert search.tried == plain.tried[:8] + plain.tried[9:]
+    assert search.level == plain.level == 17.0
+
+
 def test_a_level_that_holds_at_the_cap_is_censored():
     search = ramp_search(threshold(80.0), cap=50.0, resolution=0.5, first=30.0)
     assert search.tried == ((30.0, True), (50.0, True))

@@ -49,7 +49,8 @@ class LevelSearch:
 
 def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float,
                 relative_resolution: float = 0.0, first: float,
-                propose: Callable[[float], float] | None = None) -> LevelSearch:
+                propose: Callable[[float], float] | None = None,
+                retry: Callable[[float], bool] | None = None) -> LevelSearch:
     """The largest level in (0, cap] that holds on a monotone ramp from 0.
 
     ``holds`` is asked ``first`` (clamped to [resolution, cap]), then:
@@ -60,6 +61,10 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
       lo + the step limit, then to at least lo + width and at most the cap;
     - after a failure the step limit is half the step that failed (so the next level is at
       most the midpoint of (lo, hi)); each hold lets it grow by ``RECOVERY``;
+    - a failure ``hi`` for which ``retry(hi)`` is false is not asked again while it is more
+      than ``width`` above ``lo``: where the step would reach it, the step limit is halved to
+      (hi - lo) / 2 at once, which is where asking it again leads if it fails again (the
+      caller knows such a failure does not turn into a hold from a higher level);
     - once hi - lo <= width, ``hi`` itself is asked again, so that the failure that ends the
       search is seen from the highest level that held (a level that failed from a lower level
       may hold from a higher one);
@@ -77,6 +82,8 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
         relative_resolution: Width of the final bracket as a fraction of the level (>= 0).
         first: The first level asked (e.g. a deterministic estimate from the base state).
         propose: The next level to ask after a hold at ``lo`` when no failure is known.
+        retry: Whether a level that failed is worth asking again from a higher hold more than
+            ``width`` below it; default always.
 
     Raises:
         InvalidConfigError: on a non-positive cap or resolution, a resolution above the cap,
@@ -116,3 +123,6 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
             if not math.isfinite(guess):
                 guess = cap
             level = min(cap, max(lo + width, min(guess, hi, lo + limit)))
+            if held and level >= hi and retry is not None and not retry(hi):
+                limit = 0.5 * (hi - lo)
+                level = min(cap, max(lo + width, min(guess, hi, lo + limit)))

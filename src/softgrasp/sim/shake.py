@@ -435,10 +435,18 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
     def propose(lo: float) -> float:
         return lo + STEP_FRACTION * (capacity() - lo)
 
+    def retry(level: float) -> bool:
+        # A level without equilibrium from a lower hold had none from any higher one either
+        # (benchmark grasp: 23 of 23 asked again failed again), so it is asked again only from
+        # within a bracket width; a lagged, unconverged one may converge from closer by (8 of
+        # 23 held) and is asked again as before (docs/ground-truth.md#failure-search).
+        return modes.get(level) != FailureMode.NO_EQUILIBRIUM
+
     first = guess_scale * FIRST_FRACTION * capacity()
     search = ramp_search(holds, cap=cap, resolution=resolution,
                          relative_resolution=relative_resolution,
-                         first=first if math.isfinite(first) else cap, propose=propose)
+                         first=first if math.isfinite(first) else cap, propose=propose,
+                         retry=retry)
     status = ShakeStatus.CENSORED if search.reached_cap else ShakeStatus.FAILED
     above = search.bracket[1]
     mode = modes.get(above, FailureMode.NONE) if math.isfinite(above) else FailureMode.NONE
