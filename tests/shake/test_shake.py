@@ -173,6 +173,35 @@ def test_patch_slip_is_the_translation_of_the_patch_on_its_pad_not_its_rotation(
     assert slides[0] < 1e-9 * motion and slides[1] < 0.1 * motion
 
 
+def test_a_level_that_runs_away_stops_at_the_patch_slip_cut_off_and_a_hold_is_unchanged(
+        cylinder):
+    # SolveOptions.max_patch_slip (the shake's early stop of a level without equilibrium):
+    # far above the friction capacity the patch slides past it and the solve stops there; a
+    # level that holds never comes near it and is solved bit for bit as without it.
+    from softgrasp.errors import SolverDivergedError
+    from softgrasp.sim.model import DisplacementDrive
+    from softgrasp.sim.shake import SHAKE_NEWTON_ITERATIONS, shake_options
+    from softgrasp.sim.step import step
+
+    sim = squeezed(cylinder, youngs_modulus=2e6, force=10.0)
+    model, anchor = sim.model, sim.state
+    frame = sim.contact_frame()
+    coulomb = 2 * 0.8 * 0.5 * (frame.finger_force(0) + frame.finger_force(1)) / frame.object_mass
+    locked = dataclasses.replace(sim.control, drive=DisplacementDrive(anchor.closing),
+                                 platform=False, friction_anchor=anchor)
+    options = shake_options(sim.options)
+    watched = dataclasses.replace(options, max_patch_slip=0.0105)
+    up = np.array([0.0, 0.0, 1.0])
+    held = dataclasses.replace(locked, body_acceleration=-0.5 * coulomb * up)
+    plain, cut = step(model, anchor, held, options), step(model, anchor, held, watched)
+    np.testing.assert_array_equal(plain.state.positions, cut.state.positions)
+    assert plain.iterations == cut.iterations
+    away = dataclasses.replace(locked, body_acceleration=-3.0 * coulomb * up)
+    with pytest.raises(SolverDivergedError, match="contact patch slides") as error:
+        step(model, anchor, away, watched)
+    assert error.value.iterations < SHAKE_NEWTON_ITERATIONS
+
+
 def test_closing_axis_failure_is_contact_loss_at_the_preload_quasi_static_and_dynamic(cylinder):
     # Along the closing axis the load pushes the object away from one finger, whose normal
     # force N falls by half the load until it is gone: a = 2 N / m (both fingers equally

@@ -77,6 +77,7 @@ def test_a_build_time_setting_cannot_be_changed_on_a_built_simulator(small_box):
     ({"time_step": 1e-3, "time_increment": 1.0}, "time_increment"),
     ({"max_newton_iterations": 0}, "max_newton_iterations"),
     ({"max_motion": -1.0}, "max_motion"),
+    ({"max_patch_slip": 0.0}, "max_patch_slip"),
     ({"friction_lag_passes": True}, "friction_lag_passes"),
 ])
 def test_bad_solve_options(options, name):
