@@ -198,3 +198,26 @@ def test_narrow_and_wide_pairs_are_rejected():
     assert grasps.rejections["width"] > 0
     thin = sample_antipodal_grasps(plate, count=8, rng=0, min_width=0.002, max_attempts=2000)
     assert (thin.widths < MIN_GRASP_WIDTH).any()     # the pinch across the plate, when allowed
+
+
+def _closest_box_gap(mesh, X, boxes):
+    """Smallest distance [m] from an object vertex to the palm and finger boxes (grasp frame)."""
+    local = apply(invert(X), mesh.rest_positions)
+    gaps = [np.linalg.norm(np.maximum(np.maximum(lo - local, local - hi), 0.0), axis=1).min()
+            for lo, hi in boxes]
+    return min(gaps)
+
+
+def test_clearance_keeps_the_open_gripper_away_from_the_object():
+    mesh = load_object("pear")
+    boxes = [GRIPPER.palm_box(), GRIPPER.finger_box(0, GRIPPER.max_opening),
+             GRIPPER.finger_box(1, GRIPPER.max_opening)]
+    clearance = 4e-3
+    grazing = sample_antipodal_grasps(mesh, count=30, rng=3)
+    kept = sample_antipodal_grasps(mesh, count=30, rng=3, clearance=clearance)
+    # Without it some candidates come closer than the clearance (so the check below can fail).
+    assert min(_closest_box_gap(mesh, X, boxes) for X in grazing.X_object_grasp) < clearance
+    assert len(kept.poses) == 30
+    assert min(_closest_box_gap(mesh, X, boxes) for X in kept.X_object_grasp) >= clearance
+    with pytest.raises(InvalidInputError, match="clearance"):
+        sample_antipodal_grasps(mesh, count=3, clearance=-1e-3)

@@ -115,3 +115,20 @@ def test_bracketed_approach_gives_up_when_closing_does_not_change_the_distance()
     at(0.0)
     _, found = _bracketed_approach(at, samples, 4e-4, 1e-5, travel=0.08)
     assert found == 4e-5              # the caller names this case ("its side ... faces")
+
+
+def test_bracketed_approach_stops_short_where_the_distance_jumps_across_the_gap():
+    from softgrasp.sim.model import _bracketed_approach
+
+    gap, tolerance, jump = 4e-4, 1e-6, 3.6e-3
+
+    def distance(m):                  # a new face comes into reach at the jump
+        return 4e-3 - m if m < jump - 1e-5 else (gap + 5e-6 if m < jump else gap - 5e-6)
+
+    at, samples = _recording(distance)
+    moved = 0.0
+    for _ in range(3):
+        moved += at(moved) - gap
+    travelled, found = _bracketed_approach(at, samples, gap, tolerance, travel=0.08)
+    assert found == gap + 5e-6        # the farther side: short of the gap, never through it
+    assert jump - 1e-8 < travelled < jump

@@ -61,6 +61,7 @@ from softgrasp.experiments.results import Analysis, FigureKind, FigureSpec, fini
 from softgrasp.experiments.runner import Task, TaskStatus, run_tasks
 from softgrasp.experiments.table import write_csv
 from softgrasp.ground_truth import PickupReason
+from softgrasp.sampling.antipodal import PLAN_CLEARANCE
 
 
 def ranked_columns(budget: str) -> tuple[str, ...]:
@@ -140,7 +141,8 @@ def build_tasks(config: ExperimentConfig, run_dir: str | os.PathLike
     config = _squeeze_only(config)
     if not config.plan.grasps:
         return candidate_tasks(config, run_dir, sampling={"order": "pairs_first",
-                                                          "roll_count": config.plan.rolls},
+                                                          "roll_count": config.plan.rolls,
+                                                          "clearance": PLAN_CLEARANCE},
                                on_rest_state=True)
     from softgrasp.io.grasps import read_grasps
 

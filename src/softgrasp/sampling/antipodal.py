@@ -154,6 +154,10 @@ class CandidateOrder(StrEnum):
     with 4 rolls covers about 3 places). The paper experiments keep it."""
 
 
+PLAN_CLEARANCE = 1e-3
+"""Clearance [m] of ``plan``'s candidates (``clearance``): more than the contact layer d^ of
+meshes with edges up to 2 cm (d^ = 0.05 h), so that no open finger's side starts inside it."""
+
 MIN_GRASP_WIDTH = 0.01
 """Default narrowest contact pair [m]: a pinch on a feature thinner than 1 cm (the bunny's 8-11 mm
 ears, a rim) has one or two coarse FEM elements across it and scored Q = 0 on 7 of 10 bunny
@@ -182,6 +186,7 @@ def sample_antipodal_grasps(mesh: TetMesh, *, count: int = 50,
                             roll_count: int = 4, min_width: float = MIN_GRASP_WIDTH,
                             order: CandidateOrder | str = CandidateOrder.PAIRS_FIRST,
                             separation: float | None = None, max_attempts: int | None = None,
+                            clearance: float = 0.0,
                             rng: np.random.Generator | int | None = None) -> GraspCandidates:
     """Sample collision-free antipodal grasps on ``mesh``'s surface (see the module docstring).
 
@@ -198,6 +203,10 @@ def sample_antipodal_grasps(mesh: TetMesh, *, count: int = 50,
         separation: Centre distance [m] under which two pairs (with axes within
             :data:`PAIR_AXIS_TOLERANCE_DEG`) are one place; :data:`PAIR_SEPARATION_FRACTION` of
             the object's size when None. Only used with ``PAIRS_FIRST``.
+        clearance: Gap [m] the open gripper's palm and fingers must keep from the object (the
+            collision boxes are grown by it). 0 (the paper experiments) allows a finger's side
+            to graze the object; ``plan`` asks for :data:`PLAN_CLEARANCE`, since a finger side
+            within the contact layer of the object cannot close onto it.
         max_attempts: Surface points drawn at most; ``100 * count`` when None.
         rng: Generator, seed or None (fresh entropy, recorded in ``seed_entropy``).
 
@@ -254,8 +263,12 @@ def sample_antipodal_grasps(mesh: TetMesh, *, count: int = 50,
 
     cos_cone = math.cos(math.atan(friction))
     cos_axis = math.cos(math.radians(PAIR_AXIS_TOLERANCE_DEG))
+    if not (math.isfinite(clearance) and 0 <= clearance < gripper.max_opening / 2):
+        raise InvalidInputError(f"clearance must be in [0, {gripper.max_opening / 2}) m, got "
+                                f"{clearance}")
     boxes = [gripper.palm_box(), gripper.finger_box(0, gripper.max_opening),
              gripper.finger_box(1, gripper.max_opening)]
+    grown = [(lo - clearance, hi + clearance) for lo, hi in boxes]
     box_corners = np.concatenate([_box_corners(lo, hi) for lo, hi in boxes])   # (24, 3)
     box_centers = np.array([(lo + hi) / 2 for lo, hi in boxes])                   # (3, 3)
     closing_lower, closing_upper = gripper.closing_region_box()
@@ -323,7 +336,7 @@ def sample_antipodal_grasps(mesh: TetMesh, *, count: int = 50,
                 rejections["platform"] += 1
                 continue
             local = (triangles - origin) @ R                                # grasp frame
-            if any(_triangles_overlap_box(local, lo, hi) for lo, hi in boxes):
+            if any(_triangles_overlap_box(local, lo, hi) for lo, hi in grown):
                 rejections["collision"] += 1
                 continue
             if not _triangles_overlap_box(local, closing_lower, closing_upper):

@@ -209,6 +209,9 @@ class FrictionLag:
 
 APPROACH_BRACKET_ITERATIONS = 40
 """Further distance queries of the bracketed approach (:func:`_bracketed_approach`)."""
+APPROACH_BRACKET_WIDTH = 1e-9
+"""Travel bracket [m] below which the bracketed approach takes the distance to jump across the
+gap."""
 
 
 def _bracketed_approach(distance_at: Callable[[float], float],
@@ -219,7 +222,11 @@ def _bracketed_approach(distance_at: Callable[[float], float],
     distance shrink by only a fraction of each step (or jump across the gap), so the plain
     iteration crawls or cycles. ``samples`` are the (travel, distance) pairs measured so far.
 
-    Returns the last (travel, distance); the caller checks the tolerance.
+    Returns (travel, distance) within the tolerance of the gap when found. Where the distance
+    jumps across the gap (a new feature of the object comes into reach between two travels less
+    than ``APPROACH_BRACKET_WIDTH`` apart, or the queries run out with the gap bracketed), the
+    farther side of the bracket: the finger then stops short of the gap, at a larger distance;
+    the caller checks it lies inside the barrier band. Otherwise the last sample.
     """
     def bracket() -> tuple[float | None, float | None]:
         far = [m for m, d in samples if d > gap]
@@ -246,6 +253,10 @@ def _bracketed_approach(distance_at: Callable[[float], float],
         if abs(distance - gap) < tolerance:
             return moved, distance
         low, high = bracket()
+        if low is not None and high is not None and 0 <= high - low < APPROACH_BRACKET_WIDTH:
+            break
+    if low is not None and high is not None and low < high:
+        return low, min(d for m, d in samples if m == low)
     return moved, distance
 
 
@@ -553,13 +564,16 @@ class SimModel:
                 moved, distance = _bracketed_approach(
                     functools.partial(distance_at, radius=search), samples, gap, tolerance,
                     travel)
-            if (moved < travel and np.isfinite(distance) and distance < gap
-                    and abs(distance - gap) >= tolerance):
+            # Stopped short of the gap where the distance jumps across it: inside the barrier
+            # band, touching with less than the approach's pressure (the squeeze closes the rest).
+            short = moved < travel and gap <= distance < dhat
+            reached = abs(distance - gap) < tolerance or short
+            if moved < travel and np.isfinite(distance) and distance < gap and not reached:
                 raise InvalidGraspError(
                     f"finger {k} stays {distance * 1e3:.3f} mm from the object however far it "
                     f"closes or opens (its side or back, not its pad, faces the object); move "
                     f"the grasp so that the open fingers clear the object")
-            if moved >= travel or abs(distance - gap) >= tolerance:
+            if moved >= travel or not reached:
                 raise InvalidGraspError(
                     f"finger {k} closes {travel * 1e3:.0f} mm without touching the object; "
                     f"the grasp centre is not on the object")
