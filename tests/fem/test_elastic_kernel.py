@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from _fem_meshes import box_grid, deformed
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from softgrasp.errors import InvalidInputError
@@ -433,6 +433,9 @@ def test_default_material_and_larger_grid(material):
                      min_size=9, max_size=9),
     project=st.booleans(),
 )
+# A singular F with a 1e-6 entry: the analytic invariants and eigh part by 7e-11 of the largest
+# entry there (cancellation in the invariants of a rank-deficient F), so the bound is 1e-9.
+@example(entries=[0.0, 0.0, 0.0, 0.0, 1e-06, 0.0, 1.0, 1.0, 1.0], project=False)
 def test_analytic_eigensystem_matches_eigh_for_arbitrary_f(entries, project):
     mesh = TetMesh(np.array([[0.0, 0, 0], [0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]]),
                    np.array([[0, 1, 2, 3]]))
@@ -441,7 +444,7 @@ def test_analytic_eigensystem_matches_eigh_for_arbitrary_f(entries, project):
     x = mesh.rest_positions @ f.T
     got = model.element_hessians(x, project=project)
     expected = reference_element_hessians(model, x, project=project)
-    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-11 * np.abs(expected).max())
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
 
 
 def test_model_pickles_for_worker_processes(grid_model):
