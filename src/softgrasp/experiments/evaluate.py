@@ -196,15 +196,22 @@ def load_mesh(source: str, resolution: str = "coarse") -> TetMesh:
     return read_tet_mesh(source)
 
 
+def evaluation_settings(metrics: Any) -> Any:
+    """The solver settings of every grasp evaluation (and of the settle its candidates are
+    sampled on, so that both find the same settled object): the metrics' friction."""
+    from softgrasp.sim.settings import SolverSettings
+
+    return SolverSettings(friction=metrics.friction)
+
+
 def _rest_shape(mesh: TetMesh, config: ExperimentConfig, run_dir: str | os.PathLike | None,
                 name: str) -> TetMesh:
     """``mesh`` with the positions of its rest state on the platform (as the grasps will see
     it), or ``mesh`` itself when the settle fails (every grasp then records that failure)."""
     from softgrasp.errors import SolverDivergedError
-    from softgrasp.sim.settings import SolverSettings
 
     material = Material(**dataclasses.asdict(config.material))
-    settings = SolverSettings(friction=config.metrics.friction)
+    settings = evaluation_settings(config.metrics)
     try:
         settled = settled_object(mesh, material, settings,
                                  None if run_dir is None else Path(run_dir) / SETTLE_DIR)
@@ -296,7 +303,6 @@ def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
     from softgrasp.metrics.frame import trajectory_metrics
     from softgrasp.sim.protocols import defgraspsim_target_force
     from softgrasp.sim.scene import Grasp
-    from softgrasp.sim.settings import SolverSettings
 
     simulate = default_simulate if simulate is None else simulate
     p = task.payload
@@ -306,7 +312,7 @@ def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
     metric_options = dataclasses.asdict(p.metrics)
     budget = p.metrics.budget
     friction = p.metrics.friction
-    settings = SolverSettings(friction=friction)
+    settings = evaluation_settings(p.metrics)
     levels = list(p.squeeze.force_levels) or None
     target = p.squeeze.target_force
     if target is None:

@@ -133,11 +133,26 @@ class LinearSolver(Protocol):
         ...
 
 
+_DIAGONAL_POSITIONS: list[tuple[NDArray, NDArray, NDArray]] = []
+"""(indptr, indices, diagonal positions) of the last few patterns :func:`add_diagonal` saw: a
+Newton solve shifts matrices of one fixed pattern (the same index arrays) every iteration."""
+
+
+def _diagonal_positions(matrix: sp.csr_matrix) -> NDArray:
+    for indptr, indices, positions in _DIAGONAL_POSITIONS:
+        if matrix.indptr is indptr and matrix.indices is indices:
+            return positions
+    positions = np.flatnonzero(matrix.indices == _row_ids(matrix.indptr))
+    # The arrays are held here, so an identity match is never a recycled id.
+    _DIAGONAL_POSITIONS[:] = [(matrix.indptr, matrix.indices, positions),
+                              *_DIAGONAL_POSITIONS[:3]]
+    return positions
+
+
 def _plus_diagonal(matrix: sp.csr_matrix, diagonal: NDArray[np.float64]) -> sp.csr_matrix:
     """``matrix + diag(diagonal)`` for a canonical CSR matrix: into its stored diagonal entries
     when it has them all (the pattern stays, no sparse sum), else by a sparse sum."""
-    rows = _row_ids(matrix.indptr)
-    positions = np.flatnonzero(matrix.indices == rows)
+    positions = _diagonal_positions(matrix)
     if len(positions) != matrix.shape[0]:
         total = (matrix + sp.diags(diagonal, format="csr")).tocsr()
         total.sort_indices()
