@@ -73,7 +73,8 @@ def example_trajectory():
 
 def fake_simulate(mesh, material, grasp, *, target_force, steps, levels, settings=None,
                   shake=False, max_acceleration=50.0, resolution=0.5, relative_resolution=0.0,
-                  criterion="slip-onset", time_step=2e-3, callback=None, settle_cache=None):
+                  criterion="slip-onset", time_step=2e-3, ladder=(), callback=None,
+                  settle_cache=None):
     """Every other frame of the shipped example trajectory (10 frames, total squeeze force
     2..20 N) with the mesh at rest as its positions, and a fake shake result."""
     full = example_trajectory()
@@ -91,7 +92,7 @@ def fake_simulate(mesh, material, grasp, *, target_force, steps, levels, setting
             callback(index, None, {})
     truth = None
     if shake:
-        accelerations = np.linspace(5.0, max_acceleration, 16)
+        accelerations = np.linspace(5.0, max(ladder) if ladder else max_acceleration, 16)
         truth = SimpleNamespace(failure_accelerations=accelerations,
                                 mean=float(accelerations.mean()),
                                 minimum=float(accelerations.min()), pickup_success=True,

@@ -16,6 +16,7 @@ from softgrasp.experiments.columns import glossary
 from softgrasp.experiments.config import (
     ExperimentConfig,
     PlanningConfig,
+    ShakeConfig,
     SqueezeConfig,
     config_from_dict,
 )
@@ -205,6 +206,34 @@ def test_planning_analysis_by_hand():
     strict_loads(analysis.to_json())
     assert not [g for g in glossary(k for _, t in analysis.tables for r in t for k in r)
                 if g["meaning"] == "(no description yet)"]
+
+
+def test_planning_analysis_on_a_shake_ladder_counts_every_direction():
+    """On a ladder only "held in every direction at a" is known: the headline uses it and the
+    mean-based table is not made."""
+    config = ExperimentConfig(name="planning", shake=ShakeConfig(levels=(2.5, 5.0)),
+                              planning=PlanningConfig(top=2, metrics=("gravity", "epsilon"),
+                                                      shake_levels=(2.5, 5.0)))
+    analysis = planning.analyse(hand_rows(), config)
+    table = {(r["chosen_by"], r["level"]): r["success_rate"] for r in analysis.summary["table"]}
+    q = "top 2 by Q_sec uncapped, BF"
+    # Q's four: worst directions 6 and 2 on a, 3 and dropped on b: two reach 2.5, one 5
+    assert table[(q, "pickup")] == 3 / 4
+    assert table[(q, "shake 2.5 m/s^2")] == 2 / 4 and table[(q, "shake 5 m/s^2")] == 1 / 4
+    assert [name for name, _ in analysis.tables].count(
+        "Shake success when every one of the 16 directions must hold") == 0
+    assert analysis.parameters["success_shake_reading"] == "every direction"
+    assert "every one of the 16 directions" in analysis.paragraphs[0]
+
+
+def test_planning_levels_must_be_on_the_shake_ladder():
+    with pytest.raises(InvalidConfigError, match=r"planning.shake_levels \[10.0\]"):
+        ExperimentConfig(name="planning", shake=ShakeConfig(levels=(2.5, 5.0)),
+                         planning=PlanningConfig(shake_levels=(2.5, 5.0, 10.0)))
+    with pytest.raises(InvalidConfigError, match="shake.levels"):
+        ShakeConfig(levels=(5.0,), criterion="contact-loss")
+    with pytest.raises(InvalidConfigError, match="every shake.levels value"):
+        ShakeConfig(levels=(5.0, -1.0))
 
 
 def test_planning_run_with_a_fake_evaluation_and_its_report(tmp_path, capsys):

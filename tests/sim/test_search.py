@@ -7,7 +7,7 @@ import math
 import pytest
 
 from softgrasp.errors import InvalidConfigError
-from softgrasp.sim.search import ramp_search
+from softgrasp.sim.search import ladder_search, ramp_search
 
 
 def threshold(value: float):
@@ -174,3 +174,25 @@ def test_bad_arguments(cap, resolution, relative, first):
     with pytest.raises(InvalidConfigError, match="resolution|first"):
         ramp_search(threshold(1.0), cap=cap, resolution=resolution,
                     relative_resolution=relative, first=first)
+
+
+def test_a_ladder_asks_its_levels_upwards_and_stops_at_the_first_failure():
+    asked = []
+
+    def holds(level):
+        asked.append(level)
+        return level <= 6.0
+
+    search = ladder_search(holds, [10.0, 2.5, 5.0, 5.0])
+    assert asked == [2.5, 5.0, 10.0]  # sorted, once each; 10 fails after 5 held
+    assert search.level == 5.0 and not search.reached_cap and search.bracket == (5.0, 10.0)
+    assert ladder_search(threshold(1.0), [2.5, 5.0]).tried == ((2.5, False),)  # one solve
+    assert ladder_search(threshold(1.0), [2.5, 5.0]).level == 0.0
+    top = ladder_search(threshold(99.0), [2.5, 5.0])
+    assert top.level == 5.0 and top.reached_cap and top.bracket == (5.0, math.inf)
+
+
+@pytest.mark.parametrize("levels", [[], [0.0, 5.0], [math.nan], [-2.5]])
+def test_a_ladder_needs_positive_levels(levels):
+    with pytest.raises(InvalidConfigError, match="ladder"):
+        ladder_search(threshold(1.0), levels)

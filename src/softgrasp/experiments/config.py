@@ -195,6 +195,11 @@ class ShakeConfig:
         criterion: ``"slip-onset"`` (quasi-static) or ``"contact-loss"`` (DefGraspSim's
             dynamic ramp).
         time_step: Implicit-Euler step of the contact-loss test [s].
+        levels: A ladder of fixed levels [m/s^2] asked instead of the failure search (slip
+            onset only): each direction records the highest level that held (0 if none) and
+            the top level is the cap (``max_acceleration`` and the resolutions are not used).
+            Exact where a question is "does it survive a shake of a?" (the planning
+            experiment), a lower bound of the failure acceleration otherwise. Empty: search.
     """
 
     enabled: bool = True
@@ -203,15 +208,23 @@ class ShakeConfig:
     relative_resolution: float = SHAKE_RELATIVE_RESOLUTION
     criterion: ShakeCriterion = ShakeCriterion.SLIP_ONSET
     time_step: float = SHAKE_TIME_STEP
+    levels: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         _positive(self.resolution, "shake.resolution", "m/s^2")
+        _check(isinstance(self.levels, tuple), f"shake.levels must be a list of accelerations "
+                                               f"[m/s^2], got {self.levels!r}")
+        for level in self.levels:
+            _positive(level, "every shake.levels value", "m/s^2")
         _positive(self.max_acceleration, "shake.max_acceleration", "m/s^2")
         _check(_finite(self.relative_resolution) and 0 <= self.relative_resolution < 1,
                f"shake.relative_resolution must be a number in [0, 1), got "
                f"{self.relative_resolution!r}")
         _set_enum(self, "criterion", ShakeCriterion, "shake.criterion")
         _positive(self.time_step, "shake.time_step", "s")
+        _check(not self.levels or self.criterion == ShakeCriterion.SLIP_ONSET,
+               f"shake.levels (a ladder of slip-onset tests) cannot be used with the "
+               f"{self.criterion} criterion; leave shake.levels out or use slip-onset")
 
 
 @dataclass(frozen=True)
@@ -469,6 +482,11 @@ class ExperimentConfig:
         if self.name == ExperimentKind.PLANNING and not self.shake.enabled:
             raise InvalidConfigError("the planning experiment executes every grasp (pickup and "
                                      "shake): set shake.enabled = true (and drop --no-shake)")
+        if self.name == ExperimentKind.PLANNING and self.shake.levels:
+            missing = sorted(set(self.planning.shake_levels) - set(self.shake.levels))
+            _check(not missing, f"planning.shake_levels {missing} m/s^2 are not on the shake "
+                                f"ladder shake.levels {list(self.shake.levels)}: add them to "
+                                "shake.levels (or leave shake.levels out to search)")
         if self.name == ExperimentKind.CONVERGENCE and self.mesh:
             raise InvalidConfigError(
                 f"the convergence study compares the built-in objects at several resolutions; "

@@ -186,6 +186,9 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     by_object = group_by(executed, "object")
     objects = list(by_object)
     levels: list[float | None] = [None, *config.planning.shake_levels]
+    # On a ladder (shake.levels) each direction records the highest rung that held: exact for
+    # "held in every direction at a", only a lower bound of the mean failure acceleration.
+    ladder = bool(config.shake.levels)
     rng = np.random.default_rng(a.seed)
     chosen = {label: {name_: _chosen(group, label, metric, config, i)
                       for i, (name_, group) in enumerate(by_object.items())}
@@ -196,14 +199,15 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         grasps = sum(len(g) for g in per_object.values())
         wide: dict[str, Any] = {"chosen_by": label, "grasps": grasps}
         for level in levels:
-            outcomes = [[passed(r, level) for r in g] for g in per_object.values()]
+            outcomes = [[passed(r, level, every_direction=ladder) for r in g]
+                        for g in per_object.values()]
             rate, low, high = bootstrap_rate(outcomes, resamples=a.bootstrap,
                                              confidence=a.confidence, rng=rng)
             long_rows.append({"chosen_by": label, "level": level_name(level), "grasps": grasps,
                               "success_rate": rate, "ci_low": low, "ci_high": high})
             key = "success_pickup" if level is None else f"success_shake_{level:g}_m_s2"
             wide[key] = _cell(rate, low, high)
-            if level is not None:
+            if level is not None and not ladder:
                 strict_outcomes = [[passed(r, level, every_direction=True) for r in g]
                                    for g in per_object.values()]
                 s_rate, s_low, s_high = bootstrap_rate(strict_outcomes, resamples=a.bootstrap,
@@ -241,7 +245,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
             entry: dict[str, Any] = {"object": obj, "chosen_by": label, "grasps": len(group)}
             for level in levels:
                 key = "success_pickup" if level is None else f"success_shake_{level:g}_m_s2"
-                entry[key] = (float(np.mean([passed(r, level) for r in group]))
+                entry[key] = (float(np.mean([passed(r, level, every_direction=ladder)
+                                             for r in group]))
                               if group else math.nan)
             per_object_rows.append(entry)
     figure_levels = [level_name(level) for level in levels]
@@ -265,13 +270,19 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     for row in rows:
         counts[object_of(row)] = counts.get(object_of(row), 0) + 1
     candidates = ", ".join(f"{k}: {v}" for k, v in counts.items())
+    if ladder:
+        success = (f"at a shake level a, the pickup held and the grasp held at a in every one of "
+                   f"the {DIRECTION_COUNT} directions (the shake asked only the levels "
+                   f"{', '.join(f'{v:g}' for v in sorted(config.shake.levels))} m/s^2, so the "
+                   "mean failure acceleration is not known and not used)")
+    else:
+        success = ("at a shake level a, the pickup held and the linear instability (mean "
+                   f"failure acceleration over the {DIRECTION_COUNT} directions) is at least a")
     paragraphs = [
         f"{len(objects)} objects, {len(rows)} candidates ({candidates}); {len(executed)} "
         f"executed (pickup and shake), {failed} whose squeeze failed and {missing} without "
-        "a ground truth are left out. Success: the pickup held; at a shake level a, the "
-        "pickup held and the linear instability (mean failure acceleration over "
-        f"the {DIRECTION_COUNT} directions) is at least a. Cells: rate [95 % bootstrap "
-        "interval].",
+        f"a ground truth are left out. Success: the pickup held; {success}. Cells: rate "
+        f"[{int(a.confidence * 100)} % bootstrap interval].",
         "The paper's real robot (5 objects, 50 candidates, top 10 executed per metric): "
         "success 68 % epsilon, 74 % volume, 86 % Q. Here every candidate is simulated, so "
         "'every candidate' is the base rate that a random choice expects.",
@@ -287,21 +298,25 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         "random_choice": f"{config.planning.top} per object without replacement, seed "
                          f"(analysis.seed={a.seed}, object index)",
         "success_pickup": "pickup_success", "success_shake": "pickup_success and "
-        f"{GROUND_TRUTH} >= level", "success_shake_every_direction": "pickup_success and "
+        f"{WORST_DIRECTION if ladder else GROUND_TRUTH} >= level", "success_shake_every_direction": "pickup_success and "
         f"{WORST_DIRECTION} >= level", "shake_levels_m_s2": list(config.planning.shake_levels),
         "bootstrap": a.bootstrap, "confidence": a.confidence, "bootstrap_seed": a.seed,
         "bootstrap_resampling": "chosen grasps, with replacement, within each object",
+        "success_shake_reading": "every direction" if ladder else "mean over directions",
         "auc": "Mann-Whitney, ties 1/2, per object over every scored candidate; mean over "
                "objects where both pickup outcomes occur",
-        "ground_truth": f"shake capped at {config.shake.max_acceleration:g} m/s^2, resolution "
-                        f"{config.shake.resolution:g} m/s^2",
+        "ground_truth": (f"shake ladder {list(config.shake.levels)} m/s^2 per direction" if ladder
+                         else f"shake capped at {config.shake.max_acceleration:g} m/s^2, "
+                              f"resolution {config.shake.resolution:g} m/s^2"),
     }
+    strict_table = () if ladder else (
+        (f"Shake success when every one of the {DIRECTION_COUNT} directions must hold",
+         strict_rows),)
     return Analysis(
         experiment=ExperimentKind.PLANNING, summary=summary, parameters=parameters,
         tables=(("Success rate of the chosen grasps", wide_rows),
                 ("Success rates with their intervals", long_rows),
-                (f"Shake success when every one of the {DIRECTION_COUNT} directions must hold",
-                 strict_rows),
+                *strict_table,
                 ("AUC of each metric for pickup success, per object", auc_rows),
                 ("Success rate per object", per_object_rows)),
         figures=(figure,), paragraphs=tuple(paragraphs), headline_tables=1)

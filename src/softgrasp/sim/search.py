@@ -11,12 +11,12 @@ therefore a pure function of the answers it gets and is tested with fake ``holds
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from softgrasp.errors import InvalidConfigError
 
-__all__ = ["GROWTH", "LevelSearch", "RECOVERY", "ramp_search"]
+__all__ = ["GROWTH", "LevelSearch", "RECOVERY", "ladder", "ladder_search", "ramp_search"]
 
 GROWTH = 2.0
 """Without a proposal, the next level after a hold is this many times the level that held."""
@@ -126,3 +126,44 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
             if held and level >= hi and retry is not None and not retry(hi):
                 limit = 0.5 * (hi - lo)
                 level = min(cap, max(lo + width, min(guess, hi, lo + limit)))
+
+
+def ladder_search(holds: Callable[[float], bool], levels: Sequence[float]) -> LevelSearch:
+    """The largest of the given levels that holds, asked in ascending order on the same ramp.
+
+    For a test that asks "does the grasp survive a shake of a?" at a few fixed levels (the
+    planning experiment's 2.5 / 5 / 10 m/s^2) rather than where it fails: ``holds`` is asked at
+    each level from the lowest, each from the one below it that held, until one fails. The
+    answer is exact at every level of the ladder (no bracket width), and a grasp that fails the
+    lowest level costs one solve. The top level is the cap: a ladder that holds there is
+    censored, as in :func:`ramp_search`.
+
+    Args:
+        holds: Whether a level holds (loaded from the highest level that held so far).
+        levels: The ladder (> 0, finite, at least one; order and repeats do not matter).
+
+    Raises:
+        InvalidConfigError: on an empty ladder or a level that is not a finite number > 0.
+    """
+    tried: list[tuple[float, bool]] = []
+    held_level = 0.0
+    for level in ladder(levels):
+        held = bool(holds(level))
+        tried.append((level, held))
+        if not held:
+            return LevelSearch(held_level, False, tuple(tried))
+        held_level = level
+    return LevelSearch(held_level, True, tuple(tried))
+
+
+def ladder(levels: Sequence[float]) -> tuple[float, ...]:
+    """The levels of a ladder, ascending and without repeats.
+
+    Raises:
+        InvalidConfigError: on an empty ladder or a level that is not a finite number > 0.
+    """
+    found = tuple(sorted({float(level) for level in levels}))
+    if not found or not all(math.isfinite(level) and level > 0 for level in found):
+        raise InvalidConfigError(f"a shake ladder needs levels > 0 m/s^2, got {list(levels)}; "
+                                 "give e.g. [2.5, 5.0, 10.0]")
+    return found

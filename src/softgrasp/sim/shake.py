@@ -82,7 +82,8 @@ from softgrasp.sim.model import (
 )
 from softgrasp.sim.protocols import ProtocolSqueeze, Settled
 from softgrasp.sim.scene import Grasp, Gripper, Scene
-from softgrasp.sim.search import ramp_search
+from softgrasp.sim.search import ladder as ladder_levels
+from softgrasp.sim.search import ladder_search, ramp_search
 from softgrasp.sim.settings import SolveOptions, SolverSettings
 from softgrasp.sim.simulator import Simulator
 from softgrasp.sim.step import step
@@ -381,9 +382,10 @@ _Load = _Linear | _Angular
 # ---------------------------------------------------------------------- the slip-onset ramp
 def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: SimState,
                 load: _Load, options: SolveOptions, *, index: int, cap: float,
-                resolution: float, relative_resolution: float, guess_scale: float
-                ) -> _Direction:
-    """The largest level that holds on the direction's monotone ramp from ``base``."""
+                resolution: float, relative_resolution: float, guess_scale: float,
+                ladder: Sequence[float] = ()) -> _Direction:
+    """The largest level that holds on the direction's monotone ramp from ``base`` (of
+    ``ladder``'s levels only, when one is given: :func:`~softgrasp.sim.search.ladder_search`)."""
     locked = dataclasses.replace(base_control, drive=DisplacementDrive(base.closing))
     slide_limit = SLIDE_OUT_FRACTION * model.scene.gripper.geometry.pad_width
     options = dataclasses.replace(options, max_patch_slip=RUNAWAY_SLIDE * slide_limit)
@@ -442,11 +444,14 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
         # 23 held) and is asked again as before (docs/ground-truth.md#failure-search).
         return modes.get(level) != FailureMode.NO_EQUILIBRIUM
 
-    first = guess_scale * FIRST_FRACTION * capacity()
-    search = ramp_search(holds, cap=cap, resolution=resolution,
-                         relative_resolution=relative_resolution,
-                         first=first if math.isfinite(first) else cap, propose=propose,
-                         retry=retry)
+    if ladder:
+        search = ladder_search(holds, ladder)
+    else:
+        first = guess_scale * FIRST_FRACTION * capacity()
+        search = ramp_search(holds, cap=cap, resolution=resolution,
+                             relative_resolution=relative_resolution,
+                             first=first if math.isfinite(first) else cap, propose=propose,
+                             retry=retry)
     status = ShakeStatus.CENSORED if search.reached_cap else ShakeStatus.FAILED
     above = search.bracket[1]
     mode = modes.get(above, FailureMode.NONE) if math.isfinite(above) else FailureMode.NONE
@@ -488,8 +493,8 @@ def _directional_test(model: SimModel, squeezed: SimState, loads: Sequence[_Load
                       squeeze_force: float, pickup_first: bool, cap: float, resolution: float,
                       relative_resolution: float, kind: ShakeKind, criterion: ShakeCriterion,
                       guess_scale: float, time_step: float, start: float,
-                      progress: Callable[[int, float], None] | None, workers: int
-                      ) -> ShakeOutcome:
+                      progress: Callable[[int, float], None] | None, workers: int,
+                      ladder: Sequence[float] = ()) -> ShakeOutcome:
     """Pickup, then lock the fingers, switch gravity off and find the failure level along each
     direction.
 
@@ -501,6 +506,14 @@ def _directional_test(model: SimModel, squeezed: SimState, loads: Sequence[_Load
     the forked processes start before the pickup runs; a failed pickup cancels them.
     """
     criterion = ShakeCriterion(criterion)
+    if ladder:
+        if criterion != ShakeCriterion.SLIP_ONSET:
+            raise InvalidConfigError(f"a shake ladder ({list(ladder)} m/s^2) is a slip-onset "
+                                     f"test; the {criterion} criterion has its own ramp: "
+                                     "leave shake.levels empty")
+        ladder = ladder_levels(ladder)
+        cap = ladder[-1]  # the top of the ladder is the cap: held there is censored
+        resolution = min(resolution, cap)
     _check_search(cap, resolution, relative_resolution, guess_scale)
     if criterion == ShakeCriterion.CONTACT_LOSS and not (math.isfinite(time_step)
                                                           and time_step > 0):
@@ -547,7 +560,7 @@ def _directional_test(model: SimModel, squeezed: SimState, loads: Sequence[_Load
             answer = _slip_onset(model, base, base_control, squeezed, loads[j], level_options,
                                  index=j, cap=cap, resolution=resolution,
                                  relative_resolution=relative_resolution,
-                                 guess_scale=guess_scale)
+                                 guess_scale=guess_scale, ladder=ladder)
         logger.info("%s direction %d (%s): %.3f (%s, %s, %d levels, %d Newton iterations)",
                     kind, j, criterion, answer.level, answer.status, answer.mode,
                     answer.levels, answer.iterations)
@@ -610,7 +623,7 @@ def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
                criterion: ShakeCriterion | str = ShakeCriterion.SLIP_ONSET,
                time_step: float = DYNAMIC_TIME_STEP, guess_scale: float = 1.0,
                progress: Callable[[int, float], None] | None = None,
-               workers: int = 1) -> ShakeOutcome:
+               workers: int = 1, ladder: Sequence[float] = ()) -> ShakeOutcome:
     """Pickup, then the shake along every direction, on values.
 
     Args:
@@ -634,6 +647,9 @@ def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
         progress: Called with (direction index, failure acceleration) after each direction.
         workers: Processes for the directions (forked, Linux only; each direction is
             independent, so the answers do not depend on the number).
+        ladder: Fixed levels [m/s^2] to ask instead of searching for the failure (slip onset
+            only): each direction records the highest of them that held (0 if none), and its
+            top level is the cap (``max_acceleration`` is not used). Empty: the search.
 
     Returns:
         The result (a failed pickup records 0 for every direction, not an exception) and the
@@ -647,7 +663,7 @@ def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
                              relative_resolution=relative_resolution, kind=ShakeKind.LINEAR,
                              criterion=ShakeCriterion(criterion), guess_scale=guess_scale,
                              time_step=time_step, start=start, progress=progress,
-                             workers=workers)
+                             workers=workers, ladder=ladder)
 
 
 def twist_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
@@ -820,8 +836,8 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
                         relative_resolution: float = DEFAULT_RELATIVE_RESOLUTION,
                         criterion: ShakeCriterion | str = ShakeCriterion.SLIP_ONSET,
                         time_step: float = DYNAMIC_TIME_STEP,
-                        callback=None, workers: int = 1, settled: Settled | None = None
-                        ) -> tuple[Trajectory, ShakeResult | None]:
+                        callback=None, workers: int = 1, settled: Settled | None = None,
+                        ladder: Sequence[float] = ()) -> tuple[Trajectory, ShakeResult | None]:
     """Squeeze, then (optionally) pickup and shake: the metric data and its ground truth.
 
     Args:
@@ -833,6 +849,7 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
         max_acceleration, resolution, relative_resolution: Shake cap and the final bracket's
             widths (see :func:`shake_test`).
         criterion, time_step: The failure criterion and the contact-loss time step.
+        ladder: Fixed shake levels instead of the failure search (see :func:`shake_test`).
         callback: Per-squeeze-step callback (see :meth:`ProtocolSqueeze.run`).
         workers: Processes for the shake's directions (see :func:`shake_test`).
         settled: The object's rest state (:func:`~softgrasp.sim.protocols.settle`, once per
@@ -852,5 +869,5 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
                          control=squeezed.control, options=options,
                          max_acceleration=max_acceleration, resolution=resolution,
                          relative_resolution=relative_resolution, criterion=criterion,
-                         time_step=time_step, workers=workers)
+                         time_step=time_step, workers=workers, ladder=ladder)
     return squeezed.trajectory, outcome.result
