@@ -176,23 +176,50 @@ def test_bad_arguments(cap, resolution, relative, first):
                     relative_resolution=relative, first=first)
 
 
-def test_a_ladder_asks_its_levels_upwards_and_stops_at_the_first_failure():
+def test_a_ladder_asks_its_levels_upwards_and_searches_below_the_first_that_fails():
     asked = []
 
     def holds(level):
         asked.append(level)
         return level <= 6.0
 
-    search = ladder_search(holds, [10.0, 2.5, 5.0, 5.0])
-    assert asked == [2.5, 5.0, 10.0]  # sorted, once each; 10 fails after 5 held
-    assert search.level == 5.0 and not search.reached_cap and search.bracket == (5.0, 10.0)
-    assert ladder_search(threshold(1.0), [2.5, 5.0]).tried == ((2.5, False),)  # one solve
-    assert ladder_search(threshold(1.0), [2.5, 5.0]).level == 0.0
-    top = ladder_search(threshold(99.0), [2.5, 5.0])
-    assert top.level == 5.0 and top.reached_cap and top.bracket == (5.0, math.inf)
+    search = ladder_search(holds, [10.0, 2.5, 5.0, 5.0], resolution=0.5)
+    assert asked[:3] == [2.5, 5.0, 10.0]  # sorted, once each, each asked directly
+    # below 10 it is the ramp's search between 5 and 10: within the resolution of 6
+    assert 5.5 <= search.level <= 6.0 and not search.reached_cap
+    assert all(5.0 < level < 10.0 for level in asked[3:])
+    assert all(held == (level <= 6.0) for level, held in search.tried)
+    top = ladder_search(threshold(99.0), [2.5, 5.0], resolution=0.5)
+    assert top.tried == ((2.5, True), (5.0, True)) and top.reached_cap and top.level == 5.0
+    low = ladder_search(threshold(1.0), [2.5, 5.0], resolution=0.5)
+    assert 0.5 <= low.level <= 1.0 and all(level < 2.5 for level, _ in low.tried[1:])
+
+
+def test_a_ladder_reaches_a_level_that_fails_on_a_long_jump_but_holds_from_closer():
+    """Like a friction lag that converges on short load steps only: the rung is reached."""
+    held = [0.0]
+
+    def holds(level):
+        ok = level <= 20.0 and level - held[0] <= 4.0
+        if ok:
+            held[0] = level
+        return ok
+
+    search = ladder_search(holds, [2.5, 5.0, 10.0], resolution=0.5)
+    assert search.reached_cap and search.level == 10.0
+    assert (10.0, False) in search.tried and search.tried[-1] == (10.0, True)
 
 
 @pytest.mark.parametrize("levels", [[], [0.0, 5.0], [math.nan], [-2.5]])
 def test_a_ladder_needs_positive_levels(levels):
     with pytest.raises(InvalidConfigError, match="ladder"):
-        ladder_search(threshold(1.0), levels)
+        ladder_search(threshold(1.0), levels, resolution=0.5)
+
+
+def test_a_ramp_from_a_level_that_held_asks_only_above_it():
+    search = ramp_search(threshold(7.3), cap=10.0, resolution=0.5, first=10.0, start=5.0)
+    assert all(level > 5.0 for level, _ in search.tried) and 6.8 <= search.level <= 7.3
+    assert ramp_search(threshold(1.0), cap=10.0, resolution=0.5, first=10.0,
+                       start=5.0).level == 5.0
+    with pytest.raises(InvalidConfigError, match="start"):
+        ramp_search(threshold(1.0), cap=10.0, resolution=0.5, first=10.0, start=10.0)

@@ -195,11 +195,11 @@ class ShakeConfig:
         criterion: ``"slip-onset"`` (quasi-static) or ``"contact-loss"`` (DefGraspSim's
             dynamic ramp).
         time_step: Implicit-Euler step of the contact-loss test [s].
-        levels: A ladder of fixed levels [m/s^2] asked instead of the failure search (slip
-            onset only): each direction records the highest level that held (0 if none) and
-            the top level is the cap (``max_acceleration`` and the resolutions are not used).
-            Exact where a question is "does it survive a shake of a?" (the planning
-            experiment), a lower bound of the failure acceleration otherwise. Empty: search.
+        levels: A ladder of levels [m/s^2] (slip onset only): each is asked directly from
+            the one below it, the search runs only below the first that fails, and the top
+            level is the cap (``max_acceleration`` is not used): exact for "does it survive a
+            shake of a?" (the planning experiment), the failure acceleration capped at the top
+            level otherwise. Empty: the search up to ``max_acceleration``.
     """
 
     enabled: bool = True

@@ -74,9 +74,9 @@ class GroundTruth(Protocol):
 Simulate = Callable[..., tuple[Any, GroundTruth | None]]
 """``simulate(mesh, material, grasp, *, target_force, steps, levels, settings, shake,
 max_acceleration, resolution, relative_resolution, criterion, time_step, ladder, callback,
-settle_cache) -> (Trajectory, ShakeResult | None)``; ``callback`` is called after every squeeze load step (it
-times the end of the squeeze); ``settle_cache`` is the run's folder of settled objects
-(:func:`settled_object`) or None."""
+settle_cache) -> (Trajectory, ShakeResult | None)``; ``callback`` is called after every
+squeeze load step (it times the end of the squeeze); ``settle_cache`` is the run's folder of
+settled objects (:func:`settled_object`) or None."""
 
 SETTLE_DIR = "settled"
 """Sub-folder of a run directory with the objects' rest states (one file per object)."""
@@ -181,7 +181,8 @@ def default_simulate(mesh: TetMesh, material: Material, grasp: Any, *,
                                settings=settings, shake=True, max_acceleration=max_acceleration,
                                resolution=resolution, relative_resolution=relative_resolution,
                                criterion=criterion, time_step=time_step, ladder=ladder,
-                               callback=callback, settled=settled_object(mesh, material, settings, settle_cache))
+                               callback=callback,
+                               settled=settled_object(mesh, material, settings, settle_cache))
 
 
 @functools.lru_cache(maxsize=8)
@@ -324,7 +325,8 @@ def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
         steps=p.squeeze.steps, levels=levels, settings=settings, shake=p.shake.enabled,
         max_acceleration=p.shake.max_acceleration, resolution=p.shake.resolution,
         relative_resolution=p.shake.relative_resolution, criterion=str(p.shake.criterion),
-        time_step=p.shake.time_step, ladder=tuple(p.shake.levels), callback=lambda *_: marks.append(time.perf_counter()),
+        time_step=p.shake.time_step, ladder=tuple(p.shake.levels),
+        callback=lambda *_: marks.append(time.perf_counter()),
         settle_cache=p.settle_cache or None)
     end = time.perf_counter()
     simulate_cpu = time.process_time() - cpu_start

@@ -186,8 +186,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     by_object = group_by(executed, "object")
     objects = list(by_object)
     levels: list[float | None] = [None, *config.planning.shake_levels]
-    # On a ladder (shake.levels) each direction records the highest rung that held: exact for
-    # "held in every direction at a", only a lower bound of the mean failure acceleration.
+    # On a ladder (shake.levels) the failure accelerations are capped at its top level: exact
+    # for "held in every direction at a", only a lower bound of the mean.
     ladder = bool(config.shake.levels)
     rng = np.random.default_rng(a.seed)
     chosen = {label: {name_: _chosen(group, label, metric, config, i)
@@ -273,8 +273,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     if ladder:
         success = (f"at a shake level a, the pickup held and the grasp held at a in every one of "
                    f"the {DIRECTION_COUNT} directions (the shake asked only the levels "
-                   f"{', '.join(f'{v:g}' for v in sorted(config.shake.levels))} m/s^2, so the "
-                   "mean failure acceleration is not known and not used)")
+                   f"{', '.join(f'{v:g}' for v in sorted(config.shake.levels))} m/s^2 and "
+                   "stopped at the top one, so the mean failure acceleration is not used)")
     else:
         success = ("at a shake level a, the pickup held and the linear instability (mean "
                    f"failure acceleration over the {DIRECTION_COUNT} directions) is at least a")
@@ -298,7 +298,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         "random_choice": f"{config.planning.top} per object without replacement, seed "
                          f"(analysis.seed={a.seed}, object index)",
         "success_pickup": "pickup_success", "success_shake": "pickup_success and "
-        f"{WORST_DIRECTION if ladder else GROUND_TRUTH} >= level", "success_shake_every_direction": "pickup_success and "
+        f"{WORST_DIRECTION if ladder else GROUND_TRUTH} >= level",
+        "success_shake_every_direction": "pickup_success and "
         f"{WORST_DIRECTION} >= level", "shake_levels_m_s2": list(config.planning.shake_levels),
         "bootstrap": a.bootstrap, "confidence": a.confidence, "bootstrap_seed": a.seed,
         "bootstrap_resampling": "chosen grasps, with replacement, within each object",

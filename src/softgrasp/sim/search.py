@@ -50,8 +50,10 @@ class LevelSearch:
 def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float,
                 relative_resolution: float = 0.0, first: float,
                 propose: Callable[[float], float] | None = None,
-                retry: Callable[[float], bool] | None = None) -> LevelSearch:
-    """The largest level in (0, cap] that holds on a monotone ramp from 0.
+                retry: Callable[[float], bool] | None = None,
+                start: float = 0.0) -> LevelSearch:
+    """The largest level in (start, cap] that holds on a monotone ramp from ``start`` (0: the
+    base state; otherwise a level that has held, where ``holds`` is loaded now).
 
     ``holds`` is asked ``first`` (clamped to [resolution, cap]), then:
 
@@ -84,6 +86,8 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
         propose: The next level to ask after a hold at ``lo`` when no failure is known.
         retry: Whether a level that failed is worth asking again from a higher hold more than
             ``width`` below it; default always.
+        start: The level the ramp is at (0 <= start < cap); the answer is ``start`` when
+            nothing above it holds.
 
     Raises:
         InvalidConfigError: on a non-positive cap or resolution, a resolution above the cap,
@@ -96,9 +100,11 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
             f"relative_resolution must be finite and >= 0, got {relative_resolution}")
     if not math.isfinite(first):
         raise InvalidConfigError(f"the first level must be finite, got {first}")
+    if not (math.isfinite(start) and 0 <= start < cap):
+        raise InvalidConfigError(f"need 0 <= start < cap, got {start}, {cap}")
     tried: list[tuple[float, bool]] = []
-    lo, hi, limit = 0.0, math.inf, math.inf
-    level = min(max(first, resolution), cap)
+    lo, hi, limit = float(start), math.inf, math.inf
+    level = min(max(first, lo + resolution), cap)
     while True:
         held = bool(holds(level))
         tried.append((level, held))
@@ -128,32 +134,43 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
                 level = min(cap, max(lo + width, min(guess, hi, lo + limit)))
 
 
-def ladder_search(holds: Callable[[float], bool], levels: Sequence[float]) -> LevelSearch:
-    """The largest of the given levels that holds, asked in ascending order on the same ramp.
+def ladder_search(holds: Callable[[float], bool], levels: Sequence[float], *,
+                  resolution: float, relative_resolution: float = 0.0,
+                  propose: Callable[[float], float] | None = None,
+                  retry: Callable[[float], bool] | None = None) -> LevelSearch:
+    """Whether the ramp reaches each of the given levels, asked from the lowest.
 
     For a test that asks "does the grasp survive a shake of a?" at a few fixed levels (the
-    planning experiment's 2.5 / 5 / 10 m/s^2) rather than where it fails: ``holds`` is asked at
-    each level from the lowest, each from the one below it that held, until one fails. The
-    answer is exact at every level of the ladder (no bracket width), and a grasp that fails the
-    lowest level costs one solve. The top level is the cap: a ladder that holds there is
-    censored, as in :func:`ramp_search`.
+    planning experiment's 2.5 / 5 / 10 m/s^2) rather than how far it goes: the ramp asks each
+    level directly from the level below it that held; where that fails, :func:`ramp_search`
+    continues between the two, capped at the level, as the full search would, so a level that
+    fails on a long jump but holds from closer by (a friction lag that does not converge over a
+    long jump does) is still reached. The answer is the full search's answer capped at the top
+    level: where the ramp stops below a level it is within the bracket width of where it
+    fails, and a level counts as reached only when it held. A grasp that holds at every level
+    costs one solve per level; one that holds at the top is censored, as in
+    :func:`ramp_search`.
 
     Args:
         holds: Whether a level holds (loaded from the highest level that held so far).
         levels: The ladder (> 0, finite, at least one; order and repeats do not matter).
+        resolution, relative_resolution, propose, retry: Those of :func:`ramp_search`, for
+            the search between two levels.
 
     Raises:
         InvalidConfigError: on an empty ladder or a level that is not a finite number > 0.
     """
     tried: list[tuple[float, bool]] = []
-    held_level = 0.0
-    for level in ladder(levels):
-        held = bool(holds(level))
-        tried.append((level, held))
-        if not held:
-            return LevelSearch(held_level, False, tuple(tried))
-        held_level = level
-    return LevelSearch(held_level, True, tuple(tried))
+    lo = 0.0
+    for rung in ladder(levels):
+        part = ramp_search(holds, cap=rung, resolution=min(resolution, rung - lo),
+                           relative_resolution=relative_resolution, first=rung,
+                           propose=propose, retry=retry, start=lo)
+        tried.extend(part.tried)
+        if not part.reached_cap:
+            return LevelSearch(part.level, False, tuple(tried))
+        lo = rung
+    return LevelSearch(lo, True, tuple(tried))
 
 
 def ladder(levels: Sequence[float]) -> tuple[float, ...]:

@@ -384,8 +384,8 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
                 load: _Load, options: SolveOptions, *, index: int, cap: float,
                 resolution: float, relative_resolution: float, guess_scale: float,
                 ladder: Sequence[float] = ()) -> _Direction:
-    """The largest level that holds on the direction's monotone ramp from ``base`` (of
-    ``ladder``'s levels only, when one is given: :func:`~softgrasp.sim.search.ladder_search`)."""
+    """The largest level that holds on the direction's monotone ramp from ``base`` (through
+    ``ladder``'s levels, when one is given: :func:`~softgrasp.sim.search.ladder_search`)."""
     locked = dataclasses.replace(base_control, drive=DisplacementDrive(base.closing))
     slide_limit = SLIDE_OUT_FRACTION * model.scene.gripper.geometry.pad_width
     options = dataclasses.replace(options, max_patch_slip=RUNAWAY_SLIDE * slide_limit)
@@ -445,7 +445,9 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
         return modes.get(level) != FailureMode.NO_EQUILIBRIUM
 
     if ladder:
-        search = ladder_search(holds, ladder)
+        search = ladder_search(holds, ladder, resolution=resolution,
+                               relative_resolution=relative_resolution, propose=propose,
+                               retry=retry)
     else:
         first = guess_scale * FIRST_FRACTION * capacity()
         search = ramp_search(holds, cap=cap, resolution=resolution,
@@ -647,9 +649,10 @@ def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
         progress: Called with (direction index, failure acceleration) after each direction.
         workers: Processes for the directions (forked, Linux only; each direction is
             independent, so the answers do not depend on the number).
-        ladder: Fixed levels [m/s^2] to ask instead of searching for the failure (slip onset
-            only): each direction records the highest of them that held (0 if none), and its
-            top level is the cap (``max_acceleration`` is not used). Empty: the search.
+        ladder: Levels [m/s^2] each asked directly from the one below it, the search running
+            only below the first that fails (slip onset only,
+            :func:`~softgrasp.sim.search.ladder_search`); the top level is the cap
+            (``max_acceleration`` is not used). Empty: the search up to ``max_acceleration``.
 
     Returns:
         The result (a failed pickup records 0 for every direction, not an exception) and the
@@ -786,7 +789,7 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
               criterion: ShakeCriterion | str = ShakeCriterion.SLIP_ONSET,
               time_step: float = DYNAMIC_TIME_STEP, guess_scale: float = 1.0,
               progress: Callable[[int, float], None] | None = None,
-              workers: int = 1) -> ShakeResult:
+              workers: int = 1, ladder: Sequence[float] = ()) -> ShakeResult:
     """:func:`shake_test` on a :class:`Simulator` holding the squeezed state.
 
     Afterwards ``sim.state`` is the held base state (fingers locked, gravity off), or the
@@ -798,7 +801,7 @@ def run_shake(sim: Simulator, *, squeeze_force: float,
         options=sim.options, max_acceleration=max_acceleration, resolution=resolution,
         relative_resolution=relative_resolution, directions=directions, pickup=pickup,
         criterion=criterion, time_step=time_step, guess_scale=guess_scale, progress=progress,
-        workers=workers))
+        workers=workers, ladder=ladder))
 
 
 def run_twist(sim: Simulator, *, squeeze_force: float,
@@ -849,7 +852,7 @@ def simulate_grasp_test(mesh: TetMesh, material: Material, grasp: Grasp, *,
         max_acceleration, resolution, relative_resolution: Shake cap and the final bracket's
             widths (see :func:`shake_test`).
         criterion, time_step: The failure criterion and the contact-loss time step.
-        ladder: Fixed shake levels instead of the failure search (see :func:`shake_test`).
+        ladder: Shake levels that shape the ramp and cap it (see :func:`shake_test`).
         callback: Per-squeeze-step callback (see :meth:`ProtocolSqueeze.run`).
         workers: Processes for the shake's directions (see :func:`shake_test`).
         settled: The object's rest state (:func:`~softgrasp.sim.protocols.settle`, once per
