@@ -31,6 +31,11 @@ class InvalidConfigError(InvalidInputError):
     """A configuration value or file is malformed or has unknown keys."""
 
 
+class RunConfigMismatchError(InvalidConfigError):
+    """A run directory holds finished grasps of a different configuration (resuming it would
+    mix two experiments)."""
+
+
 class InvalidGraspError(InvalidInputError):
     """A grasp pose or gripper is impossible (inside the object, never touching it, bad pose)."""
 

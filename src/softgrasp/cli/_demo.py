@@ -21,6 +21,7 @@ from pathlib import Path
 
 from softgrasp.cli import _plan
 from softgrasp.cli._types import candidate_count, workers_or_zero
+from softgrasp.errors import OutputPathError, RunConfigMismatchError
 
 DEMO_OBJECT = "builtin:box"
 
@@ -39,6 +40,17 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def set_aside(path: Path) -> Path:
+    """Rename ``path`` to the first free ``<path>.previous[-N]`` and return the new name."""
+    for n in range(1, 10_000):
+        target = path.with_name(f"{path.name}.previous" + (f"-{n}" if n > 1 else ""))
+        if not target.exists():
+            path.rename(target)
+            return target
+    raise OutputPathError(f"{path}: too many earlier demo folders beside it; remove some of "
+                          f"{path}.previous-*")
+
+
 def run(args: argparse.Namespace) -> int:
     print(f"softgrasp demo: plan grasps on {DEMO_OBJECT} ({args.candidates} candidates) into "
           f"{args.out}")
@@ -48,4 +60,12 @@ def run(args: argparse.Namespace) -> int:
         DEMO_OBJECT, "--candidates", str(args.candidates), "--top", "10", "--quality", "0.05",
         "--out", str(args.out), "--steps", "10", "--workers", str(args.workers), "--seed", "0",
         *(["--no-progress"] if args.no_progress else [])])
-    return _plan.run(plan_args)
+    try:
+        return _plan.run(plan_args)
+    except RunConfigMismatchError:
+        # A demo folder from other settings (an older version, or --candidates): the demo is
+        # a fresh run, so the old one is kept beside it rather than resumed or deleted.
+        moved = set_aside(args.out)
+        print(f"softgrasp demo: {args.out} held a run of other settings; kept it as {moved} "
+              "and starting afresh")
+        return _plan.run(plan_args)

@@ -65,6 +65,7 @@ from softgrasp.errors import (
     InvalidConfigError,
     InvalidMeshError,
     MeshQualityWarning,
+    RunConfigMismatchError,
     RunDirectoryError,
     RunFailedError,
 )
@@ -322,7 +323,7 @@ def prepare_run_dir(config: ExperimentConfig, run_dir: str | os.PathLike,
                     f"restore it, or pick another --out-dir") from error
             same = False
         if not same and successful:
-            raise InvalidConfigError(
+            raise RunConfigMismatchError(
                 f"{run_dir} holds {successful} successful grasps of a different configuration "
                 f"(simulation settings differ; analysis settings and workers may change); "
                 f"pick another --out-dir or delete it")
