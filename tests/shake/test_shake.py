@@ -258,15 +258,17 @@ def test_answers_do_not_depend_on_order_first_level_or_workers(symmetric_cylinde
     assert (first.levels > 1).all()  # real ramps, not a lucky first level
 
 
-def test_a_ladder_is_the_search_capped_at_its_top_level(cylinder):
-    """The ladder asks its levels directly and searches, as the full search does, only below
-    the first that fails: each direction reaches exactly the levels at or below the searched
-    failure level, and records that level (within the bracket width) or the top one."""
+def test_a_ladder_reaches_the_levels_the_search_reaches(cylinder):
+    """The ladder asks its levels directly and searches between two of them only where the
+    upper one failed in a way that may hold from closer by: each direction reaches exactly the
+    levels at or below the searched failure level, and records at most that level."""
     directions = [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]  # pad plane (about 27), closing axis (36)
     searched = run_shake(squeezed(cylinder, youngs_modulus=2e6, force=10.0), squeeze_force=10.0,
                          pickup=False, directions=directions, max_acceleration=60.0,
                          resolution=0.5)
-    rungs = (5.0, 20.0, 30.0, 50.0)  # 30 -> 50 on the closing axis fails on the jump
+    # 5 -> 20 on the closing axis fails on the jump (the lag does not converge) but holds
+    # when approached from closer by; 30 -> 50 there, and 20 -> 30 in the pad plane, fail
+    rungs = (5.0, 20.0, 30.0, 50.0)
     ladder = run_shake(squeezed(cylinder, youngs_modulus=2e6, force=10.0), squeeze_force=10.0,
                        pickup=False, directions=directions, ladder=rungs, resolution=0.5)
     assert ladder.max_acceleration == 50.0 and ladder.statuses == ("failed", "failed")
@@ -274,4 +276,4 @@ def test_a_ladder_is_the_search_capped_at_its_top_level(cylinder):
                             strict=True):
         assert all(abs(level - r) > 0.5 + 0.01 * level for r in rungs)  # no rung in doubt
         assert [r <= found for r in rungs] == [r <= level for r in rungs]
-        assert found == pytest.approx(level, abs=0.5 + 0.01 * level)
+        assert found <= level + 0.5 + 0.01 * level

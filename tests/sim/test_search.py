@@ -195,6 +195,12 @@ def test_a_ladder_asks_its_levels_upwards_and_searches_below_the_first_that_fail
     assert 0.5 <= low.level <= 1.0 and all(level < 2.5 for level, _ in low.tried[1:])
 
 
+def test_a_ladder_ends_at_a_failure_that_would_not_hold_from_higher_up():
+    search = ladder_search(threshold(6.0), [2.5, 5.0, 10.0], resolution=0.5,
+                           retry=lambda level: False)
+    assert search.tried == ((2.5, True), (5.0, True), (10.0, False)) and search.level == 5.0
+
+
 def test_a_ladder_reaches_a_level_that_fails_on_a_long_jump_but_holds_from_closer():
     """Like a friction lag that converges on short load steps only: the rung is reached."""
     held = [0.0]

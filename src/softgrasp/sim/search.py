@@ -141,21 +141,26 @@ def ladder_search(holds: Callable[[float], bool], levels: Sequence[float], *,
     """Whether the ramp reaches each of the given levels, asked from the lowest.
 
     For a test that asks "does the grasp survive a shake of a?" at a few fixed levels (the
-    planning experiment's 2.5 / 5 / 10 m/s^2) rather than how far it goes: the ramp asks each
-    level directly from the level below it that held; where that fails, :func:`ramp_search`
-    continues between the two, capped at the level, as the full search would, so a level that
-    fails on a long jump but holds from closer by (a friction lag that does not converge over a
-    long jump does) is still reached. The answer is the full search's answer capped at the top
-    level: where the ramp stops below a level it is within the bracket width of where it
-    fails, and a level counts as reached only when it held. A grasp that holds at every level
-    costs one solve per level; one that holds at the top is censored, as in
-    :func:`ramp_search`.
+    planning experiment's 2.5 / 5 / 10 m/s^2) rather than how far it goes. Each level is asked
+    directly from the level below it that held. Where one fails:
+
+    - a failure that ``retry`` says does not turn into a hold from higher up (the shake: no
+      equilibrium) ends the ladder there: the answer is the level below it;
+    - any other failure (a friction lag that does not converge over a long jump, say) may hold
+      from closer by, so :func:`ramp_search` continues between the two levels, capped at the
+      one that failed, from half way, and the ladder ends where that search ends unless it
+      reaches the level.
+
+    A level counts as reached only when it held. A grasp that holds at every level costs one
+    solve per level; one that holds at the top is censored, as in :func:`ramp_search`. The
+    answer is a lower bound of the failure level (the level below the failure, or the search's
+    answer between the two).
 
     Args:
         holds: Whether a level holds (loaded from the highest level that held so far).
         levels: The ladder (> 0, finite, at least one; order and repeats do not matter).
         resolution, relative_resolution, propose, retry: Those of :func:`ramp_search`, for
-            the search between two levels.
+            the search between two levels; ``retry`` also decides whether it runs.
 
     Raises:
         InvalidConfigError: on an empty ladder or a level that is not a finite number > 0.
@@ -163,8 +168,15 @@ def ladder_search(holds: Callable[[float], bool], levels: Sequence[float], *,
     tried: list[tuple[float, bool]] = []
     lo = 0.0
     for rung in ladder(levels):
+        held = bool(holds(rung))
+        tried.append((rung, held))
+        if held:
+            lo = rung
+            continue
+        if retry is not None and not retry(rung):
+            return LevelSearch(lo, False, tuple(tried))
         part = ramp_search(holds, cap=rung, resolution=min(resolution, rung - lo),
-                           relative_resolution=relative_resolution, first=rung,
+                           relative_resolution=relative_resolution, first=0.5 * (lo + rung),
                            propose=propose, retry=retry, start=lo)
         tried.extend(part.tried)
         if not part.reached_cap:
