@@ -452,8 +452,8 @@ class PickupOutcome:
 def squeeze_and_pickup(mesh, material, grasp, *, target_force, steps, levels, settings=None,
                        shake=False, max_acceleration=SHAKE_MAX_ACCELERATION,
                        resolution=SHAKE_RESOLUTION, relative_resolution=SHAKE_RELATIVE_RESOLUTION,
-                       criterion="slip-onset", time_step=SHAKE_TIME_STEP, callback=None,
-                       settle_cache=None):
+                       criterion="slip-onset", time_step=SHAKE_TIME_STEP, ladder=(),
+                       callback=None, settle_cache=None):
     """A ``simulate`` for :func:`evaluate_grasp`: the same squeeze as planning (from the
     object's rest state, settled once per object), then the pickup under gravity with the
     squeeze force held (the shake's options are accepted and not used)."""
