@@ -342,6 +342,7 @@ def check_solid(mesh: TetMesh, *, allow_disconnected: bool = False, source: str 
                           for k in np.argsort(-volumes)[:4])
         raise InvalidMeshError(
             f"{source}: {count} disconnected bodies ({shown}{', ...' if count > 4 else ''}); "
-            f"softgrasp grasps one object: keep one body per file, or pass "
-            f"allow_disconnected=True (command line: --allow-disconnected) if the pieces are "
-            f"meant to be squeezed together")
+            f"softgrasp grasps one object: keep one body per file, or, if the pieces are "
+            f"meant to be squeezed together, pass allow_disconnected=True in Python "
+            f"(softgrasp mesh and sample: --allow-disconnected; squeeze, plan and run accept "
+            f"one body only)")
