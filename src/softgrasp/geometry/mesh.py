@@ -344,5 +344,5 @@ def check_solid(mesh: TetMesh, *, allow_disconnected: bool = False, source: str 
             f"{source}: {count} disconnected bodies ({shown}{', ...' if count > 4 else ''}); "
             f"softgrasp grasps one object: keep one body per file, or, if the pieces are "
             f"meant to be squeezed together, pass allow_disconnected=True in Python "
-            f"(softgrasp mesh and sample: --allow-disconnected; squeeze, plan and run accept "
-            f"one body only)")
+            f"(softgrasp mesh, sample, squeeze and shake: --allow-disconnected; plan and run "
+            f"accept one body only)")
