@@ -24,6 +24,12 @@ def configure_threads(*, ipc_threads: int | None = DEFAULT_IPC_THREADS,
                       mkl_threads: int | None = None) -> None:
     """Set the thread counts of ipctk and MKL (PARDISO) for this process.
 
+    Call it before the first solve: without it the first solves use the libraries' defaults
+    (several threads), whose results differ in the last bits from run to run and, in a quasi-
+    static solve near the onset of slip, by more (pickup residuals after 100 iterations
+    differed by 1e3 between runs while debugging); and changing MKL's count after PARDISO has
+    run crashed the process once here (a segmentation fault).
+
     Args:
         ipc_threads: ipctk (TBB) threads, >= 1; None leaves ipctk's setting as it is.
         mkl_threads: MKL threads, >= 1; None keeps ``MKL_NUM_THREADS`` from the environment
