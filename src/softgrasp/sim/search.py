@@ -55,7 +55,7 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
     """The largest level in (start, cap] that holds on a monotone ramp from ``start`` (0: the
     base state; otherwise a level that has held, where ``holds`` is loaded now).
 
-    ``holds`` is asked ``first`` (clamped to [resolution, cap]), then:
+    ``holds`` is asked ``first`` (clamped to [start + resolution, cap]), then:
 
     - the next level is ``propose(lo)`` (the caller's estimate of how far the ramp can go
       from the highest level ``lo`` that held; default ``GROWTH * lo``, the cap before
