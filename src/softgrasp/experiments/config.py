@@ -196,10 +196,11 @@ class ShakeConfig:
             dynamic ramp).
         time_step: Implicit-Euler step of the contact-loss test [s].
         levels: A ladder of levels [m/s^2] (slip onset only): each is asked directly from
-            the one below it, the search runs only below the first that fails, and the top
-            level is the cap (``max_acceleration`` is not used): exact for "does it survive a
-            shake of a?" (the planning experiment), the failure acceleration capped at the top
-            level otherwise. Empty: the search up to ``max_acceleration``.
+            the one below it, the search runs between two levels only where the upper one
+            failed in a way that may hold from closer by, and the top level is the cap
+            (``max_acceleration`` is not used): exact for "does it survive a shake of a?"
+            (the planning experiment), a lower bound of the failure acceleration otherwise.
+            Empty: the search up to ``max_acceleration``.
     """
 
     enabled: bool = True

@@ -649,10 +649,11 @@ def shake_test(model: SimModel, squeezed: SimState, *, squeeze_force: float,
         progress: Called with (direction index, failure acceleration) after each direction.
         workers: Processes for the directions (forked, Linux only; each direction is
             independent, so the answers do not depend on the number).
-        ladder: Levels [m/s^2] each asked directly from the one below it, the search running
-            only below the first that fails (slip onset only,
-            :func:`~softgrasp.sim.search.ladder_search`); the top level is the cap
-            (``max_acceleration`` is not used). Empty: the search up to ``max_acceleration``.
+        ladder: Levels [m/s^2] each asked directly from the one below it, with the search
+            between two levels only where the upper one failed in a way that may hold from
+            closer by (slip onset only, :func:`~softgrasp.sim.search.ladder_search`); the top
+            level is the cap (``max_acceleration`` is not used). Empty: the search up to
+            ``max_acceleration``.
 
     Returns:
         The result (a failed pickup records 0 for every direction, not an exception) and the
