@@ -40,3 +40,4 @@ def test_demo_sets_an_old_run_aside_once_and_reports_a_second_mismatch(tmp_path,
     with pytest.raises(RunConfigMismatchError):
         _demo.run(type("A", (), {"out": tmp_path / "demo", "candidates": 50, "workers": 0,
                                  "no_progress": True})())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["demo.previous"]  # moved once

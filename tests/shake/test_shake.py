@@ -277,3 +277,8 @@ def test_a_ladder_reaches_the_levels_the_search_reaches(cylinder):
         assert all(abs(level - r) > 0.5 + 0.01 * level for r in rungs)  # no rung in doubt
         assert [r <= found for r in rungs] == [r <= level for r in rungs]
         assert found <= level + 0.5 + 0.01 * level
+    # the pad plane's 30 has no equilibrium, so its ladder ends at 20; the closing axis's 50
+    # loses contact, which can hold from closer by, so the search below 50 finds its level
+    assert ladder.failure_accelerations[0] == 20.0
+    assert ladder.failure_accelerations[1] == pytest.approx(
+        searched.failure_accelerations[1], abs=0.5 + 0.01 * searched.failure_accelerations[1])

@@ -397,8 +397,9 @@ class PlanningConfig:
         metrics: The metrics that choose (keys of :data:`PLAN_METRICS`); a random choice of
             ``top`` grasps per object is always the baseline.
         shake_levels: Accelerations [m/s^2] of the shake success tests: a grasp passes at level
-            a when its pickup held and its linear instability (mean failure acceleration over
-            the 16 directions) is at least a.
+            a when its pickup held and, on a shake ladder (``shake.levels``, which must contain
+            them), every direction held at a; with the full search, when its linear
+            instability (mean failure acceleration over the 16 directions) is at least a.
     """
 
     top: int = 10

@@ -14,9 +14,12 @@ best of each on a robot (lift, accelerate, reorient) and counted the grasps that
    ``analysis.seed`` and the object) as the baseline; "every candidate" gives the base rate (the
    expected value of the random choice).
 3. Success of a chosen grasp: the pickup held (``pickup``), and, at each shake level a of
-   ``planning.shake_levels`` (2.5, 5, 10 m/s^2), the pickup held and its linear instability
-   (mean failure acceleration over the 16 directions, the paper's ground truth scalar) is at
-   least a. The stricter reading, every one of the 16 directions held at a, is tabled too.
+   ``planning.shake_levels`` (2.5, 5, 10 m/s^2), the pickup held and every one of the 16
+   directions held at a, when the shake ran on a ladder of levels (``shake.levels``, the
+   default configuration: the mean failure acceleration is then only a lower bound); with the
+   full search instead, its linear instability (mean failure acceleration over the 16
+   directions, the paper's ground truth scalar) is at least a, and the every-direction reading
+   is tabled too.
 4. Success rates per chooser over all objects with percentile bootstrap intervals, and the mean
    peak stress and deformation of the chosen grasps (what they do to the object),
    (``analysis.bootstrap`` resamples at ``analysis.confidence``, seed ``analysis.seed``),
