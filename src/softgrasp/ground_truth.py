@@ -74,6 +74,7 @@ class PickupReason(StrEnum):
     """Why a pickup held or not."""
 
     OK = "ok"
+    SETTLED = "settled"            # held where the object came to rest (e.g. after pivoting)
     DIVERGED = "diverged"          # no equilibrium
     LOST_CONTACT = "lost_contact"  # an equilibrium, but a finger has no contact left
     SKIPPED = "skipped"            # not run (the test started from the squeezed state)
@@ -84,7 +85,8 @@ class PickupResult:
     """Outcome of removing the platform with the squeeze force held.
 
     Attributes:
-        success: An equilibrium exists with both fingers in contact.
+        success: An equilibrium exists with both fingers in contact (next to the squeezed
+            state, or where the object settled).
         reason: Why (:class:`PickupReason`).
         sag: Centre-of-mass displacement from the squeezed state [m] (NaN when diverged).
         contact_counts: Contacts on (left, right) after pickup.

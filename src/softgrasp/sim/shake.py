@@ -136,6 +136,18 @@ FIRST_FRACTION = 0.8
 STEP_FRACTION = 0.8
 """After a hold the next level goes this fraction of the way to the capacity estimate of the
 held state (never less than the bracket width)."""
+PICKUP_SETTLE_TIME_STEP = 0.02
+"""Implicit-Euler step of the pickup's settle [s]: long enough that the step's numerical
+damping stops a pivoting object's swing within :data:`PICKUP_SETTLE_DURATION` (a hanging
+pendulum of about 2 Hz loses about a quarter of its amplitude per step), short enough that the
+object swings down the same way (capsule-g000 of the planning run: the centre of mass settles
+44.4 mm below where it was with 20 ms steps, swings about 44 mm with 2 ms steps;
+``docs/ground-truth.md#pickup``)."""
+PICKUP_SETTLE_DURATION = 1.0
+"""Longest settle of a pickup [s]; an object still moving faster than
+:data:`PICKUP_REST_SPEED` then is only held if the equilibrium check finds it held."""
+PICKUP_REST_SPEED = 1e-2
+"""The settle ends once no vertex moves faster than this [m/s]."""
 DEFGRASPSIM_JERK = 100.0
 """DefGraspSim's shake ramp rate [m/s^3]."""
 DYNAMIC_TIME_STEP = SHAKE_TIME_STEP
@@ -147,9 +159,10 @@ class PickupOutcome:
 
     Attributes:
         result: The pickup's result.
-        state: The held state (the squeezed state when the solve diverged).
+        state: The held state (the squeezed state when the pickup failed without a state to
+            show; the state it ended in when a finger lost contact).
         control: The control that holds it (squeeze force, platform off, friction anchored at
-            the squeezed state).
+            the squeezed state, or at the settled state after a settle).
         friction: The solve's friction linearisation (None when it diverged).
     """
 
@@ -279,9 +292,15 @@ def patch_slip(model: SimModel, state: SimState, anchor: SimState,
 
 
 def pickup(model: SimModel, squeezed: SimState, *, squeeze_force: float,
-           control: Control | None = None, options: SolveOptions | None = None
-           ) -> PickupOutcome:
+           control: Control | None = None, options: SolveOptions | None = None,
+           settle: bool = True) -> PickupOutcome:
     """Switch the platform off and hold the object with ``squeeze_force`` [N] (force control).
+
+    The pickup holds when an equilibrium with both fingers touching exists: first sought next
+    to the squeezed state (one quasi-static solve, friction anchored at it), and, when there is
+    none there and ``settle`` is set, where the object comes to rest after moving under gravity
+    (a pivoting grasp swings down about the fingers; reason ``settled``; see :func:`_settle`
+    and ``docs/ground-truth.md#pickup``).
 
     Args:
         model: The model.
@@ -292,6 +311,8 @@ def pickup(model: SimModel, squeezed: SimState, *, squeeze_force: float,
             convergence as a shake level does and has no motion cut-off beyond the caller's:
             an off-centre grasp may pivot by centimetres at its far end before friction
             balances the gravity torque, and that is still a hold.
+        settle: Look for a settled equilibrium when the squeezed state has none nearby
+            (default); False gives the quasi-static pickup alone (the only one before the settle).
     """
     _check_squeeze_force(squeeze_force)
     options = _held_lag(_quasi_static(options, "pickup"))
@@ -302,13 +323,73 @@ def pickup(model: SimModel, squeezed: SimState, *, squeeze_force: float,
     try:
         result = step(model, squeezed, held, options, index=0)
     except SolverDivergedError as error:
-        return PickupOutcome(PickupResult(False, PickupReason.DIVERGED, math.nan, (0, 0),
-                                          error.iterations, str(error)), squeezed, held, None)
+        if not settle:
+            return PickupOutcome(PickupResult(False, PickupReason.DIVERGED, math.nan, (0, 0),
+                                              error.iterations, str(error)), squeezed, held,
+                                 None)
+        return _settle(model, squeezed, held, options, com_before, error.iterations)
     touching, counts = _both_touch(model, result.state)
     sag = float(np.linalg.norm(model.mesh.center_of_mass(result.state.positions) - com_before))
     reason = PickupReason.OK if touching else PickupReason.LOST_CONTACT
     return PickupOutcome(PickupResult(touching, reason, sag, counts, result.iterations),
                          result.state, held, result.friction)
+
+
+def _at_rest(state: SimState) -> SimState:
+    return dataclasses.replace(state, velocities=np.zeros_like(state.positions))
+
+
+def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOptions,
+            com_before: NDArray[np.float64], spent: int) -> PickupOutcome:
+    """The pickup when the squeezed state has no equilibrium nearby: let the object move
+    (implicit Euler, friction on the last step's motion, the squeeze force held) until it is
+    at rest, drops or :data:`PICKUP_SETTLE_DURATION` has passed, then ask for an equilibrium
+    with friction anchored where it settled (``docs/ground-truth.md#pickup``)."""
+    # A step that needs more iterations than a shake level has the object falling, not
+    # settling: it ends the settle as "no equilibrium" without 100 iterations of proof.
+    dynamic = dataclasses.replace(
+        options, time_step=PICKUP_SETTLE_TIME_STEP, time_increment=None,
+        max_newton_iterations=min(options.max_newton_iterations, SHAKE_NEWTON_ITERATIONS))
+    moving = dataclasses.replace(held, friction_anchor=None)
+    state = _at_rest(squeezed)
+    iterations = spent
+    steps = int(round(PICKUP_SETTLE_DURATION / PICKUP_SETTLE_TIME_STEP))
+    for k in range(1, steps + 1):
+        try:
+            result = step(model, state, moving, dynamic, index=k,
+                          stage=f"pickup settle step {k} of {steps}")
+        except SolverDivergedError as error:
+            return PickupOutcome(PickupResult(False, PickupReason.DIVERGED, math.nan, (0, 0),
+                                              iterations + error.iterations, str(error)),
+                                 squeezed, held, None)
+        iterations += result.iterations
+        state = result.state
+        touching, counts = _both_touch(model, state)
+        if not touching:
+            sag = float(np.linalg.norm(model.mesh.center_of_mass(state.positions)
+                                       - com_before))
+            return PickupOutcome(PickupResult(False, PickupReason.LOST_CONTACT, sag, counts,
+                                              iterations,
+                                              f"a finger lost contact {k * dynamic.time_step:g}"
+                                              f" s into the settle"), state, moving, None)
+        if float(np.linalg.norm(state.velocities, axis=1).max(initial=0.0)) <= PICKUP_REST_SPEED:
+            break
+    settled = _at_rest(state)
+    anchored = dataclasses.replace(held, friction_anchor=settled)
+    try:
+        result = step(model, settled, anchored, options, index=0,
+                      stage="pickup at the settled state")
+    except SolverDivergedError as error:
+        return PickupOutcome(PickupResult(False, PickupReason.DIVERGED, math.nan, (0, 0),
+                                          iterations + error.iterations,
+                                          f"no equilibrium after a settle of {k} steps: "
+                                          f"{error}"), squeezed, held, None)
+    iterations += result.iterations
+    touching, counts = _both_touch(model, result.state)
+    sag = float(np.linalg.norm(model.mesh.center_of_mass(result.state.positions) - com_before))
+    reason = PickupReason.SETTLED if touching else PickupReason.LOST_CONTACT
+    return PickupOutcome(PickupResult(touching, reason, sag, counts, iterations),
+                         result.state, anchored, result.friction)
 
 
 # ---------------------------------------------------------------------- loads
