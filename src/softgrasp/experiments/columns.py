@@ -138,8 +138,9 @@ COLUMNS: dict[str, Column] = {
                                      "Smallest of the 16 failure accelerations."),
     "pickup_success": Column("pickup held", "", "The object stayed between the fingers when "
                              "the platform was removed under gravity.", short="lifted"),
-    "pickup_reason": Column("pickup outcome", "", "ok, diverged (no equilibrium) or "
-                            "lost_contact."),
+    "pickup_reason": Column("pickup outcome", "", "ok (held where it was squeezed), settled "
+                            "(held where it came to rest, e.g. after swinging down about the "
+                            "fingers), diverged (no equilibrium) or lost_contact."),
     "shake_criterion": Column("shake criterion", "", "slip-onset (quasi-static onset of gross "
                               "slip) or contact-loss (DefGraspSim's dynamic rule)."),
     "shake_censored_count": Column("directions held at the cap", "", "Shake directions whose "

@@ -310,7 +310,9 @@ def sentence(entry: Mapping[str, Any], config: ExperimentConfig) -> str:
     parts = []
     held = entry.get("pickup_success")
     if held is True:
-        parts.append("held when lifted in simulation")
+        parts.append("held when lifted in simulation"
+                     + (" after it settled into a new position"
+                        if entry.get("pickup_reason") == PickupReason.SETTLED else ""))
     elif held is False:
         reason = PICKUP_REASONS.get(str(entry.get("pickup_reason")),
                                     str(entry.get("pickup_reason") or "failed"))
