@@ -147,7 +147,14 @@ PICKUP_SETTLE_DURATION = 1.0
 """Longest settle of a pickup [s]; an object still moving faster than
 :data:`PICKUP_REST_SPEED` then is only held if the equilibrium check finds it held."""
 PICKUP_REST_SPEED = 1e-2
-"""The settle ends once no vertex moves faster than this [m/s]."""
+"""The settle ends once no vertex has moved faster than this [m/s] for
+:data:`PICKUP_REST_STEPS` steps in a row (one slow step may be a swing's turning point)."""
+PICKUP_REST_STEPS = 3
+"""Steps in a row below :data:`PICKUP_REST_SPEED` that end the settle."""
+PICKUP_SETTLE_HALVINGS = 1
+"""A settle step whose solve fails is solved again as two half steps before the failure ends
+the settle (a new contact or a fast turn can need the shorter step); more halvings were
+measured to cost 50-100 s on grasps that failed anyway."""
 DEFGRASPSIM_JERK = 100.0
 """DefGraspSim's shake ramp rate [m/s^3]."""
 DYNAMIC_TIME_STEP = SHAKE_TIME_STEP
@@ -339,14 +346,45 @@ def _at_rest(state: SimState) -> SimState:
     return dataclasses.replace(state, velocities=np.zeros_like(state.positions))
 
 
+def _settle_step(model: SimModel, state: SimState, control: Control, options: SolveOptions,
+                 halvings: int, stage: str) -> tuple[SimState, int]:
+    """One implicit-Euler step of ``options.time_step``, split into two halves (recursively,
+    ``halvings`` times) when its solve fails; the new state and the Newton iterations spent.
+
+    Raises:
+        SolverDivergedError: when the shortest steps fail too (its iteration count is the
+            whole step's).
+    """
+    try:
+        result = step(model, state, control, options, stage=stage)
+        return result.state, result.iterations
+    except SolverDivergedError as error:
+        if halvings == 0:
+            raise
+        spent = error.iterations
+    half = dataclasses.replace(options, time_step=0.5 * options.time_step)
+    try:
+        for part in ("first", "second"):
+            state, more = _settle_step(model, state, control, half, halvings - 1,
+                                       f"{stage}, {part} half")
+            spent += more
+    except SolverDivergedError as error:
+        error.iterations += spent  # the message names the last solve's; the count is the step's
+        raise
+    return state, spent
+
+
 def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOptions,
             com_before: NDArray[np.float64], spent: int) -> PickupOutcome:
     """The pickup when the squeezed state has no equilibrium nearby: let the object move
     (implicit Euler, friction on the last step's motion, the squeeze force held) until it is
-    at rest, drops or :data:`PICKUP_SETTLE_DURATION` has passed, then ask for an equilibrium
+    at rest (:data:`PICKUP_REST_STEPS` slow steps), drops or :data:`PICKUP_SETTLE_DURATION` has
+    passed, then ask for an equilibrium
     with friction anchored where it settled (``docs/ground-truth.md#pickup``)."""
     # A step that needs more iterations than a shake level has the object falling, not
-    # settling: it ends the settle as "no equilibrium" without 100 iterations of proof.
+    # settling: it ends the settle as "no equilibrium" without 100 iterations of proof. The
+    # friction lag is iterated in every step as in the pickup's own solve (with one pass per
+    # step, banana-g001 of the planning run failed a step that the iterated lag solves).
     dynamic = dataclasses.replace(
         options, time_step=PICKUP_SETTLE_TIME_STEP, time_increment=None,
         max_newton_iterations=min(options.max_newton_iterations, SHAKE_NEWTON_ITERATIONS))
@@ -354,16 +392,16 @@ def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOp
     state = _at_rest(squeezed)
     iterations = spent
     steps = int(round(PICKUP_SETTLE_DURATION / PICKUP_SETTLE_TIME_STEP))
+    resting = 0
     for k in range(1, steps + 1):
         try:
-            result = step(model, state, moving, dynamic, index=k,
-                          stage=f"pickup settle step {k} of {steps}")
+            state, spent = _settle_step(model, state, moving, dynamic, PICKUP_SETTLE_HALVINGS,
+                                        f"pickup settle step {k} of {steps}")
         except SolverDivergedError as error:
             return PickupOutcome(PickupResult(False, PickupReason.DIVERGED, math.nan, (0, 0),
                                               iterations + error.iterations, str(error)),
                                  squeezed, held, None)
-        iterations += result.iterations
-        state = result.state
+        iterations += spent
         touching, counts = _both_touch(model, state)
         if not touching:
             sag = float(np.linalg.norm(model.mesh.center_of_mass(state.positions)
@@ -372,8 +410,17 @@ def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOp
                                               iterations,
                                               f"a finger lost contact {k * dynamic.time_step:g}"
                                               f" s into the settle"), state, moving, None)
-        if float(np.linalg.norm(state.velocities, axis=1).max(initial=0.0)) <= PICKUP_REST_SPEED:
+        slow = float(np.linalg.norm(state.velocities, axis=1).max(initial=0.0))
+        resting = resting + 1 if slow <= PICKUP_REST_SPEED else 0
+        if resting == PICKUP_REST_STEPS:
             break
+    else:
+        return PickupOutcome(PickupResult(False, PickupReason.DIVERGED, math.nan, (0, 0),
+                                          iterations,
+                                          f"no rest within {PICKUP_SETTLE_DURATION:g} s of the "
+                                          f"settle (a vertex still moves at {slow:.3g} m/s): no "
+                                          f"equilibrium the object reaches"),
+                             squeezed, held, None)
     settled = _at_rest(state)
     anchored = dataclasses.replace(held, friction_anchor=settled)
     try:
@@ -382,7 +429,8 @@ def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOp
     except SolverDivergedError as error:
         return PickupOutcome(PickupResult(False, PickupReason.DIVERGED, math.nan, (0, 0),
                                           iterations + error.iterations,
-                                          f"no equilibrium after a settle of {k} steps: "
+                                          f"no equilibrium where the settle came to rest "
+                                          f"after {k} steps: "
                                           f"{error}"), squeezed, held, None)
     iterations += result.iterations
     touching, counts = _both_touch(model, result.state)
