@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import ConvexHull, QhullError
 
 from softgrasp.errors import InvalidInputError
+from softgrasp.metrics._serial import singular_values
 from softgrasp.tolerances import DEFAULT_TOLERANCES, Tolerances
 
 CONVEXITY_TOL = 1e-12
@@ -101,7 +102,7 @@ def affine_rank(points: NDArray, *, rank_tol: float) -> int:
     """Affine rank of the rows of ``points``: #{s_k > rank_tol * s_1} of the centred rows."""
     if len(points) < 2:
         return 0
-    singular = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    singular = singular_values(points - points.mean(axis=0))
     if singular[0] <= 0:
         return 0
     return int(np.count_nonzero(singular > rank_tol * singular[0]))
@@ -113,14 +114,26 @@ def _locally_convex(points: NDArray, hull: ConvexHull) -> bool:
     A closed triangulated boundary that is locally convex bounds a convex set (Tietze–Nakajima),
     and qhull keeps every input point inside the growing hull, so this certifies a hull built
     without merging. Cost: 6 dot products per facet, instead of one per facet and point.
+
+    qhull's ``neighbors[f, a]`` is the facet g across the ridge opposite ``simplices[f, a]``;
+    g's vertex off that ridge is then (sum of g's vertex indices) - (sum of the ridge's). The
+    sums of squares must agree the same way (they do when g shares the ridge), else the
+    boundary is not the closed one the certificate needs and the fast hull is refused.
     """
     neighbours, simplices = hull.neighbors, hull.simplices
-    back = neighbours[neighbours] == np.arange(len(simplices))[:, None, None]
-    if not back.any(axis=2).all():
+    if len(simplices) == 0 or neighbours.min() < 0 or neighbours.max() >= len(simplices):
         return False
-    opposite = simplices[neighbours, back.argmax(axis=2)]         # (facet_count, 6)
-    heights = (np.einsum("fd,fnd->fn", hull.equations[:, :-1], points[opposite])
-               + hull.equations[:, -1:])
+    vertex = simplices.astype(np.int64)
+    square = vertex * vertex
+    total, total_square = vertex.sum(axis=1), square.sum(axis=1)
+    opposite = total[neighbours] - total[:, None] + vertex              # (facet_count, 6)
+    shares = total_square[neighbours] - total_square[:, None] + square == opposite * opposite
+    if not (shares.all() and opposite.min() >= 0 and opposite.max() < len(points)):
+        return False
+    equations = hull.equations
+    heights = np.repeat(equations[:, -1:], opposite.shape[1], axis=1)
+    for axis in range(points.shape[1]):                 # gathers of one column: no (F, 6, 6)
+        heights += equations[:, axis, None] * points[:, axis][opposite]
     return bool(heights.max() <= CONVEXITY_TOL)
 
 

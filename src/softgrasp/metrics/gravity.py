@@ -27,6 +27,7 @@ from scipy.spatial import ConvexHull, QhullError
 from softgrasp.constants import GRAVITY
 from softgrasp.errors import InvalidInputError
 from softgrasp.geometry.directions import DESERNO_16_INRADIUS, gravity_directions
+from softgrasp.metrics._serial import PRODUCT_BLOCK_ROWS
 from softgrasp.metrics.epsilon import HullResult, HullStatus, affine_rank, hull_metrics
 from softgrasp.tolerances import DEFAULT_TOLERANCES, Tolerances
 from softgrasp.wrench.gws import WrenchSpace, check_torque_scale
@@ -340,23 +341,33 @@ def _facet_section(hull: HullResult, gravity_matrix: NDArray, directions: NDArra
     (docs/metrics.md#hull-path)."""
     normals, offsets = hull.facet_normals, hull.facet_offsets
     zeros = np.zeros(len(directions))
-    relative = offsets / hull.scale
     if hull.status is HullStatus.ORIGIN_OUTSIDE:
         return 0.0, zeros, ("origin_outside",)
-    gamma = normals @ gravity_matrix                       # gamma_k = A^T a_k, shape (F, 3)
-    gamma_norm = np.linalg.norm(gamma, axis=1)
-    active = gamma_norm > tolerances.gamma_min
-    if np.any(active & (relative <= tolerances.interior_tol)):
-        return 0.0, zeros, ("origin_on_boundary",)
-    if not active.any():  # pragma: no cover - a bounded P always constrains its section
+    relative = offsets / hull.scale
+    # [A | -A d_j^T]: a row of normals times it gives gamma_k = A^T a_k and a_k . v_j
+    # (v_j = -A d_j) at once. Row blocks keep the product on one BLAS thread and the
+    # (block, j) ratios in cache (docs/metrics.md#speed); each block's minima are exact.
+    section = np.hstack([gravity_matrix, -gravity_matrix @ directions.T])
+    rho, radial, bounded = math.inf, np.full(len(directions), np.inf), False
+    for start in range(0, len(normals), PRODUCT_BLOCK_ROWS):
+        stop = start + PRODUCT_BLOCK_ROWS
+        both = normals[start:stop] @ section
+        gamma, along = both[:, :3], both[:, 3:]
+        gamma_norm = np.sqrt(np.einsum("fi,fi->f", gamma, gamma))
+        active = gamma_norm > tolerances.gamma_min
+        if np.any(active & (relative[start:stop] <= tolerances.interior_tol)):
+            return 0.0, zeros, ("origin_on_boundary",)
+        block = offsets[start:stop]
+        if active.any():
+            bounded = True
+            rho = min(rho, float(np.min(block[active] / gamma_norm[active])))
+        ratios = np.full(along.shape, np.inf)              # facets that do not bound the ray
+        np.divide(block[:, None], along, out=ratios, where=along > tolerances.gamma_min)
+        np.minimum(radial, ratios.min(axis=0), out=radial)
+    if not bounded:  # pragma: no cover - a bounded P always constrains its section
         return math.nan, zeros + math.nan, ("unbounded_section",)
-    rho = float(np.min(offsets[active] / gamma_norm[active]))
-    along = normals @ (-gravity_matrix @ directions.T)     # a_k . v_j, v_j = -A d_j, (F, j)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratios = offsets[:, None] / along
-    ratios[along <= tolerances.gamma_min] = np.inf         # facets that do not bound the ray
     flags = ("origin_on_boundary",) if hull.status is HullStatus.ORIGIN_ON_BOUNDARY else ()
-    return rho, ratios.min(axis=0), flags
+    return rho, radial, flags
 
 
 def gravity_quality(
