@@ -16,6 +16,11 @@ one on a shared machine):
 * the ratios default / B1 and BF / B1;
 * with ``--b3``: ``include_b3=True`` as well (B3's LPs).
 
+With ``--profile``, where the time goes: the facet counts of the B1 and BF hulls and the median
+time of their qhull calls alone (``Q0``, the hull the fast path keeps), as a share of the default
+and as BF's qhull over the whole B1 frame. Where that last ratio exceeds 1, the default costs more
+than 2x B1 whatever the rest of the pipeline costs, since it builds both hulls.
+
 Then the exactness check: the largest relative difference between ``frame_metrics`` and the
 straightforward computation (default qhull options, no reuse, one call per budget) of epsilon,
 volume, Q_sec and Q_dir, for BF and B1.
@@ -29,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from softgrasp.contacts import ContactFrame, Trajectory
 from softgrasp.metrics import frame_metrics, gravity_quality, hull_metrics
@@ -65,6 +71,12 @@ def straightforward(frame: ContactFrame, torque_scale: float, budget: str) -> tu
     return hull.epsilon, hull.volume, q.q_sec_uncapped, q.q_dir_uncapped
 
 
+def scaled_wrenches(frame: ContactFrame, torque_scale: float, budget: str) -> np.ndarray:
+    """The rows qhull gets for one budget: the wrenches over their largest entry."""
+    space, _ = frame_wrench_space(frame, torque_scale=torque_scale, budget=budget)
+    return space.wrenches / np.abs(space.wrenches).max()
+
+
 def median_times(functions, repeats: int) -> list[tuple[float, float]]:
     """Median wall and process CPU time [ms] of each function over ``repeats`` rounds.
 
@@ -99,12 +111,14 @@ def main() -> None:
     parser.add_argument("--trajectory", type=Path, nargs="*", default=[],
                         help="saved trajectories whose last frame is timed too")
     parser.add_argument("--b3", action="store_true", help="also time include_b3=True")
+    parser.add_argument("--profile", action="store_true",
+                        help="also the facet counts and qhull times of both hulls")
     args = parser.parse_args()
     print(f"K = 8 edges, contact-centred, {args.repeats} interleaved rounds, median [ms]")
     header = (f"{'contacts':<32} {'default':>8} {'BF':>8} {'B1':>8} {'def/B1':>7} "
               f"{'BF/B1':>6}" + (f" {'+B3':>9}" if args.b3 else ""))
     rows: dict[str, list[str]] = {"wall": [], "cpu": []}
-    diffs = []
+    diffs, profile = [], []
     for label, frame, length in cases(args.trajectory):
         functions = [
             lambda f=frame, L=length: frame_metrics(f, torque_scale=L),
@@ -120,6 +134,15 @@ def main() -> None:
             rows[name].append(f"{label:<32} {default:>8.1f} {alone:>8.1f} {b1:>8.1f} "
                               f"{default / b1:>6.2f}x {alone / b1:>5.2f}x"
                               + (f" {b3[0]:>9.1f}" if b3 else ""))
+        if args.profile:
+            scaled = [scaled_wrenches(frame, length, budget) for budget in ("B1", "BF")]
+            facets = [len(ConvexHull(r, qhull_options="Q0").simplices) for r in scaled]
+            hulls = median_times([lambda r=r: ConvexHull(r, qhull_options="Q0") for r in scaled],
+                                 args.repeats)
+            (q_b1, _), (q_bf, _) = hulls
+            profile.append(f"{label:<32} {len(scaled[0]):>6} {facets[0]:>9} {facets[1]:>9} "
+                           f"{q_b1:>8.1f} {q_bf:>8.1f} {(q_b1 + q_bf) / timings[0][0]:>6.0%} "
+                           f"{q_bf / timings[2][0]:>10.2f}")
         result = frame_metrics(frame, torque_scale=length)
         ours = (result.epsilon, result.volume, result.q_sec_uncapped, result.q_dir_uncapped,
                 result.epsilon_b1, result.volume_b1, result.q_sec_b1_uncapped,
@@ -130,6 +153,11 @@ def main() -> None:
     for name, title in (("wall", "median wall time [ms]"), ("cpu", "median process CPU [ms]")):
         print(f"\n{title}\n{header}")
         print("\n".join(rows[name]))
+    if profile:
+        print(f"\nwhere the time goes (median wall [ms]; qhull alone, Q0)\n{'contacts':<32} "
+              f"{'rows':>6} {'B1 facets':>9} {'BF facets':>9} {'qhull B1':>8} {'qhull BF':>8} "
+              f"{'share':>6} {'BF hull/B1':>10}")
+        print("\n".join(profile))
     print("\nlargest relative difference frame_metrics vs the straightforward computation "
           "(eps, V, Q_sec, Q_dir of BF and B1):")
     for label, diff in diffs:
