@@ -359,7 +359,7 @@ def _settle_step(model: SimModel, state: SimState, control: Control, options: So
         result = step(model, state, control, options, stage=stage)
         return result.state, result.iterations
     except SolverDivergedError as error:
-        if halvings == 0:
+        if halvings == 0 or options.time_step is None:
             raise
         spent = error.iterations
     half = dataclasses.replace(options, time_step=0.5 * options.time_step)
@@ -379,8 +379,8 @@ def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOp
     """The pickup when the squeezed state has no equilibrium nearby: let the object move
     (implicit Euler, friction on the last step's motion, the squeeze force held) until it is
     at rest (:data:`PICKUP_REST_STEPS` slow steps), drops or :data:`PICKUP_SETTLE_DURATION` has
-    passed, then ask for an equilibrium
-    with friction anchored where it settled (``docs/ground-truth.md#pickup``)."""
+    passed, then ask for an equilibrium with friction anchored where it came to rest
+    (``docs/ground-truth.md#pickup``). ``spent``: the iterations of the failed first solve."""
     # A step that needs more iterations than a shake level has the object falling, not
     # settling: it ends the settle as "no equilibrium" without 100 iterations of proof. The
     # friction lag is iterated in every step as in the pickup's own solve (with one pass per
@@ -395,21 +395,22 @@ def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOp
     resting = 0
     for k in range(1, steps + 1):
         try:
-            state, spent = _settle_step(model, state, moving, dynamic, PICKUP_SETTLE_HALVINGS,
-                                        f"pickup settle step {k} of {steps}")
+            state, used = _settle_step(model, state, moving, dynamic, PICKUP_SETTLE_HALVINGS,
+                                       f"pickup settle step {k} of {steps}")
         except SolverDivergedError as error:
             return PickupOutcome(PickupResult(False, PickupReason.DIVERGED, math.nan, (0, 0),
                                               iterations + error.iterations, str(error)),
                                  squeezed, held, None)
-        iterations += spent
+        iterations += used
         touching, counts = _both_touch(model, state)
         if not touching:
             sag = float(np.linalg.norm(model.mesh.center_of_mass(state.positions)
                                        - com_before))
             return PickupOutcome(PickupResult(False, PickupReason.LOST_CONTACT, sag, counts,
                                               iterations,
-                                              f"a finger lost contact {k * dynamic.time_step:g}"
-                                              f" s into the settle"), state, moving, None)
+                                              f"a finger lost contact "
+                                              f"{k * PICKUP_SETTLE_TIME_STEP:g} s into the "
+                                              f"settle"), state, moving, None)
         slow = float(np.linalg.norm(state.velocities, axis=1).max(initial=0.0))
         resting = resting + 1 if slow <= PICKUP_REST_SPEED else 0
         if resting == PICKUP_REST_STEPS:
