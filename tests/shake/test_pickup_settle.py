@@ -68,7 +68,6 @@ def test_an_end_grasp_swings_down_about_the_fingers_and_is_held_there(squeezed_e
     assert before > 0.02
     assert after < 0.25 * before
     assert held.sag > 0.02  # a swing of centimetres, not the sag of a hold
-    # The settled state is an equilibrium: at rest, anchored there, with both fingers touching.
-    assert outcome.control.friction_anchor is not None
-    assert np.array_equal(outcome.control.friction_anchor.velocities,
-                          np.zeros_like(outcome.state.positions))
+    # The settled state is an equilibrium: the quasi-static pickup alone holds from it.
+    again = pickup(model, outcome.state, settle=False, **kwargs).result
+    assert again.success and again.reason == "ok"

@@ -336,10 +336,15 @@ def pickup(model: SimModel, squeezed: SimState, *, squeeze_force: float,
                                  None)
         return _settle(model, squeezed, held, options, com_before, error.iterations)
     touching, counts = _both_touch(model, result.state)
-    sag = float(np.linalg.norm(model.mesh.center_of_mass(result.state.positions) - com_before))
+    sag = _sag(model, result.state, com_before)
     reason = PickupReason.OK if touching else PickupReason.LOST_CONTACT
     return PickupOutcome(PickupResult(touching, reason, sag, counts, result.iterations),
                          result.state, held, result.friction)
+
+
+def _sag(model: SimModel, state: SimState, com_before: NDArray[np.float64]) -> float:
+    """How far the centre of mass has moved from ``com_before`` [m]."""
+    return float(np.linalg.norm(model.mesh.center_of_mass(state.positions) - com_before))
 
 
 def _at_rest(state: SimState) -> SimState:
@@ -404,8 +409,7 @@ def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOp
         iterations += used
         touching, counts = _both_touch(model, state)
         if not touching:
-            sag = float(np.linalg.norm(model.mesh.center_of_mass(state.positions)
-                                       - com_before))
+            sag = _sag(model, state, com_before)
             return PickupOutcome(PickupResult(False, PickupReason.LOST_CONTACT, sag, counts,
                                               iterations,
                                               f"a finger lost contact "
@@ -435,7 +439,7 @@ def _settle(model: SimModel, squeezed: SimState, held: Control, options: SolveOp
                                           f"{error}"), squeezed, held, None)
     iterations += result.iterations
     touching, counts = _both_touch(model, result.state)
-    sag = float(np.linalg.norm(model.mesh.center_of_mass(result.state.positions) - com_before))
+    sag = _sag(model, result.state, com_before)
     reason = PickupReason.SETTLED if touching else PickupReason.LOST_CONTACT
     return PickupOutcome(PickupResult(touching, reason, sag, counts, iterations),
                          result.state, anchored, result.friction)
