@@ -6,6 +6,14 @@ Run (the 50-grasp comparison, 5 objects x 10 grasps; several hours of one core, 
 ``PYTHONPATH=src nice -n 10 python benchmarks/criteria_comparison.py --out criteria.jsonl``
 Smoke run: ``... --objects short_cylinder --grasps 1 --directions 4 12 --out /tmp/c.jsonl``
 
+Table I against both criteria (``--table-i RUN_DIR``): RUN_DIR is a monotonicity run of the same
+grasps without the shake (``softgrasp run monotonicity --objects tall_cylinder,short_cylinder,
+box,sphere_flat_base,torus --grasps 10 --no-shake --out-dir RUN_DIR``; the objects in this
+order, so the sampler seeds match). Each of its rows gets the linear instability of one criterion
+from ``--out`` (0 where the pickup failed, censored where a direction held at the cap) and the
+monotonicity analysis runs on them, once per criterion; the two averaged tables are printed and
+written to ``RUN_DIR/table_i_<criterion>.json``.
+
 The grasps are the monotonicity experiment's candidates (its configuration's defaults:
 DefGraspSim's sampler, target force F*, coarse meshes, seed 0). Each grasp is squeezed once
 (from the object's rest state) and shaken from that squeezed state with both criteria. One JSON
@@ -96,6 +104,45 @@ def summary(rows: list[dict]) -> None:
           f"{cpu['contact-loss']:.0f} s")
 
 
+def table_i(run_dir: Path, rows: dict[str, dict]) -> None:
+    """Table I of the metrics of ``run_dir`` against each criterion's linear instability."""
+    from softgrasp.experiments.config import load_config
+    from softgrasp.experiments.monotonicity import GROUND_TRUTH, analyse
+    from softgrasp.experiments.results import read_results
+
+    config = load_config(run_dir / "config.toml")
+    metrics = read_results(run_dir)
+    missing = sorted(r["task_id"] for r in metrics if r["task_id"] not in rows)
+    if missing:
+        raise SystemExit(f"{len(missing)} grasps of {run_dir} are not in the criteria file "
+                         f"(first: {missing[0]}); run the comparison on the same grasps")
+    for criterion in ("slip-onset", "contact-loss"):
+        joined = []
+        for r in metrics:
+            truth = rows[r["task_id"]][criterion]
+            statuses = truth["statuses"] if truth["pickup"] else []
+            joined.append({**r, GROUND_TRUTH: float(truth["mean"]) if truth["pickup"] else 0.0,
+                           "pickup_success": bool(truth["pickup"]),
+                           "shake_statuses": ";".join(statuses),
+                           "ground_truth_censored": "censored" in statuses})
+        analysis = analyse(joined, config)
+        summary = analysis.summary
+        print(f"\nTable I against {criterion}: {summary['grasps_scored']} grasps scored, "
+              f"{summary['grasps_censored']} censored, held per object "
+              f"{summary['held_per_object']}")
+        for title, table in analysis.tables[:2]:
+            print(title)
+            for t in table:
+                print(f"  {t['metric']:24s} objects {t['objects']}  Spearman {t['spearman']:+.3f}"
+                      f"  Kendall {t['kendall']:+.3f}  Mon_s {t['p2_mon_signed']:+.3f}"
+                      f"  censored Kendall {t['kendall_censored']:+.3f}")
+        out = run_dir / f"table_i_{criterion}.json"
+        out.write_text(json.dumps({"criterion": criterion, "summary": summary,
+                                   "per_object": analysis.tables[2][1]}, indent=1,
+                                  default=float))
+        print(f"written: {out}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", nargs="+", default=list(DEFAULT_OBJECTS))
@@ -103,7 +150,13 @@ def main() -> None:
     parser.add_argument("--directions", type=int, nargs="+", default=list(range(16)))
     parser.add_argument("--time-step", type=float, default=2e-3, help="contact-loss dt [s]")
     parser.add_argument("--out", type=Path, required=True, help="JSON lines, appended")
+    parser.add_argument("--table-i", type=Path, metavar="RUN_DIR",
+                        help="only Table I of RUN_DIR's metrics against both criteria in --out")
     args = parser.parse_args()
+    if args.table_i is not None:
+        rows = [json.loads(line) for line in args.out.read_text().splitlines()]
+        table_i(args.table_i, {r["task_id"]: r for r in rows})
+        return
     from softgrasp.experiments.config import ExperimentConfig
     from softgrasp.experiments.evaluate import candidate_tasks
     from softgrasp.sim import configure_threads
