@@ -214,3 +214,93 @@ def test_layer_cache_returns_the_set_built_at_the_same_positions(small_box, rng)
     moved[:, 2] += 1e-5
     other = layer.collisions(np.asfortranarray(moved))
     assert other is not first and layer.collisions(v) is first  # two positions kept
+
+
+def _box_between_pads(small_box, rng, *, gaps=(0.7, 1.9)):
+    """The small box's surface between two pads (fine triangle grids) that its x faces touch
+    within d^ (the faces' vertices scattered ``gaps`` d^ from the pad plane)."""
+    surface_ids = np.asarray(small_box.surface_vertex_ids)
+    remap = np.full(small_box.vertex_count, -1)
+    remap[surface_ids] = np.arange(len(surface_ids))
+    surface = small_box.rest_positions[surface_ids].copy()
+    half = surface[:, 0].max()
+    grid = np.linspace(-0.012, 0.012, 7)
+    y, z = (a.ravel() for a in np.meshgrid(grid, grid))
+    quads = np.array([[i * 7 + j, i * 7 + j + 1, (i + 1) * 7 + j + 1, (i + 1) * 7 + j]
+                      for i in range(6) for j in range(6)])
+    triangles = np.vstack([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    fingers = []
+    for side in (1.0, -1.0):
+        face = np.abs(surface[:, 0] - side * half) < 1e-9
+        surface[face, 0] += side * (1.0 - rng.uniform(*gaps, face.sum())) * DHAT
+        pad = np.column_stack([np.full(y.size, side * (half + DHAT)), y, z])
+        fingers.append((pad, triangles if side > 0 else triangles[:, ::-1]))
+    model = _ipc.ContactModel(surface, remap[small_box.surface_faces], fingers, plane=None,
+                              dhat=DHAT, barrier_stiffness=2e4, friction=0.0, eps_v=1e-5)
+    return model, model.rest_positions.copy()
+
+
+def _from_scratch(model, positions):
+    v = np.asfortranarray(positions)
+    layer = model._main
+    collisions = layer.build(v)
+    return (model.barrier(collisions, layer.mesh, v),
+            model.barrier.gradient(collisions, layer.mesh, v),
+            model.barrier.hessian(collisions, layer.mesh, v, ipctk.PSDProjectionMethod.NONE))
+
+
+def test_the_solves_candidate_superset_gives_the_barrier_of_sets_built_from_scratch(small_box,
+                                                                                   rng):
+    # The sets may hold a different number of entries (which duplicate and zero-weight pairs
+    # the max approximation keeps depends on the candidates it is given); the barrier, its
+    # gradient and its Hessian are the same (the Hessian projected per pair is not: it depends
+    # on that split, as it does between a sweep's and a point's candidates).
+    model, v0 = _box_between_pads(small_box, rng)
+    ns = model.surface_count
+    pad = model.rest_positions[model.finger_slices[0], 0].min()
+    face = np.flatnonzero(v0[:ns, 0] > pad - 3 * DHAT)  # the +x face, 1.3-2.08 d^ from its pad
+    v0[face, 0] = pad - rng.permutation(np.linspace(1.3, 2.08, face.size)) * DHAT
+    reach = (_ipc.SUPERSET_INFLATION - 0.5) * DHAT
+    energy = model.energy_term(v0, platform=False)
+    # The box slides towards the +x pad: by 0.9 x the reach (0.45 d^) pairs up to 1.45 d^ away
+    # come within d^, all in the lag's superset (it holds every pair closer than 2 d^); by 1.1
+    # d^ those up to 2.1 d^ away do, which only a superset anchored nearer holds.
+    for shift, rebuilt in ((0.9 * reach, 0), (0.9 * reach, 0), (1.1 * DHAT, 1)):
+        moved = v0.copy()
+        moved[:ns, 0] += shift
+        value, gradient, hessian = _from_scratch(model, moved)
+        e, g, _ = energy.derivatives(moved, hessians=False)
+        h = model.barrier.hessian(energy._sets(moved)[0], model._main.mesh,
+                                  np.asfortranarray(moved), ipctk.PSDProjectionMethod.NONE)
+        assert value > 0 and e == pytest.approx(value, rel=1e-12)
+        np.testing.assert_allclose(g, gradient, rtol=0, atol=1e-12 * np.abs(gradient).max())
+        assert abs(h - hessian).max() <= 1e-12 * abs(hessian).max()
+        assert energy.superset_builds == rebuilt
+    assert energy.friction.superset_builds == 1
+    # The last shift brought pairs from beyond 2 d^ within d^ (what makes the test bite).
+    far = _ipc._new_collisions()
+    layer = model._main
+    far.build(layer.candidates(np.asfortranarray(v0)), layer.mesh,
+              np.asfortranarray(moved), DHAT)
+    assert model.barrier(far, layer.mesh, np.asfortranarray(moved)) < value
+
+
+def test_ccd_on_the_superset_is_the_ccd_of_the_sweep(small_box, rng):
+    model, v0 = _box_between_pads(small_box, rng, gaps=(0.2, 0.4))
+    reach = (_ipc.SUPERSET_INFLATION - 0.5) * DHAT
+    ns = model.surface_count
+    towards = np.zeros_like(v0)
+    towards[:ns, 0] = np.sign(v0[:ns, 0])  # every vertex towards its pad
+    layer = model._main
+    for length, anchored in ((0.9 * reach, True), (4.0 * reach, False)):
+        end = v0 + length * towards
+        energy = model.energy_term(v0, platform=False)
+        alpha = energy.begin_line_search(v0, end)
+        used = energy._sweep_candidates()[0]
+        energy.end_line_search()
+        sweep = layer.candidates(np.asfortranarray(v0), np.asfortranarray(end))
+        expected = sweep.compute_collision_free_stepsize(
+            layer.mesh, np.asfortranarray(v0), np.asfortranarray(end))
+        assert 0.0 < alpha < 1.0 and alpha == pytest.approx(expected, rel=1e-9)
+        # A sweep within reach uses the lag's superset, a longer one its own candidates.
+        assert (used is energy.friction.superset(layer)) == anchored

@@ -133,6 +133,14 @@ PLANE_CANDIDATE_MARGIN = 1e-6
 superset of ipctk's (its collision sets keep only pairs within d^), so they build the same sets."""
 
 
+SUPERSET_INFLATION = 1.0
+"""Inflation radius of a solve's candidate superset, in d^ (:meth:`ContactEnergy._anchored`).
+ipctk inflates every primitive's box by the radius r, so candidates hold every pair closer than
+2 r; a pair's distance changes by at most twice the largest vertex motion, so candidates built
+at anchor positions hold every pair within d^ at any positions whose vertices are all within
+r - d^ / 2 of the anchor (the superset's reach: d^ / 2 at r = d^, the radius every candidate
+set here has used, so the narrow phase costs what it did)."""
+
 FIRST_SEARCH_DHATS = 2.0
 """Radius of :meth:`ContactModel.finger_distance`'s first query, in d^."""
 
@@ -164,14 +172,17 @@ class _Layer:
             self._normal = np.asarray(plane.normal(), dtype=float).ravel()
             self._offset = float(self._normal @ np.asarray(plane.origin(), dtype=float).ravel())
 
-    def candidates(self, positions: NDArray, end: NDArray | None = None) -> ipctk.Candidates:
-        """Candidates (inflation d^) at ``positions``, or of the linear sweep to ``end``."""
+    def candidates(self, positions: NDArray, end: NDArray | None = None, *,
+                   inflation: float | None = None) -> ipctk.Candidates:
+        """Candidates (inflation d^, or ``inflation`` [m] for a layer without a plane) at
+        ``positions``, or of the linear sweep to ``end``."""
         candidates = ipctk.Candidates()
         if self.plane is None:
+            radius = self.dhat if inflation is None else inflation
             if end is None:
-                candidates.build(self.mesh, positions, self.dhat)  # inflation_radius = dhat
+                candidates.build(self.mesh, positions, radius)  # inflation_radius
             else:
-                candidates.build(self.mesh, positions, end, inflation_radius=self.dhat)
+                candidates.build(self.mesh, positions, end, inflation_radius=radius)
             return candidates
         # The signed distance is affine along a linear sweep: its minimum is at an end.
         distance = positions @ self._normal - self._offset
@@ -212,6 +223,20 @@ class _Friction:
         self.lag_positions = lag_positions
         self.reference = reference
         self._tangential: dict[int, ipctk.TangentialCollisions] = {}
+        self._superset: dict[int, ipctk.Candidates | None] = {}
+        self.superset_builds = 0  # broad phases of the lag's supersets (benchmarks, tests)
+
+    def superset(self, layer: _Layer) -> ipctk.Candidates | None:
+        """The layer's candidate superset (:data:`SUPERSET_INFLATION`) anchored at the lag
+        positions, None for a plane layer: the first anchor of every solve lagged here, and
+        what the object-finger layer's tangential set is built from (a function of the lag)."""
+        key = id(layer)
+        if key not in self._superset:
+            self._superset[key] = None if layer.plane is not None else layer.candidates(
+                np.asfortranarray(self.lag_positions[layer.rows]),
+                inflation=SUPERSET_INFLATION * self.model.dhat)
+            self.superset_builds += layer.plane is None
+        return self._superset[key]
 
     def matches(self, lag_positions: NDArray, reference: NDArray) -> bool:
         return ((lag_positions is self.lag_positions
@@ -225,8 +250,11 @@ class _Friction:
             model = self.model
             if model.friction > 0:
                 v = np.asfortranarray(self.lag_positions[layer.rows])
-                tangential.build(layer.mesh, v, layer.collisions(v), model.barrier,
-                                 model.friction)
+                # The solves' layer (main) from the lag's superset, which their first anchor
+                # is; the report's layers from scratch (their sets are cached for the report).
+                collisions = (layer.build(v, self.superset(layer)) if layer is model._main
+                              else layer.collisions(v))
+                tangential.build(layer.mesh, v, collisions, model.barrier, model.friction)
             self._tangential[key] = tangential
         return self._tangential[key]
 
@@ -492,11 +520,15 @@ def summed_hessian(hessians: Sequence[sp.csc_matrix], size: int) -> sp.csc_matri
 class ContactEnergy:
     """Barrier + lagged friction energy of one solve (made by :meth:`ContactModel.energy_term`).
 
-    It caches the collision sets of the last positions it was evaluated at, and between
-    :meth:`begin_line_search` and :meth:`end_line_search` builds them from the sweep's
-    candidates (as ipctk's example solver does); both caches die with the solve, so a solve
-    never sees what an earlier one evaluated (the layers' own cache holds sets built from
-    scratch, which are the same whoever builds them).
+    It caches the collision sets of the last positions it was evaluated at. The object-finger
+    layer's sets come from one candidate superset (:data:`SUPERSET_INFLATION`) anchored where the
+    solve first needs it and built again, anchored at the new positions, only when an iterate or
+    a line search leaves its reach; a sweep that spans more than that uses its own sweep
+    candidates (as ipctk's example solver does), and the friction lag's positions use the
+    layer's sets built from scratch (those the friction and the report share). Every cache dies
+    with the solve, so a solve is a function of its arguments and never sees what an earlier
+    one evaluated (the layers' own cache holds sets built from scratch, which are the same
+    whoever builds them).
     """
 
     def __init__(self, model: ContactModel, friction: _Friction, layers: list[_Layer]):
@@ -506,21 +538,51 @@ class ContactEnergy:
         self._sweep: tuple[NDArray, NDArray] | None = None
         self._line_candidates: list[ipctk.Candidates] | None = None
         self._cache: tuple[NDArray, list[ipctk.NormalCollisions]] | None = None
+        self._anchor: tuple[NDArray, list[ipctk.Candidates | None]] | None = None
+        self._reach = (SUPERSET_INFLATION - 0.5) * model.dhat
+        self.superset_builds = 0  # broad phases of the superset (for benchmarks and tests)
 
     @property
     def platform(self) -> bool:
         """Whether the platform layer is included."""
         return len(self.layers) > 1
 
+    def _within_reach(self, positions: NDArray, anchor: NDArray) -> bool:
+        """Whether every vertex of ``positions`` is within the superset's reach of ``anchor``."""
+        return float(np.square(positions - anchor).sum(axis=1).max(initial=0.0)) \
+            <= self._reach ** 2
+
+    def _anchored(self, *positions: NDArray) -> list[ipctk.Candidates | None] | None:
+        """Per layer (None for a plane layer), candidates that hold every pair within d^ at
+        each of ``positions`` and on the segments between them: the current superset, or a new
+        one anchored at ``positions[0]``; None when the positions lie farther apart than the
+        reach (the caller then builds its own)."""
+        if self._anchor is None:  # the lag's superset first: the friction is built from it
+            self._anchor = (self.friction.lag_positions,
+                            [self.friction.superset(layer) for layer in self.layers])
+        if all(self._within_reach(p, self._anchor[0]) for p in positions):
+            return self._anchor[1]
+        start = positions[0]
+        if not all(self._within_reach(p, start) for p in positions[1:]):
+            return None
+        inflation = SUPERSET_INFLATION * self.model.dhat
+        candidates = [None if layer.plane is not None else layer.candidates(
+            np.asfortranarray(start[layer.rows]), inflation=inflation) for layer in self.layers]
+        self.superset_builds += 1
+        self._anchor = (start.copy(), candidates)
+        return candidates
+
     def _sets(self, positions: NDArray) -> list[ipctk.NormalCollisions]:
         if self._cache is not None and np.array_equal(positions, self._cache[0]):
             return self._cache[1]
-        candidates = None if self._sweep is None else self._sweep_candidates()
+        if self._sweep is not None:
+            candidates: list[ipctk.Candidates | None] = list(self._sweep_candidates())
+        else:
+            candidates = list(self._anchored(positions) or [None] * len(self.layers))
         sets = []
-        for i, layer in enumerate(self.layers):
+        for layer, cand in zip(self.layers, candidates, strict=True):
             v = np.asfortranarray(positions[layer.rows])
-            sets.append(layer.collisions(v) if candidates is None
-                        else layer.build(v, candidates[i]))
+            sets.append(layer.collisions(v) if cand is None else layer.build(v, cand))
         self._cache = (positions.copy(), sets)
         return sets
 
@@ -612,9 +674,11 @@ class ContactEnergy:
         if self._line_candidates is None:
             assert self._sweep is not None  # only between begin and end of a line search
             v0, v1 = self._sweep
+            anchored = self._anchored(v0, v1) or [None] * len(self.layers)
             self._line_candidates = [
-                layer.candidates(np.asfortranarray(v0[layer.rows]),
-                                 np.asfortranarray(v1[layer.rows])) for layer in self.layers]
+                cand if cand is not None else layer.candidates(
+                    np.asfortranarray(v0[layer.rows]), np.asfortranarray(v1[layer.rows]))
+                for layer, cand in zip(self.layers, anchored, strict=True)]
         return self._line_candidates
 
     def clearance(self, positions: ArrayLike) -> float:
