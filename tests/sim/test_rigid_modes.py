@@ -83,3 +83,21 @@ def test_a_tilted_squeeze_that_pushes_the_object_out_has_no_equilibrium():
     model = SimModel(scene, ModelSettings(friction=0.0))
     with pytest.raises(SolverDivergedError, match="no equilibrium"):
         ProtocolSqueeze(target_force=10.0, steps=2).squeeze(model)
+
+
+def test_frictionless_squeeze_on_a_frictionless_platform_converges():
+    # Standing on the platform, side grasp, gravity on: the platform carries the weight, and
+    # nothing resists sliding across the pads or turning about the vertical. Before, the mode
+    # holding applied without the platform only, and this squeeze crept along those modes
+    # (100 iterations without convergence in step 8 at 1418 vertices; 139 iterations, up to
+    # 28 per step, at 421).
+    mesh, grasp, gripper = CASES["cylinder"]()
+    model = SimModel(Scene(mesh, Material(), grasp, gripper), ModelSettings(friction=0.0))
+    steps = 10
+    trajectory = ProtocolSqueeze(target_force=20.0, steps=steps).squeeze(model).trajectory
+    scalars = trajectory.scalars
+    levels = np.arange(1, steps + 1) * 20.0 / steps
+    assert scalars["newton_iterations"].sum() <= 5 * steps
+    np.testing.assert_allclose(scalars["closing_force_n"], levels, rtol=1e-3)
+    np.testing.assert_allclose(2 * trajectory.grip_force, levels, rtol=0.01)
+    assert np.all(scalars["rigid_reaction_n"] < 0.05 * levels)

@@ -103,18 +103,32 @@ def _force_sum(vector: NDArray) -> float:
     return float(np.linalg.norm(vector[:-1].reshape(-1, 3), axis=1).sum() + abs(vector[-1]))
 
 
-def _held_modes(model: SimModel, state: SimState) -> NDArray:
-    """The rigid modes a frictionless, unsupported solve holds, (3 n + 1, 5), zero on the
-    closing DOF: translations along the lateral and approach axes, where frictionless pads
-    exert no force, and the three rotations about the centre of mass, whose equilibrium the
-    pads leave neutral or ambiguous; only the translation along the closing axis stays free
+PLATFORM_NORMAL = np.array([0.0, 0.0, 1.0])
+"""The platform plane's normal in the object frame (the plane is z = const below the object)."""
+
+
+def _held_modes(model: SimModel, state: SimState, platform: bool) -> NDArray:
+    """The rigid modes a frictionless solve holds, (3 n + 1, k), zero on the closing DOF.
+    Without the platform: the translations along the lateral and approach axes, where
+    frictionless pads exert no force, and the three rotations about the centre of mass, whose
+    equilibrium the pads leave neutral or ambiguous (five). On the platform: the translation in
+    its plane across the closing axis and the spin about its normal, which neither the pads nor a
+    frictionless platform resist (two). The translation along the closing axis stays free
     (``docs/engine.md#rigid-modes``)."""
     x = state.positions
     centre = model.masses @ x / model.object_mass
     grasp = model.scene.grasp
-    fields = [np.broadcast_to(grasp.lateral_axis, x.shape),
-              np.broadcast_to(grasp.approach_axis, x.shape)]
-    fields += [np.cross(axis, x - centre) for axis in np.eye(3)]
+    if platform:
+        # Resting on it, the object's tilts are the platform's to resist (or to let it tip).
+        across = np.cross(PLATFORM_NORMAL, model.closing_axis)
+        size = float(np.linalg.norm(across))
+        translations = [across / size] if size > 1e-6 else []
+        axes = [PLATFORM_NORMAL]
+    else:
+        translations = [grasp.lateral_axis, grasp.approach_axis]
+        axes = list(np.eye(3))
+    fields = [np.broadcast_to(t, x.shape) for t in translations]
+    fields += [np.cross(axis, x - centre) for axis in axes]
     return np.column_stack([np.append(np.asarray(f).ravel(), 0.0) for f in fields])
 
 
@@ -143,14 +157,14 @@ class _StepProblem:
                              + (self.body_load + drive_force) * self.size)
         self.load = self.body_load
         self.rigid_modes = None
-        if model.settings.friction == 0 and not control.platform:
-            modes = _held_modes(model, state)
-            # A body load along these modes is a real load nothing can carry: no hold then,
-            # and Newton finds no equilibrium, as it should.
-            rows = (self.mass_diagonal[:, None] * modes).T
-            held = rows.T @ np.linalg.lstsq(rows @ rows.T, rows @ np.append(
-                self.gravity_gradient, 0.0), rcond=None)[0]
-            if _force_sum(held) <= 1e-9 * max(self.body_load, self.force_floor):
+        if model.settings.friction == 0:
+            modes = _held_modes(model, state, control.platform)
+            # A body load that does work along these modes is a real load nothing can carry:
+            # no hold then, and Newton finds no equilibrium, as it should. (Uniform gravity does
+            # none along a rotation about the centre of mass, nor along the platform's plane.)
+            work = modes.T @ np.append(self.gravity_gradient, 0.0)  # [J] per unit mode
+            if np.abs(work).max(initial=0.0) <= 1e-9 * max(self.body_load,
+                                                           self.force_floor) * self.size:
                 self.rigid_modes = modes
 
     @classmethod
