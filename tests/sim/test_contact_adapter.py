@@ -304,3 +304,27 @@ def test_ccd_on_the_superset_is_the_ccd_of_the_sweep(small_box, rng):
         assert 0.0 < alpha < 1.0 and alpha == pytest.approx(expected, rel=1e-9)
         # A sweep within reach uses the lag's superset, a longer one its own candidates.
         assert (used is energy.friction.superset(layer)) == anchored
+
+
+def test_a_fingers_set_split_from_the_main_set_is_the_one_of_its_own_broad_phase(small_box,
+                                                                               rng):
+    model, v0 = _box_between_pads(small_box, rng, gaps=(0.2, 0.9))
+    v = np.asfortranarray(v0)
+    total = len(model._main.collisions(v))
+    sizes = []
+    for k, layer in enumerate(model._finger_layers):
+        split = layer.collisions(v)  # from the main set (the layer's source)
+        own = _ipc._new_collisions()
+        own.build(layer.candidates(v), layer.mesh, v, DHAT)  # a broad phase on its own mesh
+        assert len(split) == len(own) > 10
+        sizes.append(len(own))
+        expected = model.barrier.gradient(own, layer.mesh, v)
+        np.testing.assert_allclose(model.barrier.gradient(split, layer.mesh, v), expected,
+                                   rtol=0, atol=1e-12 * np.abs(expected).max())
+        assert split.compute_minimum_distance(layer.mesh, v) == \
+            own.compute_minimum_distance(layer.mesh, v)
+        # Nothing of the other finger is in it: its force on the other pad is zero.
+        other = model.finger_slices[1 - k]
+        assert not np.asarray(model.barrier.gradient(split, layer.mesh, v)).reshape(
+            -1, 3)[other].any()
+    assert sum(sizes) == total  # no object self-contact here: every pair is one finger's

@@ -30,7 +30,8 @@ ipctk 1.6.1 traps handled here (``docs/engine.md#ipctk-traps``):
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import ipctk
@@ -93,6 +94,15 @@ def plane_distances(plane: ipctk.Hyperplane, points: ArrayLike) -> NDArray[np.fl
     n = np.asarray(plane.normal(), dtype=float).ravel()
     o = np.asarray(plane.origin(), dtype=float).ravel()
     return (np.asarray(points, dtype=float) - o) @ n
+
+
+_COLLISION_PRIMITIVES = (
+    ("vv_collisions", ("vertex", "vertex0_id"), ("vertex", "vertex1_id")),
+    ("ev_collisions", ("edge", "edge_id"), ("vertex", "vertex_id")),
+    ("ee_collisions", ("edge", "edge0_id"), ("edge", "edge1_id")),
+    ("fv_collisions", ("face", "face_id"), ("vertex", "vertex_id")),
+)
+"""Each kind of normal collision: its list in ``NormalCollisions`` and its two primitives."""
 
 
 def _new_collisions() -> ipctk.NormalCollisions:
@@ -162,12 +172,15 @@ class _Layer:
     """
 
     def __init__(self, mesh: ipctk.CollisionMesh, dhat: float, rows: slice,
-                 plane: ipctk.Hyperplane | None = None):
+                 plane: ipctk.Hyperplane | None = None,
+                 source: Callable[[NDArray], ipctk.NormalCollisions] | None = None):
         self.mesh = mesh
         self.dhat = dhat
         self.rows = rows  # the collision vertices this mesh holds
         self.plane = plane
-        self._last: list[tuple[NDArray, ipctk.NormalCollisions]] = []  # most recent last
+        self.source = source  # builds the sets from scratch instead of a broad phase here
+        # (positions, candidates or None, collisions), most recent last
+        self._last: list[tuple[NDArray, ipctk.Candidates | None, ipctk.NormalCollisions]] = []
         if plane is not None:
             self._normal = np.asarray(plane.normal(), dtype=float).ravel()
             self._offset = float(self._normal @ np.asarray(plane.origin(), dtype=float).ravel())
@@ -203,14 +216,29 @@ class _Layer:
         return collisions
 
     def collisions(self, positions: NDArray) -> ipctk.NormalCollisions:
-        """``build(positions)``, reused for the same positions (read-only use)."""
-        for i, (key, collisions) in enumerate(self._last):
-            if np.array_equal(key, positions):
+        """The collision set at ``positions`` built from scratch (from the layer's ``source``
+        when it has one, else from candidates at ``positions``), reused for the same positions
+        (read-only use)."""
+        for i, entry in enumerate(self._last):
+            if np.array_equal(entry[0], positions):
                 self._last.append(self._last.pop(i))
-                return collisions
-        collisions = self.build(positions)
-        self._last = [*self._last[1 - LAYER_CACHE_SIZE:], (np.array(positions), collisions)]
+                return entry[2]
+        if self.source is not None:
+            candidates, collisions = None, self.source(positions)
+        else:
+            candidates = self.candidates(positions)
+            collisions = self.build(positions, candidates)
+        self._last = [*self._last[1 - LAYER_CACHE_SIZE:],
+                      (np.array(positions), candidates, collisions)]
         return collisions
+
+    def candidates_at(self, positions: NDArray) -> ipctk.Candidates:
+        """The candidates (inflation d^) :meth:`collisions` built its set at ``positions``
+        from, or new ones (a layer with a plane or a ``source`` builds them anew)."""
+        for entry in self._last:
+            if entry[1] is not None and np.array_equal(entry[0], positions):
+                return entry[1]
+        return self.candidates(positions)
 
 
 class _Friction:
@@ -232,10 +260,15 @@ class _Friction:
         what the object-finger layer's tangential set is built from (a function of the lag)."""
         key = id(layer)
         if key not in self._superset:
-            self._superset[key] = None if layer.plane is not None else layer.candidates(
-                np.asfortranarray(self.lag_positions[layer.rows]),
-                inflation=SUPERSET_INFLATION * self.model.dhat)
-            self.superset_builds += layer.plane is None
+            superset = None
+            if layer.plane is None:
+                v = np.asfortranarray(self.lag_positions[layer.rows])
+                # At inflation d^ the superset is the candidates of the lag's own sets, which
+                # the previous step's report built (its result is this lag).
+                superset = (layer.candidates_at(v) if SUPERSET_INFLATION == 1.0 else
+                            layer.candidates(v, inflation=SUPERSET_INFLATION * self.model.dhat))
+                self.superset_builds += 1
+            self._superset[key] = superset
         return self._superset[key]
 
     def matches(self, lag_positions: NDArray, reference: NDArray) -> bool:
@@ -250,11 +283,8 @@ class _Friction:
             model = self.model
             if model.friction > 0:
                 v = np.asfortranarray(self.lag_positions[layer.rows])
-                # The solves' layer (main) from the lag's superset, which their first anchor
-                # is; the report's layers from scratch (their sets are cached for the report).
-                collisions = (layer.build(v, self.superset(layer)) if layer is model._main
-                              else layer.collisions(v))
-                tangential.build(layer.mesh, v, collisions, model.barrier, model.friction)
+                tangential.build(layer.mesh, v, layer.collisions(v), model.barrier,
+                                 model.friction)
             self._tangential[key] = tangential
         return self._tangential[key]
 
@@ -329,7 +359,14 @@ class ContactModel:
             ground.planes = [self.plane]
             self._ground = _Layer(ground, self.dhat, slice(0, self.surface_count),
                                   plane=self.plane)
-        # Per-finger meshes (object <-> finger k only) for the contact report.
+        # Per-finger meshes (object <-> finger k only) for the contact report; their sets are
+        # the main set's pairs with finger k (one broad phase for both, _finger_sets).
+        finger_of = np.full(self.vertex_count, -1, dtype=np.int64)
+        for k, rows in enumerate(self.finger_slices):
+            finger_of[rows] = k
+        self._finger_of = {"vertex": finger_of, "edge": finger_of[self.edges].max(axis=1),
+                           "face": finger_of[self.faces].max(axis=1)}
+        self._split: tuple[ipctk.NormalCollisions, list[ipctk.NormalCollisions]] | None = None
         self._finger_layers = []
         for k in range(len(self.finger_slices)):
             patches_a = np.zeros(self.vertex_count, dtype=np.int32)
@@ -339,10 +376,32 @@ class ContactModel:
             mesh = ipctk.CollisionMesh(self.rest_positions, self.edges, self.faces)
             mesh.can_collide = (ipctk.make_vertex_patches_filter(patches_a)
                                 & ipctk.make_vertex_patches_filter(patches_b))
-            self._finger_layers.append(_Layer(mesh, self.dhat, everything))
+            self._finger_layers.append(_Layer(mesh, self.dhat, everything,
+                                              source=functools.partial(self._finger_set, k)))
         # A cache, not state: the last friction linearisation, so that the report of a solved
         # step reuses its tangential sets (the same lag always builds the same sets).
         self._last_friction: _Friction | None = None
+
+    def _finger_set(self, finger: int, positions: NDArray) -> ipctk.NormalCollisions:
+        """Finger ``finger``'s collision set at collision positions: the pairs of the main
+        set (built from scratch) with that finger's primitives, in the main set's order. A
+        collision's weight and potential depend on its own pair only, so this is the set a
+        broad phase on the finger's own filtered mesh builds (tested)."""
+        full = self._main.collisions(positions)
+        if self._split is None or self._split[0] is not full:
+            parts = [_new_collisions() for _ in self.finger_slices]
+            of = self._finger_of
+            for name, (kind_a, id_a), (kind_b, id_b) in _COLLISION_PRIMITIVES:
+                kept: list[list] = [[] for _ in parts]
+                for element in getattr(full, name):
+                    k = max(of[kind_a][getattr(element, id_a)],
+                            of[kind_b][getattr(element, id_b)])
+                    if k >= 0:
+                        kept[k].append(element)
+                for part, elements in zip(parts, kept, strict=True):
+                    setattr(part, name, elements)  # copied into the part (an owner)
+            self._split = (full, parts)
+        return self._split[1][finger]
 
     @property
     def has_platform(self) -> bool:
