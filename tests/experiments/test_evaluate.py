@@ -56,6 +56,10 @@ def test_row_has_unit_columns_metrics_at_the_target_and_ground_truth(tasks):
     saved = Trajectory.load(run_dir / row["trajectory"])
     assert len(saved) == 10
     assert row["sampler_seed"] == object_seed(0, 0)
+    # The revision that computed the row ("" outside a git checkout).
+    from softgrasp.experiments.provenance import git_revision
+
+    assert row["git_revision"] == (git_revision() or "")
 
 
 def test_target_never_reached_gives_nan_metrics_not_an_error(tmp_path):

@@ -195,3 +195,44 @@ def test_a_plans_grasp_file_is_checked_before_the_run_directory(tmp_path):
     assert not (tmp_path / "run").exists()
     with pytest.raises(InvalidConfigError, match=r"plan\.grasps.*one object"):
         dataclasses.replace(config, objects=("box", "tall_cylinder"))
+
+
+def test_a_resume_under_another_revision_keeps_the_earlier_one(tmp_path, monkeypatch, caplog):
+    from softgrasp.experiments import run as run_module
+
+    run_dir = tmp_path / "run"
+    real = run_module.environment
+
+    def at(revision):
+        return lambda: {**real(), "git_revision": revision}
+
+    config = small()
+    monkeypatch.setattr(run_module, "environment", at("aaaa"))
+    run_experiment(config, run_dir, evaluate=fake_evaluate, progress=False)
+    first = json.loads((run_dir / "environment.json").read_text())
+    assert first["git_revision"] == "aaaa" and "earlier_revisions" not in first
+    monkeypatch.setattr(run_module, "environment", at("bbbb"))
+    more = dataclasses.replace(config, analysis=dataclasses.replace(config.analysis, window=3))
+    with caplog.at_level("WARNING"):
+        run_experiment(more, run_dir, evaluate=fake_evaluate, progress=False)
+    env = json.loads((run_dir / "environment.json").read_text())
+    assert env["git_revision"] == "bbbb" and env["earlier_revisions"] == ["aaaa"]
+    assert "revision aaaa with revision bbbb" in caplog.text
+    monkeypatch.setattr(run_module, "environment", at("cccc"))
+    run_experiment(config, run_dir, evaluate=fake_evaluate, progress=False)
+    assert json.loads((run_dir / "environment.json").read_text())["earlier_revisions"] == [
+        "aaaa", "bbbb"]
+    from softgrasp.experiments.report import report_sections
+
+    footer = report_sections(run_dir, read_results(run_dir))[2]
+    assert "git cccc (resumed: grasps from aaaa, bbbb too" in footer
+    # The same revision again: the history is kept, nothing added.
+    run_experiment(config, run_dir, evaluate=fake_evaluate, progress=False)
+    assert json.loads((run_dir / "environment.json").read_text())["earlier_revisions"] == [
+        "aaaa", "bbbb"]
+
+
+def test_a_new_run_directory_has_no_earlier_revisions(tmp_path):
+    run_experiment(small(), tmp_path / "run", evaluate=fake_evaluate, progress=False)
+    assert "earlier_revisions" not in json.loads((tmp_path / "run" / "environment.json")
+                                                 .read_text())

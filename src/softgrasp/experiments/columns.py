@@ -60,6 +60,13 @@ COLUMNS: dict[str, Column] = {
                           "candidates.", digits=0),
     "vertex_count": Column("vertices", "", "Vertices of the tet mesh.", digits=0),
     "tet_count": Column("tets", "", "Tetrahedra of the tet mesh.", digits=0),
+    "sampler_seed": Column("sampler seed", "", "Seed of the grasp sampler stream the candidate "
+                           "came from (-1: read from a grasp file).", digits=0),
+    "softgrasp_version": Column("softgrasp version", "", "Package version that computed the "
+                                "row."),
+    "git_revision": Column("git revision", "", "Source revision that computed the row (empty "
+                           "outside a git checkout); a resumed run can mix revisions, listed "
+                           "in environment.json's earlier_revisions."),
     "contact_count": Column("contacts", "", "Finger-object contact points at the target force.",
                             digits=0),
     "weight_n": Column("weight m g", "N", "Object weight."),

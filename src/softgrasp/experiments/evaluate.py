@@ -52,6 +52,7 @@ from softgrasp.errors import ContactDataWarning, InvalidConfigError
 from softgrasp.experiments.budget_columns import curve_columns, metric_columns
 from softgrasp.experiments.config import ExperimentConfig
 from softgrasp.experiments.payload import GraspPayload
+from softgrasp.experiments.provenance import source_revision
 from softgrasp.experiments.runner import Task
 from softgrasp.fem.material import Material
 from softgrasp.geometry.mesh import TetMesh
@@ -358,6 +359,7 @@ def evaluate_grasp(task: Task[GraspPayload], *, simulate: Simulate | None = None
         "target_force_n": float(target), "target_frame": -1 if frame_index is None else frame_index,
         "budget": budget, "friction": friction,
         "youngs_modulus_pa": material.youngs_modulus, "softgrasp_version": __version__,
+        "git_revision": source_revision() or "",
     }
     columns = metric_columns(budget)
     if frame_index is None:  # the target force was never reached: metrics are NaN

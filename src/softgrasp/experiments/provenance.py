@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import subprocess
@@ -34,6 +35,13 @@ def git_revision(start: Path | None = None) -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return revision.stdout.strip() or None if revision.returncode == 0 else None
+
+
+@functools.lru_cache(maxsize=1)
+def source_revision() -> str | None:
+    """:func:`git_revision` of this process's softgrasp source tree (asked once per process:
+    every result row records it)."""
+    return git_revision()
 
 
 def environment() -> dict[str, Any]:

@@ -520,6 +520,9 @@ def report_sections(run_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]
         tables=(("Analysis parameters", _flatten(analysis.parameters)),
                 ("Configuration (config.json)", _flatten(config)),
                 ("Environment (environment.json)", _flatten(env)))))
+    earlier = env.get("earlier_revisions") or []
+    resumed = (f" (resumed: grasps from {', '.join(map(str, earlier))} too, see the "
+               f"git_revision column)" if earlier else "")
     footer = (f"softgrasp {env.get('packages', {}).get('softgrasp', '?')}, git "
-              f"{env.get('git_revision')}; run directory {run_dir}")
+              f"{env.get('git_revision')}{resumed}; run directory {run_dir}")
     return f"softgrasp {config['name']} run", sections, footer

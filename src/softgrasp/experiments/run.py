@@ -337,8 +337,33 @@ def prepare_run_dir(config: ExperimentConfig, run_dir: str | os.PathLike,
         config_text = (run_dir / "config.toml").read_text(encoding="utf-8", errors="replace")
     write_text_atomic(run_dir / "config.toml", config_text or config_toml(config))
     write_text_atomic(run_dir / "config.json", config_json(config) + "\n")
-    write_json_atomic(run_dir / "environment.json", environment())
+    write_json_atomic(run_dir / "environment.json", _resumed_environment(run_dir))
     return run_dir
+
+
+def _resumed_environment(run_dir: Path) -> dict[str, Any]:
+    """This process's environment, plus ``earlier_revisions``: the git revisions of earlier
+    sessions of the run whose grasps are still in it (a resume under other code), oldest
+    first. Each grasp's row also carries the revision it was computed with."""
+    env = environment()
+    path = run_dir / "environment.json"
+    if not _finished_statuses(run_dir) or not path.exists():
+        return env
+    try:
+        previous = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        previous = {}  # damaged provenance: nothing to carry over, the rows keep theirs
+    earlier = [str(r) for r in previous.get("earlier_revisions", []) if r]
+    revision = previous.get("git_revision")
+    if revision and revision != env["git_revision"]:
+        logger.warning("%s: resuming a run made at revision %s with revision %s; each grasp's "
+                       "row records the revision it was computed with (git_revision)", run_dir,
+                       revision, env["git_revision"])
+        if revision not in earlier:
+            earlier.append(str(revision))
+    if earlier:
+        env["earlier_revisions"] = earlier
+    return env
 
 
 def run_tasks_ray(tasks: Sequence[Task[Any]], evaluate: Evaluate,
