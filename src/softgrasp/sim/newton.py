@@ -73,6 +73,15 @@ class NewtonProblem(Protocol):
         form the solver takes."""
         ...
 
+    def energy_gradient(self, q: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """The energy and gradient of :meth:`energy_gradient_hessian` without the Hessian (and
+        the load scale it sets)."""
+        ...
+
+    def hessian(self, q: NDArray[np.float64]) -> SolverMatrix:
+        """The Hessian of :meth:`energy_gradient_hessian` at q."""
+        ...
+
     def force_residual(self, gradient: NDArray[np.float64]) -> tuple[float, float]:
         """Total unbalanced force [N] of ``gradient`` and the load scale [N] of the last
         :meth:`energy_gradient_hessian` (``docs/engine.md#convergence-rule``)."""
@@ -194,7 +203,13 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
     assembled = None
     for iteration in range(options.max_newton_iterations + 1):
         t0 = time.perf_counter()
-        energy, g, h = problem.energy_gradient_hessian(q) if assembled is None else assembled
+        # The Hessian only once the gradient says the iterate has not converged.
+        h: SolverMatrix | None
+        if assembled is None:
+            energy, g = problem.energy_gradient(q)
+            h = None
+        else:
+            energy, g, h = assembled
         assembled = None
         t1 = time.perf_counter()
         timings["assemble"] += t1 - t0
@@ -223,6 +238,11 @@ def minimize(problem: NewtonProblem, q0: NDArray[np.float64], *, options: SolveO
                                    held, timings)
         if iteration == options.max_newton_iterations:
             break
+        if h is None:
+            t_h = time.perf_counter()
+            h = problem.hessian(q)
+            t1 = time.perf_counter()  # the solve's clock starts after the Hessian
+            timings["assemble"] += t1 - t_h
         # Levenberg-Marquardt: lambda = residual / (M L) [1/s^2] moves a free body under its
         # whole unbalanced force by about L, and vanishes as the residual does.
         h = add_diagonal(h, residual * shift_scale * mass)

@@ -200,11 +200,11 @@ class _StepProblem:
         self.timings["contact"] += time.perf_counter() - t1
         return float(value + self._drive(q[-1])[0])
 
-    def energy_gradient_hessian(self, q: NDArray) -> tuple[float, NDArray, SolverMatrix]:
+    def energy_gradient(self, q: NDArray) -> tuple[float, NDArray]:
         model = self.model
         x = model.object_positions(q)
         t0 = time.perf_counter()
-        e_el, g_el, h_data = model.elastic.energy_gradient_hessian_data(x, project=True)
+        e_el, g_el = model.elastic.energy_gradient(x)
         value = e_el + gravity_energy(x, model.masses, self.acceleration)
         g_u = g_el.ravel() + self.gravity_gradient
         g_inertia = None
@@ -213,16 +213,30 @@ class _StepProblem:
             g_inertia = self.inertia.gradient(x).ravel()
             g_u = g_u + g_inertia
         t1 = time.perf_counter()
-        e_c, g_c, h_c = self.contact.derivatives(self.collision_positions(q))
+        e_c, g_c, _ = self.contact.derivatives(self.collision_positions(q), hessians=False)
         t2 = time.perf_counter()
-        e_d, g_d, h_d = self._drive(q[-1])
+        e_d, g_d, _ = self._drive(q[-1])
         g_contact = model.kinematic_map_transpose @ g_c
         grad = np.concatenate([g_u, [g_d]]) + g_contact
         self.load = self.body_load + _force_sum(g_contact) + abs(g_d)
         if g_inertia is not None:
             self.load += _force_sum(np.append(g_inertia, 0.0))
+        self.timings["elastic"] += (t1 - t0) + (time.perf_counter() - t2)
+        self.timings["contact"] += t2 - t1
+        return float(value + e_c + e_d), grad
+
+    def hessian(self, q: NDArray) -> SolverMatrix:
+        # Apart from the gradient: a converged solve's last assembly needs no Hessian, and the
+        # elastic Hessian costs about 17x its gradient (docs/engine.md#newton-cost).
+        model = self.model
+        t0 = time.perf_counter()
+        _, _, h_data = model.elastic.energy_gradient_hessian_data(model.object_positions(q),
+                                                                 project=True)
+        t1 = time.perf_counter()
+        _, _, h_c = self.contact.derivatives(self.collision_positions(q))
+        t2 = time.perf_counter()
         shift = model.hessian_shift.copy()
-        shift[-1] += h_d
+        shift[-1] += self._drive(q[-1])[2]
         if self.inertia is not None:
             shift[:-1] += np.repeat(self.inertia.masses, 3) / self.inertia.time_step ** 2
         # The shift goes into the elastic matrix's diagonal entries (a fixed pattern); the
@@ -232,10 +246,13 @@ class _StepProblem:
         h: SolverMatrix | None = model.assembly.assemble(h_data, float(shift[-1]), h_c)
         if h is None:
             h = _general_matrix(model, h_data, float(shift[-1]), h_c)
-        t3 = time.perf_counter()
-        self.timings["elastic"] += (t1 - t0) + (t3 - t2)
+        self.timings["elastic"] += (t1 - t0) + (time.perf_counter() - t2)
         self.timings["contact"] += t2 - t1
-        return float(value + e_c + e_d), grad, h
+        return h
+
+    def energy_gradient_hessian(self, q: NDArray) -> tuple[float, NDArray, SolverMatrix]:
+        energy, grad = self.energy_gradient(q)
+        return energy, grad, self.hessian(q)
 
     def force_residual(self, gradient: NDArray) -> tuple[float, float]:
         """Total unbalanced force [N] and the load scale [N] of the last assembly: the body
