@@ -252,12 +252,13 @@ class _Friction:
         self.reference = reference
         self._tangential: dict[int, ipctk.TangentialCollisions] = {}
         self._superset: dict[int, ipctk.Candidates | None] = {}
-        self.superset_builds = 0  # broad phases of the lag's supersets (benchmarks, tests)
+        self.superset_builds = 0  # supersets taken (from the layer's cache or built; tests)
 
     def superset(self, layer: _Layer) -> ipctk.Candidates | None:
         """The layer's candidate superset (:data:`SUPERSET_INFLATION`) anchored at the lag
-        positions, None for a plane layer: the first anchor of every solve lagged here, and
-        what the object-finger layer's tangential set is built from (a function of the lag)."""
+        positions, None for a plane layer: the first anchor of every solve lagged here (a
+        function of the lag; at inflation d^ the candidates of the layer's own sets there, so
+        the sets built from it at the lag are those built from scratch)."""
         key = id(layer)
         if key not in self._superset:
             superset = None
@@ -581,13 +582,12 @@ class ContactEnergy:
 
     It caches the collision sets of the last positions it was evaluated at. The object-finger
     layer's sets come from one candidate superset (:data:`SUPERSET_INFLATION`) anchored where the
-    solve first needs it and built again, anchored at the new positions, only when an iterate or
-    a line search leaves its reach; a sweep that spans more than that uses its own sweep
-    candidates (as ipctk's example solver does), and the friction lag's positions use the
-    layer's sets built from scratch (those the friction and the report share). Every cache dies
-    with the solve, so a solve is a function of its arguments and never sees what an earlier
-    one evaluated (the layers' own cache holds sets built from scratch, which are the same
-    whoever builds them).
+    solve first needs it (the friction lag's positions, :meth:`_Friction.superset`) and built
+    again, anchored at the new positions, only when an iterate or a line search leaves its
+    reach; a sweep that spans more than that uses its own sweep candidates (as ipctk's example
+    solver does). Every cache dies with the solve, so a solve is a function of its arguments
+    and never sees what an earlier one evaluated (the layers' own cache holds sets built from
+    scratch, which are the same whoever builds them).
     """
 
     def __init__(self, model: ContactModel, friction: _Friction, layers: list[_Layer]):
