@@ -20,7 +20,7 @@ from softgrasp.sim import (
     SolverSettings,
 )
 
-from .conftest import TOP_DOWN
+from .conftest import TOP_DOWN, make_sim
 
 pytestmark = pytest.mark.sim
 
@@ -164,3 +164,36 @@ def test_grip_force_is_half_the_commanded_total_for_any_modulus(box_at_moduli,
     s = trajectory.scalars["closing_displacement_m"]
     assert s[0] > 0 and np.all(np.diff(s) > 0)
 
+
+
+def test_reusing_the_elastic_hessian_changes_the_cost_not_the_answer(small_box, monkeypatch):
+    # The squeeze with the elastic Hessian reused within ELASTIC_HESSIAN_REUSE of where it was
+    # computed, and with it recomputed at every iteration: the same converged states (to the
+    # force tolerance), fewer Hessians.
+    import importlib
+
+    from softgrasp.fem.neohookean import ElasticModel
+
+    step_module = importlib.import_module("softgrasp.sim.step")
+    calls = []
+    computed = ElasticModel.energy_gradient_hessian_data
+
+    def counted(self, *args, **kwargs):
+        calls.append(1)
+        return computed(self, *args, **kwargs)
+
+    monkeypatch.setattr(ElasticModel, "energy_gradient_hessian_data", counted)
+    results = {}
+    for reuse in (step_module.ELASTIC_HESSIAN_REUSE, 0.0):
+        monkeypatch.setattr(step_module, "ELASTIC_HESSIAN_REUSE", reuse)
+        calls.clear()
+        sim = make_sim(small_box)
+        protocol = ProtocolSqueeze(target_force=4.0, steps=4)
+        trajectory = protocol.run(sim)
+        results[reuse] = (len(calls), trajectory.scalars["closing_displacement_m"],
+                          trajectory.grip_force, sim.state.positions)
+    (reused, s1, grip1, x1), (fresh, s0, grip0, x0) = results.values()
+    assert reused < fresh
+    np.testing.assert_allclose(s1, s0, rtol=1e-3)
+    np.testing.assert_allclose(grip1, grip0, rtol=1e-3)
+    assert np.abs(x1 - x0).max() < 1e-3 * small_box.edge_lengths().min()

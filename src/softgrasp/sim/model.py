@@ -310,6 +310,7 @@ class SimModel:
         self.masses = lumped_masses(mesh, scene.material.density)
         self.masses.flags.writeable = False
         self.object_mass = float(self.masses.sum())
+        self.shortest_edge = float(mesh.edge_lengths().min())  # [m], rest
         self.surface_ids = np.asarray(mesh.surface_vertex_ids)
         remap = np.full(mesh.vertex_count, -1, dtype=np.int64)
         remap[self.surface_ids] = np.arange(len(self.surface_ids))

@@ -98,6 +98,13 @@ FORCE_FLOOR = 1e-10
 round-off in the load scale of the convergence rule (``docs/engine.md#convergence-rule``)."""
 
 
+ELASTIC_HESSIAN_REUSE = 0.01
+"""A step reuses its last elastic Hessian while no vertex has moved farther than this fraction
+of the mesh's shortest rest edge since it was computed: strains then differ by at most about
+twice that, and so does the Hessian, while the gradient (which decides convergence) is always
+exact (docs/engine.md#newton-cost)."""
+
+
 def _force_sum(vector: NDArray) -> float:
     """Sum of the per-vertex force magnitudes of a DOF vector (3 n + 1,) plus |closing| [N]."""
     return float(np.linalg.norm(vector[:-1].reshape(-1, 3), axis=1).sum() + abs(vector[-1]))
@@ -145,6 +152,10 @@ class _StepProblem:
         self.contact = contact
         self.collision_rest = model.collision_rest(state.finger_offsets)
         self.timings = {"elastic": 0.0, "contact": 0.0}
+        # The last elastic Hessian (positions, CSR data) and how far it may be reused.
+        self._elastic_hessian: tuple[NDArray, NDArray] | None = None
+        self._reuse_motion = ELASTIC_HESSIAN_REUSE * model.shortest_edge
+        self.elastic_hessians = [0, 0]  # computed, reused (benchmarks and tests)
         # The convergence rule's load scale: body loads are constant, contact, drive and
         # inertia forces are taken at each assembly.
         self.body_load = float(np.linalg.norm(self.gravity_gradient.reshape(-1, 3),
@@ -227,11 +238,19 @@ class _StepProblem:
 
     def hessian(self, q: NDArray) -> SolverMatrix:
         # Apart from the gradient: a converged solve's last assembly needs no Hessian, and the
-        # elastic Hessian costs about 17x its gradient (docs/engine.md#newton-cost).
+        # elastic Hessian costs about 17x its gradient; it is reused while the iterates stay
+        # within ELASTIC_HESSIAN_REUSE of where it was computed (docs/engine.md#newton-cost).
         model = self.model
         t0 = time.perf_counter()
-        _, _, h_data = model.elastic.energy_gradient_hessian_data(model.object_positions(q),
-                                                                 project=True)
+        x = model.object_positions(q)
+        last = self._elastic_hessian
+        if last is not None and float(np.abs(x - last[0]).max()) < self._reuse_motion:
+            h_data = last[1].copy()
+            self.elastic_hessians[1] += 1
+        else:
+            _, _, h_data = model.elastic.energy_gradient_hessian_data(x, project=True)
+            self._elastic_hessian = (x.copy(), h_data.copy())
+            self.elastic_hessians[0] += 1
         t1 = time.perf_counter()
         _, _, h_c = self.contact.derivatives(self.collision_positions(q))
         t2 = time.perf_counter()
