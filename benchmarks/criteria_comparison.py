@@ -109,6 +109,7 @@ def table_i(run_dir: Path, rows: dict[str, dict]) -> None:
     from softgrasp.experiments.config import load_config
     from softgrasp.experiments.monotonicity import GROUND_TRUTH, analyse
     from softgrasp.experiments.results import read_results
+    from softgrasp.ground_truth import is_censored
 
     config = load_config(run_dir / "config.toml")
     metrics = read_results(run_dir)
@@ -124,7 +125,7 @@ def table_i(run_dir: Path, rows: dict[str, dict]) -> None:
             joined.append({**r, GROUND_TRUTH: float(truth["mean"]) if truth["pickup"] else 0.0,
                            "pickup_success": bool(truth["pickup"]),
                            "shake_statuses": ";".join(statuses),
-                           "ground_truth_censored": "censored" in statuses})
+                           "ground_truth_censored": any(map(is_censored, statuses))})
         analysis = analyse(joined, config)
         summary = analysis.summary
         print(f"\nTable I against {criterion}: {summary['grasps_scored']} grasps scored, "

@@ -165,7 +165,6 @@ def test_grip_force_is_half_the_commanded_total_for_any_modulus(box_at_moduli,
     assert s[0] > 0 and np.all(np.diff(s) > 0)
 
 
-
 def test_reusing_the_elastic_hessian_changes_the_cost_not_the_answer(small_box, monkeypatch):
     # The squeeze with the elastic Hessian reused within ELASTIC_HESSIAN_REUSE of where it was
     # computed, and with it recomputed at every iteration: the same converged states (to the
@@ -194,6 +193,7 @@ def test_reusing_the_elastic_hessian_changes_the_cost_not_the_answer(small_box, 
                           trajectory.grip_force, sim.state.positions)
     (reused, s1, grip1, x1), (fresh, s0, grip0, x0) = results.values()
     assert reused < fresh
-    np.testing.assert_allclose(s1, s0, rtol=1e-3)
-    np.testing.assert_allclose(grip1, grip0, rtol=1e-3)
-    assert np.abs(x1 - x0).max() < 1e-3 * small_box.edge_lengths().min()
+    # Within the force tolerance (1e-4 of the load); measured: 5e-8 relative.
+    np.testing.assert_allclose(s1, s0, rtol=1e-4)
+    np.testing.assert_allclose(grip1, grip0, rtol=1e-4)
+    assert np.abs(x1 - x0).max() < 1e-4 * small_box.edge_lengths().min()

@@ -310,6 +310,7 @@ def prepare_run_dir(config: ExperimentConfig, run_dir: str | os.PathLike,
                                 f"a softgrasp run directory; move the file away or pick another "
                                 f"--out-dir")
     existing = run_dir / "config.json"
+    resumed = False  # finished grasps stay in the directory
     if existing.exists():
         statuses = _finished_statuses(run_dir)
         successful = statuses.count(TaskStatus.OK)
@@ -332,22 +333,24 @@ def prepare_run_dir(config: ExperimentConfig, run_dir: str | os.PathLike,
                 logger.warning("%s: resetting a run whose %d grasps all failed, for the new "
                                "configuration", run_dir, len(statuses))
             _reset(run_dir)
+        resumed = same and bool(statuses)
     tasks.mkdir(exist_ok=True)
     if config_text is None and (run_dir / "config.toml").exists():
         config_text = (run_dir / "config.toml").read_text(encoding="utf-8", errors="replace")
     write_text_atomic(run_dir / "config.toml", config_text or config_toml(config))
     write_text_atomic(run_dir / "config.json", config_json(config) + "\n")
-    write_json_atomic(run_dir / "environment.json", _resumed_environment(run_dir))
+    write_json_atomic(run_dir / "environment.json", _resumed_environment(run_dir, resumed))
     return run_dir
 
 
-def _resumed_environment(run_dir: Path) -> dict[str, Any]:
-    """This process's environment, plus ``earlier_revisions``: the git revisions of earlier
-    sessions of the run whose grasps are still in it (a resume under other code), oldest
-    first. Each grasp's row also carries the revision it was computed with."""
+def _resumed_environment(run_dir: Path, resumed: bool) -> dict[str, Any]:
+    """This process's environment, plus ``earlier_revisions``: when ``resumed`` (finished
+    grasps stay in the directory), the git revisions of the run's earlier sessions (a resume
+    under other code), oldest first. Each grasp's row also carries the revision it was
+    computed with."""
     env = environment()
     path = run_dir / "environment.json"
-    if not _finished_statuses(run_dir) or not path.exists():
+    if not resumed or not path.exists():
         return env
     try:
         previous = json.loads(path.read_text(encoding="utf-8"))

@@ -33,6 +33,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import ipctk
 import numpy as np
@@ -663,6 +664,24 @@ class ContactEnergy:
                                                   friction.slip(vr, layer))
         return float(value)
 
+    def _potentials(self, v: NDArray) -> list[tuple[Any, Any, ipctk.CollisionMesh, NDArray,
+                                                     slice]]:
+        """(potential, its collision set, mesh, its argument, the DOFs it acts on) of each
+        potential at collision positions ``v``, in the order they are summed: barrier, then
+        friction, per layer."""
+        model, friction = self.model, self.friction
+        terms = []
+        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
+            rows = layer.rows
+            vr = np.asfortranarray(v[rows])
+            dof = slice(3 * rows.start, 3 * rows.stop)
+            terms.append((model.barrier, collisions, layer.mesh, vr, dof))
+            tangential = friction.tangential(layer)
+            if model.friction > 0 and len(tangential):
+                terms.append((model.friction_potential, tangential, layer.mesh,
+                              friction.slip(vr, layer), dof))
+        return terms
+
     def derivatives(self, positions: ArrayLike, *, hessians: bool = True
                     ) -> tuple[float, NDArray[np.float64], list[sp.csc_matrix]]:
         """Energy [J], gradient [N] (3 vertex_count,) and the PSD-projected Hessian [N/m] of
@@ -672,25 +691,20 @@ class ContactEnergy:
         Each Hessian is (3 k, 3 k) CSC over the layer's k collision vertices, which are the
         first k (every layer's ``rows`` starts at 0).
         """
-        v = np.asarray(positions, dtype=float)
-        model, friction = self.model, self.friction
         value = 0.0
-        grad = np.zeros(3 * model.vertex_count)
+        grad = np.zeros(3 * self.model.vertex_count)
         parts_hessians = []
-        for layer, collisions in zip(self.layers, self._sets(v), strict=True):
-            rows = layer.rows
-            vr = np.asfortranarray(v[rows])
-            dof = slice(3 * rows.start, 3 * rows.stop)
-            parts = [(model.barrier, collisions, vr)]
-            tangential = friction.tangential(layer)
-            if model.friction > 0 and len(tangential):
-                parts.append((model.friction_potential, tangential, friction.slip(vr, layer)))
-            for potential, cset, x in parts:
-                value += potential(cset, layer.mesh, x)
-                grad[dof] += potential.gradient(cset, layer.mesh, x)
-                if hessians:
-                    parts_hessians.append(potential.hessian(cset, layer.mesh, x, _PSD))
+        for potential, cset, mesh, x, dof in self._potentials(np.asarray(positions, float)):
+            value += potential(cset, mesh, x)
+            grad[dof] += potential.gradient(cset, mesh, x)
+            if hessians:
+                parts_hessians.append(potential.hessian(cset, mesh, x, _PSD))
         return float(value), grad, parts_hessians
+
+    def hessians(self, positions: ArrayLike) -> list[sp.csc_matrix]:
+        """The Hessians of :meth:`derivatives` alone (no energy or gradient evaluated)."""
+        return [potential.hessian(cset, mesh, x, _PSD) for potential, cset, mesh, x, _
+                in self._potentials(np.asarray(positions, float))]
 
     def energy_gradient_hessian(self, positions: ArrayLike, *, hessian: bool = True
                                 ) -> tuple[float, NDArray[np.float64], sp.csc_matrix | None]:

@@ -155,7 +155,6 @@ class _StepProblem:
         # The last elastic Hessian (positions, CSR data) and how far it may be reused.
         self._elastic_hessian: tuple[NDArray, NDArray] | None = None
         self._reuse_motion = ELASTIC_HESSIAN_REUSE * model.shortest_edge
-        self.elastic_hessians = [0, 0]  # computed, reused (benchmarks and tests)
         # The convergence rule's load scale: body loads are constant, contact, drive and
         # inertia forces are taken at each assembly.
         self.body_load = float(np.linalg.norm(self.gravity_gradient.reshape(-1, 3),
@@ -246,13 +245,11 @@ class _StepProblem:
         last = self._elastic_hessian
         if last is not None and float(np.abs(x - last[0]).max()) < self._reuse_motion:
             h_data = last[1].copy()
-            self.elastic_hessians[1] += 1
         else:
             _, _, h_data = model.elastic.energy_gradient_hessian_data(x, project=True)
             self._elastic_hessian = (x.copy(), h_data.copy())
-            self.elastic_hessians[0] += 1
         t1 = time.perf_counter()
-        _, _, h_c = self.contact.derivatives(self.collision_positions(q))
+        h_c = self.contact.hessians(self.collision_positions(q))
         t2 = time.perf_counter()
         shift = model.hessian_shift.copy()
         shift[-1] += self._drive(q[-1])[2]
