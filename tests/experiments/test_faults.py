@@ -209,3 +209,48 @@ def test_two_runs_started_together_never_mix(tmp_path):
     seeds = {row["sampler_seed"] for row in read_results(run_dir) if row["status"] == "ok"}
     assert seeds
     assert seeds <= {object_seed(winner, i) for i in range(2)}
+
+
+def test_a_snapshot_tables_a_run_in_progress_and_leaves_it_as_it_was(tmp_path, capsys):
+    """``report --snapshot DIR`` on a run that holds its lock (stalled while writing its third
+    task result, half of it in a temporary file): DIR gets the finished grasps' table, analysis
+    and report, the run directory is not changed, and the run then finishes normally."""
+    from softgrasp.cli import main
+
+    run_dir = tmp_path / "run"
+    marker = tmp_path / "stalled"
+    process = start(run_dir, "--stall", "task:3", "--marker", str(marker))
+    try:
+        wait_for(lambda: marker.exists() or process.poll() is not None, 90, "the run to stall")
+        assert process.poll() is None
+        before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+        assert any(p.name.endswith(".tmp.json") for p in before), sorted(before)
+        finished = [p.stem for p in task_files(run_dir)]
+        assert len(finished) == 2
+        snapshot = tmp_path / "snapshot"
+        assert main(["report", str(run_dir), "--snapshot", str(snapshot)]) == 0
+        out = capsys.readouterr().out
+        assert f"{run_dir}: 2 of 6 grasps finished; snapshot in {snapshot}" in out
+        assert f"report: {snapshot / 'report.html'}" in out
+        assert sorted(row["task_id"] for row in read_results(snapshot)) == sorted(finished)
+        analysis = json.loads((snapshot / "analysis.json").read_text())
+        assert analysis["summary"]["tasks_finished"] == 2
+        assert analysis["summary"]["tasks_total"] == 6
+        assert analysis["paragraphs"][0].startswith(f"Snapshot of the run directory {run_dir}")
+        assert not list((snapshot / "tasks").glob(".*"))  # no temporary copied
+        after = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+        assert after == before  # only read
+        # A second snapshot into the same folder would mix two: refused, naming the folder.
+        assert main(["report", str(run_dir), "--snapshot", str(snapshot)]) == 2
+        err = capsys.readouterr().err
+        assert f"snapshot folder {snapshot} is not empty" in err and len(err.splitlines()) == 1
+        assert main(["report", str(run_dir), "--snapshot", str(run_dir / "inside")]) == 2
+        assert "lies in the run directory" in capsys.readouterr().err
+        assert not (run_dir / "inside").exists()
+        assert main(["report", str(tmp_path), "--snapshot", str(tmp_path / "other")]) == 2
+        assert "is not a run directory" in capsys.readouterr().err
+    finally:
+        kill(process)
+    code, _, err = resume(run_dir)
+    assert code == 0, err
+    assert len(read_results(run_dir)) == 6

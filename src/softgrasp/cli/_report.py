@@ -3,10 +3,12 @@
 Reads ``results.csv``, ``analysis.json``, ``config.json``, ``environment.json`` and the chosen
 grasp's trajectory; writes ``figures/*.png|svg`` and ``report.html`` (no external resources).
 Never re-simulates and needs no trajectories (without them the 3D view shows the object at
-rest with the grasp poses); ``--partial`` first tables the grasps a stopped run has finished.
-The grasp shown first (3D view and force-space picture) is a plan's best grasp, else the
-successful grasp with the largest Q_sec, unless ``--grasp TASK_ID`` is given. Holds the run
-directory's lock while it writes, so it refuses a run that is still in progress.
+rest with the grasp poses); ``--partial`` first tables the grasps a stopped run has finished,
+and ``--snapshot DIR`` copies those of a run still in progress into DIR and reports there
+(the run is only read). The grasp shown first (3D view and force-space picture) is a plan's
+best grasp, else the successful grasp with the largest Q_sec, unless ``--grasp TASK_ID`` is
+given. Holds the run directory's lock while it writes, so it refuses a run that is still in
+progress (use ``--snapshot`` for one).
 """
 
 from __future__ import annotations
@@ -25,6 +27,10 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--partial", action="store_true",
                         help="a stopped run: table and analyse the grasps finished so far "
                              "first (a run still in progress holds the lock: an error)")
+    parser.add_argument("--snapshot", type=Path, default=None, metavar="DIR",
+                        help="a run in progress: copy the grasps finished so far into DIR (a "
+                             "new or empty folder) and table and report them there; the run "
+                             "itself is only read")
 
 
 FIGURE_FUNCTIONS = {"metric_vs_ground_truth": "plot_metric_vs_ground_truth",
@@ -108,6 +114,15 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"{args.run_dir}: no such run directory" if not
                                 args.run_dir.exists() else f"{args.run_dir}: is a file, not a "
                                 "run directory")
+    if args.snapshot is not None:
+        from softgrasp.experiments.run import snapshot_run
+
+        finished, total = snapshot_run(args.run_dir, args.snapshot)
+        print(f"{args.run_dir}: {finished} of {total} grasps finished; snapshot in "
+              f"{args.snapshot}")
+        path = write_run_report(args.snapshot, grasp=args.grasp)
+        print(f"report: {path}")
+        return 0
     if args.partial:
         from softgrasp.experiments.run import tabulate_finished
 

@@ -474,20 +474,70 @@ def _write_results(run_dir: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     write_csv(run_dir / "results.csv", rows, columns)
 
 
-def tabulate_finished(run_dir: str | os.PathLike) -> tuple[int, int]:
+SNAPSHOT_FILES = ("config.json", "config.toml", "environment.json", TASK_LIST)
+"""A run's definition, copied whole by :func:`snapshot_run` (the finished task results too)."""
+
+
+def snapshot_run(run_dir: str | os.PathLike, destination: str | os.PathLike
+                 ) -> tuple[int, int]:
+    """Copy a run's definition and the grasps it has finished so far into ``destination`` (a
+    new or empty folder) and table them there, as :func:`tabulate_finished` would: for a run
+    still in progress, whose lock :func:`tabulate_finished` cannot take. The run is only read.
+
+    Task results are written under a temporary name and renamed (``softgrasp._files``), so
+    every result copied is whole; one being written at that moment is left for the next
+    snapshot. Trajectories are not copied (the report works without them). Returns
+    (finished, total) of the copy.
+
+    Raises:
+        RunDirectoryError: ``run_dir`` is not a run directory, no grasp has finished, or
+            ``destination`` is not empty, is ``run_dir`` or lies inside it.
+        OutputPathError: ``destination`` cannot be written.
+    """
+    import shutil
+
+    source, target = Path(run_dir), Path(destination)
+    if not (source / "config.json").is_file() or not (source / TASK_LIST).is_file():
+        raise RunDirectoryError(f"{source} is not a run directory (no config.json and "
+                                f"{TASK_LIST}); start it with `softgrasp run`")
+    inside = target.resolve()
+    if inside == source.resolve() or source.resolve() in inside.parents:
+        raise RunDirectoryError(f"snapshot folder {target} lies in the run directory {source}; "
+                                "pick a folder outside it")
+    check_output_dir(target, option="snapshot folder")
+    if target.is_dir() and any(target.iterdir()):
+        raise RunDirectoryError(f"snapshot folder {target} is not empty: a snapshot goes into "
+                                "a new folder (it would mix with what is there); pick another "
+                                "or delete it")
+    ids = [task.task_id for task in read_task_list(source)]
+    (target / "tasks").mkdir(parents=True, exist_ok=True)
+    for name in SNAPSHOT_FILES:
+        if (source / name).is_file():
+            shutil.copyfile(source / name, target / name)
+    for task_id in ids:
+        result = task_path(source, task_id)
+        if result.is_file():  # finished (final name: complete)
+            shutil.copyfile(result, task_path(target, task_id))
+    return tabulate_finished(target, snapshot_of=source)
+
+
+def tabulate_finished(run_dir: str | os.PathLike, *, snapshot_of: str | os.PathLike | None = None
+                      ) -> tuple[int, int]:
     """Table and analysis of the grasps finished so far, for a run that was stopped:
     ``results.csv`` and ``analysis.json`` from ``tasks/*.json``, in task order. A run still in
     progress holds the directory's lock, so this waits for no one: it is an error then.
 
     A partial analysis says so in its summary (``tasks_finished``, ``tasks_total``) and in its
     first paragraph. Resuming the run later rewrites both files. Returns (finished, total).
+    ``snapshot_of``: the run directory this one is a copy of (:func:`snapshot_run`), named in
+    that paragraph.
     """
     run_dir = Path(run_dir)
     with locked_folder(run_dir, create=False):
-        return _tabulate_locked(run_dir)
+        return _tabulate_locked(run_dir, None if snapshot_of is None else Path(snapshot_of))
 
 
-def _tabulate_locked(run_dir: Path) -> tuple[int, int]:
+def _tabulate_locked(run_dir: Path, snapshot_of: Path | None = None) -> tuple[int, int]:
     if not (run_dir / "config.json").exists() or not (run_dir / "tasks.json").exists():
         raise RunDirectoryError(f"{run_dir} is not a run directory (no config.json and "
                                 "tasks.json); start it with `softgrasp run`")
@@ -499,12 +549,18 @@ def _tabulate_locked(run_dir: Path) -> tuple[int, int]:
     _write_results(run_dir, rows)
     analysis = experiment_of(config).analyse(read_results(run_dir), config)
     if len(rows) < len(ids):
+        note = (f"Partial run: {len(rows)} of {len(ids)} grasps had finished when this table "
+                "was made; `softgrasp run` with the same configuration and run directory "
+                "finishes the rest.")
+        if snapshot_of is not None:
+            note = (f"Snapshot of the run directory {snapshot_of} taken at "
+                    f"{time.strftime('%Y-%m-%d %H:%M:%S %Z')}: {len(rows)} of {len(ids)} grasps "
+                    "had finished; the run itself is not changed by it (it goes on, or "
+                    "`softgrasp run` resumes it there).")
         analysis = dataclasses.replace(
             analysis, summary={**analysis.summary, "tasks_finished": len(rows),
                                "tasks_total": len(ids)},
-            paragraphs=(f"Partial run: {len(rows)} of {len(ids)} grasps had finished when "
-                        "this table was made; `softgrasp run` with the same configuration "
-                        "and run directory finishes the rest.", *analysis.paragraphs))
+            paragraphs=(note, *analysis.paragraphs))
     write_text_atomic(run_dir / "analysis.json", analysis.to_json())
     return len(rows), len(ids)
 
