@@ -114,13 +114,14 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"{args.run_dir}: no such run directory" if not
                                 args.run_dir.exists() else f"{args.run_dir}: is a file, not a "
                                 "run directory")
-    if args.snapshot is not None:
+    snapshot = getattr(args, "snapshot", None)  # callers may build the namespace by hand
+    if snapshot is not None:
         from softgrasp.experiments.run import snapshot_run
 
-        finished, total = snapshot_run(args.run_dir, args.snapshot)
+        finished, total = snapshot_run(args.run_dir, snapshot)
         print(f"{args.run_dir}: {finished} of {total} grasps finished; snapshot in "
-              f"{args.snapshot}")
-        path = write_run_report(args.snapshot, grasp=args.grasp)
+              f"{snapshot}")
+        path = write_run_report(snapshot, grasp=args.grasp)
         print(f"report: {path}")
         return 0
     if args.partial:
