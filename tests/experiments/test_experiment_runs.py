@@ -276,3 +276,25 @@ def test_monotonicity_second_average_leaves_out_objects_with_too_few_holds():
         assert everyone[metric]["spearman"] == pytest.approx(np.mean(spearman))
         assert supported[metric]["spearman"] == pytest.approx(np.mean(spearman[:2]))
         assert supported[metric]["spearman"] > 0.8 and per_object[("torus", metric)]["held"] == 1
+
+
+def test_a_snapshot_of_a_finished_run_is_its_table_and_a_failed_copy_is_an_error(tmp_path,
+                                                                                 monkeypatch):
+    import shutil
+
+    from softgrasp.errors import OutputPathError
+    from softgrasp.experiments.run import snapshot_run
+
+    run_experiment(small_config(), tmp_path / "run", evaluate=fake_evaluate, progress=False)
+    finished, total = snapshot_run(tmp_path / "run", tmp_path / "copy")
+    assert finished == total == len(read_results(tmp_path / "run"))
+    assert read_results(tmp_path / "copy") == read_results(tmp_path / "run")
+    assert load_analysis(tmp_path / "copy").tables == load_analysis(tmp_path / "run").tables
+
+    def full_disk(*_args, **_kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(shutil, "copyfile", full_disk)
+    with pytest.raises(OutputPathError, match=r"snapshot of .*run into .*other failed \(.*"
+                                              r"[Nn]o space left.*\); free space"):
+        snapshot_run(tmp_path / "run", tmp_path / "other")

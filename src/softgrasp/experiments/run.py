@@ -65,6 +65,7 @@ from softgrasp.errors import (
     InvalidConfigError,
     InvalidMeshError,
     MeshQualityWarning,
+    OutputPathError,
     RunConfigMismatchError,
     RunDirectoryError,
     RunFailedError,
@@ -510,14 +511,19 @@ def snapshot_run(run_dir: str | os.PathLike, destination: str | os.PathLike
                                 "a new folder (it would mix with what is there); pick another "
                                 "or delete it")
     ids = [task.task_id for task in read_task_list(source)]
-    (target / "tasks").mkdir(parents=True, exist_ok=True)
-    for name in SNAPSHOT_FILES:
-        if (source / name).is_file():
-            shutil.copyfile(source / name, target / name)
-    for task_id in ids:
-        result = task_path(source, task_id)
-        if result.is_file():  # finished (final name: complete)
-            shutil.copyfile(result, task_path(target, task_id))
+    copies = [(source / name, target / name) for name in SNAPSHOT_FILES
+              if (source / name).is_file()]
+    # Finished results only: a final name is a complete file.
+    copies += [(task_path(source, i), task_path(target, i)) for i in ids
+               if task_path(source, i).is_file()]
+    try:
+        (target / "tasks").mkdir(parents=True, exist_ok=True)
+        for origin, copy in copies:
+            shutil.copyfile(origin, copy)
+    except OSError as error:
+        raise OutputPathError(f"snapshot of {source} into {target} failed "
+                              f"({describe_os_error(error)}); free space or pick another "
+                              "folder") from error
     return tabulate_finished(target, snapshot_of=source)
 
 
