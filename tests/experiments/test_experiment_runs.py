@@ -298,3 +298,33 @@ def test_a_snapshot_of_a_finished_run_is_its_table_and_a_failed_copy_is_an_error
     with pytest.raises(OutputPathError, match=r"snapshot of .*run into .*other failed \(.*"
                                               r"[Nn]o space left.*\); free space"):
         snapshot_run(tmp_path / "run", tmp_path / "other")
+
+
+def test_monotonicity_pairs_metrics_with_the_differences_of_the_table_and_an_interval():
+    """The paired table's differences are those of the Table I means (computed apart, by
+    protocol P2), its intervals hold them, and a metric that tracks the ground truth beats a
+    noisy one clearly; B1 and B3 absent from the rows: their pairs are left out."""
+    from softgrasp.experiments import monotonicity
+
+    rng = np.random.default_rng(5)
+    rows = []
+    for name in ("box", "pear", "capsule"):
+        for g in range(20):
+            truth = float(rng.uniform(1, 40))
+            good, bad = truth + float(rng.normal(0, 2)), truth + float(rng.normal(0, 30))
+            rows.append({"status": "ok", "object": name, "grasp_index": g,
+                         "linear_instability_m_s2": truth, "q_sec_bf_n": good,
+                         "q_sec_bf_uncapped_n": good, "epsilon_bf_n": bad,
+                         "volume_bf_n6": bad, "q_dir_bf_n": good})
+    analysis = monotonicity.analyse(rows, small_config(objects=("box", "pear", "capsule")))
+    title, paired = analysis.tables[3]
+    assert title.startswith("Paired differences")
+    assert [r["comparison"] for r in paired] == ["Q_sec (BF) - epsilon (BF)",
+                                                 "Q_sec (BF) - GWS volume (BF)"]
+    means = {r["metric"]: r["spearman"] for r in analysis.summary["table"]}
+    for row, other in zip(paired, ("epsilon (BF)", "GWS volume (BF)"), strict=True):
+        assert row["objects"] == 3 and row["objects_supported"] == 3
+        assert row["spearman_difference"] == pytest.approx(means["Q_sec (BF)"] - means[other])
+        assert row["spearman_difference_supported"] == row["spearman_difference"]
+        assert 0 < row["spearman_difference_ci_low"] < row["spearman_difference"] \
+            < row["spearman_difference_ci_high"]

@@ -144,3 +144,47 @@ def test_censored_kendall_is_tau_b_without_censoring_and_hides_unknown_orders():
     assert low <= tau <= high
     with pytest.raises(InvalidInputError):
         censored_kendall([1, 2], [1, 2], [True], bootstrap=0)
+
+
+def test_paired_spearman_difference_against_scipy_and_its_symmetries():
+    from softgrasp.metrics.monotonicity import paired_spearman_difference
+
+    rng = np.random.default_rng(3)
+    groups = {}
+    for name, n in (("a", 30), ("b", 12), ("c", 45)):
+        y = rng.normal(size=n)
+        groups[name] = (y + rng.normal(scale=0.5, size=n), y + rng.normal(scale=2.0, size=n), y)
+    result = paired_spearman_difference(groups, bootstrap=400, seed=1)
+    expected = (np.mean([stats.spearmanr(a, y).statistic for a, _, y in groups.values()])
+                - np.mean([stats.spearmanr(b, y).statistic for _, b, y in groups.values()]))
+    assert result.difference == pytest.approx(expected, abs=1e-12)
+    assert result.groups == 3 and result.ci[0] < result.difference < result.ci[1]
+    assert result.ci[0] > 0  # the less noisy metric ranks better, clearly
+    swapped = paired_spearman_difference({k: (b, a, y) for k, (a, b, y) in groups.items()},
+                                         bootstrap=400, seed=1)
+    assert swapped.difference == pytest.approx(-result.difference, abs=1e-12)
+    assert swapped.ci == pytest.approx((-result.ci[1], -result.ci[0]), abs=1e-12)
+    same = paired_spearman_difference({k: (a, a, y) for k, (a, _, y) in groups.items()},
+                                      bootstrap=100)
+    assert same.difference == 0 and same.ci == (0.0, 0.0)
+    # A perfect and a reversed metric: 2 everywhere, resamples included.
+    exact = paired_spearman_difference({"g": (np.arange(8.0), -np.arange(8.0), np.arange(8.0))},
+                                       bootstrap=200)
+    assert exact.difference == pytest.approx(2) and exact.ci == pytest.approx((2, 2))
+
+
+def test_paired_spearman_difference_skips_what_is_undefined():
+    from softgrasp.metrics.monotonicity import paired_spearman_difference
+
+    y = np.array([1.0, 2.0, 3.0, 4.0])
+    groups = {"constant truth": (y, y, np.zeros(4)),          # rho undefined for both: left out
+              "one grasp left": (np.array([1.0, np.nan]), np.ones(2), np.ones(2)),
+              "kept": (y, -y, y)}
+    result = paired_spearman_difference(groups, bootstrap=0)
+    assert result.groups == 1 and result.difference == pytest.approx(2)
+    assert math.isnan(result.ci[0]) and math.isnan(result.ci[1])
+    assert math.isnan(paired_spearman_difference({}, bootstrap=10).difference)
+    with pytest.raises(InvalidInputError, match="same length"):
+        paired_spearman_difference({"g": (y, y[:3], y)})
+    with pytest.raises(InvalidInputError, match="confidence"):
+        paired_spearman_difference({"g": (y, y, y)}, confidence=1.5)

@@ -206,6 +206,23 @@ COLUMNS: dict[str, Column] = {
                                        "Upper bootstrap bound."),
     "censored": Column("censored grasps", "", "Grasps whose shake held at the cap in some "
                        "direction (their ground truth is a lower bound).", digits=0),
+    "comparison": Column("comparison", "", "Metric a - metric b: the difference of their mean "
+                         "Spearman rho over objects."),
+    "spearman_difference": Column("rho difference", "", "Mean Spearman rho of a minus that of "
+                                  "b, over the objects where each is defined."),
+    "spearman_difference_ci_low": Column("rho difference 95 % low", "", "Lower bound of a "
+                                         "paired bootstrap (grasps resampled within objects, "
+                                         "the same resample for both metrics)."),
+    "spearman_difference_ci_high": Column("rho difference 95 % high", "", "Upper bound of "
+                                          "the paired bootstrap."),
+    "objects_supported": Column("supported objects", "", "Objects with at least 5 grasps that "
+                                "held.", digits=0),
+    "spearman_difference_supported": Column("rho difference, supported", "", "The difference "
+                                            "over the supported objects."),
+    "spearman_difference_supported_ci_low": Column("rho difference, supported, 95 % low", "",
+                                                   "Lower bound of its paired bootstrap."),
+    "spearman_difference_supported_ci_high": Column("rho difference, supported, 95 % high",
+                                                    "", "Upper bound of its paired bootstrap."),
     # force sweep tables
     "budget": Column("budget", "", "Contact force budget of the metrics: BF (default), B1 (the "
                      "paper's), B3 (docs/metrics.md#budgets)."),

@@ -154,11 +154,15 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
     mon_for_legend: dict[str, dict[str, float]] = {name: {} for name in by_object}
     censored_per_object = {name: int(sum(ground_truth_censored(r) for r in group))
                            for name, group in by_object.items()}
-    for metric, (column, curve_column, label) in compared_metrics(config.metrics.budget).items():
+    metrics = compared_metrics(config.metrics.budget)
+    raw: dict[str, dict[str, np.ndarray]] = {metric: {} for metric in metrics}
+    truth_of: dict[str, np.ndarray] = {}
+    for metric, (column, curve_column, label) in metrics.items():
         values, truths, curves, keys, flags = {}, {}, {}, {}, {}
         for name, group in by_object.items():
             m = finite([r.get(column) for r in group])
             gt = finite([r[GROUND_TRUTH] for r in group])
+            raw[metric][name], truth_of[name] = m, gt
             keep = np.isfinite(m)
             if keep.sum() >= 2:
                 values[name], truths[name] = m[keep], gt[keep]
@@ -210,6 +214,7 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
             "spearman": finite_mean([r.correlations.spearman for r in kept_p2]),
             "kendall": finite_mean([r.correlations.kendall for r in kept_p2]),
             "kendall_censored": finite_mean(censored_tau[n][0] for n in kept)})
+    paired_rows = _paired_rows(raw, truth_of, metrics, supported, a)
     figures = []
     for name, group in by_object.items():
         shown = {k: figure_metrics[name][k] for k in ("epsilon", "volume", "q_sec", "q_dir")
@@ -267,8 +272,50 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
                     tables=(("Average over objects (Table I)", summary_rows),
                             (f"Average over objects with at least {MIN_HELD} grasps that "
                              "held", supported_rows),
-                            ("Per object", per_object_rows)),
+                            ("Per object", per_object_rows),
+                            ("Paired differences of the mean Spearman rho", paired_rows)),
                     figures=tuple(figures), paragraphs=tuple(paragraphs), headline_tables=2)
+
+
+PAIRS = (("q_sec", "q_sec_b1"), ("q_sec_uncapped", "q_sec_b1"), ("epsilon", "epsilon_b1"),
+         ("q_sec", "epsilon"), ("q_sec", "volume"), ("q_sec", "q_sec_b3"))
+"""Metric pairs (a, b) whose difference of mean Spearman rho the analysis gives with an
+interval: the default budget against the paper's B1 (issue 15's "ranks at least as well"), the
+gravity metric against epsilon and volume (the paper's claim), and against B3. A pair with a
+metric that is not in the run (B1 when it is the budget, B3 when not computed) is left out."""
+
+
+def _paired_rows(raw: Mapping[str, Mapping[str, np.ndarray]],
+                 truth_of: Mapping[str, np.ndarray],
+                 metrics: Mapping[str, tuple[str, str, str]], supported: set[str],
+                 a: Any) -> list[dict[str, Any]]:
+    """One row per pair of :data:`PAIRS`: the difference over every object and over the
+    supported ones, each with its paired bootstrap interval (:func:`softgrasp.metrics.
+    monotonicity.paired_spearman_difference`)."""
+    from softgrasp.metrics.monotonicity import paired_spearman_difference
+
+    rows = []
+    for first, second in PAIRS:
+        if not (raw.get(first) and raw.get(second)):
+            continue
+        if not any(np.isfinite(v).any() for v in raw[second].values()):
+            continue  # not computed in this run (e.g. B3 off)
+        groups = {name: (raw[first][name], raw[second][name], truth_of[name])
+                  for name in truth_of}
+        every = paired_spearman_difference(groups, bootstrap=a.bootstrap, seed=a.seed,
+                                           confidence=a.confidence)
+        kept = paired_spearman_difference({n: g for n, g in groups.items() if n in supported},
+                                          bootstrap=a.bootstrap, seed=a.seed,
+                                          confidence=a.confidence)
+        rows.append({"comparison": f"{metrics[first][2]} - {metrics[second][2]}",
+                     "objects": every.groups, "spearman_difference": every.difference,
+                     "spearman_difference_ci_low": every.ci[0],
+                     "spearman_difference_ci_high": every.ci[1],
+                     "objects_supported": kept.groups,
+                     "spearman_difference_supported": kept.difference,
+                     "spearman_difference_supported_ci_low": kept.ci[0],
+                     "spearman_difference_supported_ci_high": kept.ci[1]})
+    return rows
 
 
 class Monotonicity(GraspExperiment):

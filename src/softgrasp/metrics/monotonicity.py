@@ -10,6 +10,7 @@ and P2 (across grasps, sorted by ground truth).
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -205,6 +206,95 @@ def rank_correlations(
 
     return RankCorrelations(spearman, kendall, interval(np.concatenate(rho)),
                             interval(np.concatenate(tau_b)), len(x), int(bootstrap), confidence)
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """Mean over groups of Spearman(a, y) minus the same mean for b, with a bootstrap interval.
+
+    Attributes:
+        difference: mean_g rho(a_g, y_g) - mean_g rho(b_g, y_g), each mean over the groups
+            where that rho is defined (NaN if none).
+        ci: (low, high) percentile interval over resamples of the grasps within every group,
+            the same resample for a and b (NaN bounds without resamples).
+        groups: Groups where both correlations are defined (two grasps or more, neither
+            side constant).
+        bootstrap: Number of resamples (0 = no interval).
+        confidence: Interval level, e.g. 0.95.
+    """
+
+    difference: float
+    ci: tuple[float, float]
+    groups: int
+    bootstrap: int
+    confidence: float
+
+
+def paired_spearman_difference(
+    groups: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike]],
+    *,
+    bootstrap: int = 1000,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> PairedDifference:
+    """Whether metric a ranks grasps better than metric b, with its uncertainty.
+
+    Both metrics are scored on the same grasps, so their Spearman correlations with the ground
+    truth are correlated; resampling the grasps of every group (object) with replacement, once
+    for both, gives the interval of the difference of the means over groups (a percentile
+    bootstrap, ``numpy.random.default_rng(seed)``; resamples in which a mean is undefined are
+    left out). Rows where a, b or y is not finite are dropped first.
+
+    Args:
+        groups: name -> (a, b, y), three arrays of one value per grasp, shape (n,).
+        bootstrap: Number of resamples (0 = none).
+        seed: Seed of the resampling.
+        confidence: Interval level in (0, 1).
+
+    Raises:
+        InvalidInputError: on mismatched shapes or a bad confidence.
+    """
+    if not 0 < confidence < 1:
+        raise InvalidInputError(f"confidence must be in (0, 1), got {confidence}")
+    data = []
+    for name, (a, b, y) in groups.items():
+        a, b, y = (np.asarray(v, dtype=float).ravel() for v in (a, b, y))
+        if not a.shape == b.shape == y.shape:
+            raise InvalidInputError(f"group {name!r}: a, b and y need the same length, got "
+                                    f"{a.shape}, {b.shape} and {y.shape}")
+        keep = np.isfinite(a) & np.isfinite(b) & np.isfinite(y)
+        if keep.sum() >= 2:
+            data.append((a[keep], b[keep], y[keep]))
+
+    def means(rho_a: NDArray, rho_b: NDArray) -> NDArray:
+        # (groups, samples) -> the difference of the means over the defined groups, (samples,)
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN column: no mean
+            return np.nanmean(rho_a, axis=0) - np.nanmean(rho_b, axis=0)
+
+    nan_ci = (math.nan, math.nan)
+    if not data:
+        return PairedDifference(math.nan, nan_ci, 0, max(0, int(bootstrap)), confidence)
+    point_a = np.array([_spearman_rows(a[None], y[None]) for a, _, y in data])
+    point_b = np.array([_spearman_rows(b[None], y[None]) for _, b, y in data])
+    point = means(point_a, point_b)[0]
+    defined = int(np.sum(np.isfinite(point_a) & np.isfinite(point_b)))
+    if bootstrap <= 0:
+        return PairedDifference(float(point), nan_ci, defined, 0, confidence)
+    rng = np.random.default_rng(seed)
+    rho_a, rho_b = [], []
+    for a, b, y in data:
+        index = rng.integers(0, len(y), size=(int(bootstrap), len(y)))
+        rho_a.append(_spearman_rows(a[index], y[index]))
+        rho_b.append(_spearman_rows(b[index], y[index]))
+    samples = means(np.array(rho_a), np.array(rho_b))
+    samples = samples[np.isfinite(samples)]
+    tail = 100 * (1 - confidence) / 2
+    ci = nan_ci
+    if samples.size:
+        low, high = np.percentile(samples, [tail, 100 - tail])
+        ci = (float(low), float(high))
+    return PairedDifference(float(point), ci, defined, int(bootstrap), confidence)
 
 
 def _censored_kendall_rows(x: NDArray, y: NDArray, censored: NDArray) -> NDArray:
