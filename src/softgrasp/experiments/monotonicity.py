@@ -40,7 +40,7 @@ import numpy as np
 
 from softgrasp.constants import DIRECTION_COUNT
 from softgrasp.experiments.budget_columns import metric_column
-from softgrasp.experiments.config import ExperimentConfig, ExperimentKind, P1Key
+from softgrasp.experiments.config import AnalysisConfig, ExperimentConfig, ExperimentKind, P1Key
 from softgrasp.experiments.evaluate import candidate_tasks
 from softgrasp.experiments.payload import GraspPayload
 from softgrasp.experiments.protocol import GraspExperiment, Rows
@@ -280,15 +280,16 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
 PAIRS = (("q_sec", "q_sec_b1"), ("q_sec_uncapped", "q_sec_b1"), ("epsilon", "epsilon_b1"),
          ("q_sec", "epsilon"), ("q_sec", "volume"), ("q_sec", "q_sec_b3"))
 """Metric pairs (a, b) whose difference of mean Spearman rho the analysis gives with an
-interval: the default budget against the paper's B1 (issue 15's "ranks at least as well"), the
-gravity metric against epsilon and volume (the paper's claim), and against B3. A pair with a
+interval: the default budget against the paper's B1 (the default is meant to rank at least as
+well, docs/metrics.md#ranking), the gravity metric against epsilon and volume (the paper's
+claim), and against B3. A pair with a
 metric that is not in the run (B1 when it is the budget, B3 when not computed) is left out."""
 
 
 def _paired_rows(raw: Mapping[str, Mapping[str, np.ndarray]],
                  truth_of: Mapping[str, np.ndarray],
                  metrics: Mapping[str, tuple[str, str, str]], supported: set[str],
-                 a: Any) -> list[dict[str, Any]]:
+                 a: AnalysisConfig) -> list[dict[str, Any]]:
     """One row per pair of :data:`PAIRS`: the difference over every object and over the
     supported ones, each with its paired bootstrap interval (:func:`softgrasp.metrics.
     monotonicity.paired_spearman_difference`)."""
