@@ -498,9 +498,7 @@ def snapshot_run(run_dir: str | os.PathLike, destination: str | os.PathLike
     import shutil
 
     source, target = Path(run_dir), Path(destination)
-    if not (source / "config.json").is_file() or not (source / TASK_LIST).is_file():
-        raise RunDirectoryError(f"{source} is not a run directory (no config.json and "
-                                f"{TASK_LIST}); start it with `softgrasp run`")
+    _check_run_definition(source)
     inside = target.resolve()
     if inside == source.resolve() or source.resolve() in inside.parents:
         raise RunDirectoryError(f"snapshot folder {target} lies in the run directory {source}; "
@@ -543,10 +541,15 @@ def tabulate_finished(run_dir: str | os.PathLike, *, snapshot_of: str | os.PathL
         return _tabulate_locked(run_dir, None if snapshot_of is None else Path(snapshot_of))
 
 
-def _tabulate_locked(run_dir: Path, snapshot_of: Path | None = None) -> tuple[int, int]:
-    if not (run_dir / "config.json").exists() or not (run_dir / "tasks.json").exists():
+def _check_run_definition(run_dir: Path) -> None:
+    """``run_dir`` has a configuration and a task list (else RunDirectoryError)."""
+    if not (run_dir / "config.json").exists() or not (run_dir / TASK_LIST).exists():
         raise RunDirectoryError(f"{run_dir} is not a run directory (no config.json and "
-                                "tasks.json); start it with `softgrasp run`")
+                                f"{TASK_LIST}); start it with `softgrasp run`")
+
+
+def _tabulate_locked(run_dir: Path, snapshot_of: Path | None = None) -> tuple[int, int]:
+    _check_run_definition(run_dir)
     config = run_config(run_dir)
     ids = [task.task_id for task in read_task_list(run_dir)]
     rows = load_results(run_dir, ids)

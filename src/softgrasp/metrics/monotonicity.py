@@ -195,17 +195,20 @@ def rank_correlations(
         rows = index[start:start + chunk]
         rho.append(_spearman_rows(x[rows], y[rows]))
         tau_b.append(_kendall_rows(x[rows], y[rows]))
+    return RankCorrelations(spearman, kendall,
+                            _percentile_interval(np.concatenate(rho), confidence),
+                            _percentile_interval(np.concatenate(tau_b), confidence), len(x),
+                            int(bootstrap), confidence)
+
+
+def _percentile_interval(samples: NDArray, confidence: float) -> tuple[float, float]:
+    """Central percentile interval of the finite bootstrap samples; NaN bounds if none."""
+    samples = samples[np.isfinite(samples)]
+    if samples.size == 0:
+        return math.nan, math.nan
     tail = 100 * (1 - confidence) / 2
-
-    def interval(samples: NDArray) -> tuple[float, float]:
-        samples = samples[np.isfinite(samples)]
-        if samples.size == 0:
-            return nan_ci
-        low, high = np.percentile(samples, [tail, 100 - tail])
-        return float(low), float(high)
-
-    return RankCorrelations(spearman, kendall, interval(np.concatenate(rho)),
-                            interval(np.concatenate(tau_b)), len(x), int(bootstrap), confidence)
+    low, high = np.percentile(samples, [tail, 100 - tail])
+    return float(low), float(high)
 
 
 @dataclass(frozen=True)
@@ -287,13 +290,7 @@ def paired_spearman_difference(
         index = rng.integers(0, len(y), size=(int(bootstrap), len(y)))
         rho_a.append(_spearman_rows(a[index], y[index]))
         rho_b.append(_spearman_rows(b[index], y[index]))
-    samples = means(np.array(rho_a), np.array(rho_b))
-    samples = samples[np.isfinite(samples)]
-    tail = 100 * (1 - confidence) / 2
-    ci = nan_ci
-    if samples.size:
-        low, high = np.percentile(samples, [tail, 100 - tail])
-        ci = (float(low), float(high))
+    ci = _percentile_interval(means(np.array(rho_a), np.array(rho_b)), confidence)
     return PairedDifference(float(point), ci, defined, int(bootstrap), confidence)
 
 
@@ -358,12 +355,7 @@ def censored_kendall(metric: ArrayLike, ground_truth: ArrayLike, censored: Array
     chunk = max(1, 2_000_000 // max(1, len(x) ** 2))
     samples = np.concatenate([_censored_kendall_rows(x[rows], y[rows], flags[rows])
                               for rows in np.array_split(index, max(1, len(index) // chunk))])
-    samples = samples[np.isfinite(samples)]
-    if samples.size == 0:
-        return tau, (math.nan, math.nan)
-    tail = 100 * (1 - confidence) / 2
-    low, high = np.percentile(samples, [tail, 100 - tail])
-    return tau, (float(low), float(high))
+    return tau, _percentile_interval(samples, confidence)
 
 
 @dataclass(frozen=True)
