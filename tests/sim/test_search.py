@@ -54,6 +54,38 @@ def test_a_failure_seen_from_a_lower_level_is_asked_again_from_a_higher_one():
     assert 11.0 <= search.level <= 12.0 and search.bracket[1] <= search.level + 1.0
 
 
+def jump_limited(threshold_level: float, jump: float):
+    """A fake whose levels below ``threshold_level`` hold only when reached from within
+    ``jump`` of the last hold (a friction lag that converges over short load steps only)."""
+    state = {"at": 0.0}
+
+    def holds(level):
+        ok = level <= threshold_level and level - state["at"] <= jump
+        if ok:
+            state["at"] = level
+        return ok
+    return holds
+
+
+def test_a_failure_width_narrows_the_bracket_below_the_failures_it_names():
+    # Every jump above 0.3 fails: with a 0.5 bracket the ramp stops at its first hold (0.25;
+    # the next level is at least a bracket above it, a jump that fails), far below the
+    # threshold; bracketing those failures to 0.1 lets it creep up to within 0.1 of the
+    # threshold.
+    coarse = ramp_search(jump_limited(17.3, 0.3), cap=50.0, resolution=0.5, first=0.25,
+                         propose=lambda lo: lo + 0.25)
+    fine = ramp_search(jump_limited(17.3, 0.3), cap=50.0, resolution=0.5, first=0.25,
+                       propose=lambda lo: lo + 0.25, failure_width=lambda level, lo: 0.1)
+    assert coarse.level < 1.0
+    assert 17.2 <= fine.level <= 17.3
+    lo, hi = fine.bracket
+    assert hi - lo <= 0.1 + 1e-12
+    # A bound wider than the bracket changes nothing.
+    wide = ramp_search(jump_limited(17.3, 0.3), cap=50.0, resolution=0.5, first=0.25,
+                       propose=lambda lo: lo + 0.25, failure_width=lambda level, lo: 5.0)
+    assert wide.tried == coarse.tried
+
+
 def test_a_failure_not_worth_retrying_is_asked_again_only_within_a_width(rng):
     # With retry false (a failure that a higher hold does not change), a known failure far
     # above the ramp is not asked again from every hold on the way up, only once the ramp is

@@ -51,7 +51,8 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
                 relative_resolution: float = 0.0, first: float,
                 propose: Callable[[float], float] | None = None,
                 retry: Callable[[float], bool] | None = None,
-                start: float = 0.0) -> LevelSearch:
+                start: float = 0.0,
+                failure_width: Callable[[float, float], float] | None = None) -> LevelSearch:
     """The largest level in (start, cap] that holds on a monotone ramp from ``start`` (0: the
     base state; otherwise a level that has held, where ``holds`` is loaded now).
 
@@ -73,9 +74,10 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
     - the search ends when a level fails within ``width`` above the level that held last,
       or when the cap holds.
 
-    width = max(resolution, relative_resolution * lo). Every level asked is above every level
-    that held before it. When ``holds`` is monotone (true below a threshold, false above it)
-    the answer is within ``width`` below the threshold.
+    width = max(resolution, relative_resolution * lo), or less where ``failure_width(hi, lo)``
+    says so for the failure ``hi``. Every level asked is above every level that held before
+    it. When ``holds`` is monotone (true below a threshold, false above it) the answer is
+    within ``width`` below the threshold.
 
     Args:
         holds: Whether a level holds (loaded from the highest level that held so far).
@@ -88,6 +90,10 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
             ``width`` below it; default always.
         start: The level the ramp is at (0 <= start < cap); the answer is ``start`` when
             nothing above it holds.
+        failure_width: An upper bound (> 0) of the final bracket's width below a failure at
+            the first argument seen from the hold at the second: the caller knows that some
+            failures may turn into holds from closer by, so that only a narrow bracket tells
+            them apart from the end of the holds; default no bound.
 
     Raises:
         InvalidConfigError: on a non-positive cap or resolution, a resolution above the cap,
@@ -119,6 +125,8 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
             hi = level
             limit = 0.5 * (hi - lo)
         width = max(resolution, relative_resolution * lo)
+        if failure_width is not None and math.isfinite(hi):
+            width = min(width, failure_width(hi, lo))
         # hi <= lo + width, not hi - lo <= width: the same rounding as the level lo + width.
         if not held and hi <= lo + width:
             return LevelSearch(lo, False, tuple(tried))
@@ -137,7 +145,9 @@ def ramp_search(holds: Callable[[float], bool], *, cap: float, resolution: float
 def ladder_search(holds: Callable[[float], bool], levels: Sequence[float], *,
                   resolution: float, relative_resolution: float = 0.0,
                   propose: Callable[[float], float] | None = None,
-                  retry: Callable[[float], bool] | None = None) -> LevelSearch:
+                  retry: Callable[[float], bool] | None = None,
+                  failure_width: Callable[[float, float], float] | None = None
+                  ) -> LevelSearch:
     """Whether the ramp reaches each of the given levels, asked from the lowest.
 
     For a test that asks "does the grasp survive a shake of a?" at a few fixed levels (the
@@ -159,8 +169,9 @@ def ladder_search(holds: Callable[[float], bool], levels: Sequence[float], *,
     Args:
         holds: Whether a level holds (loaded from the highest level that held so far).
         levels: The ladder (> 0, finite, at least one; order and repeats do not matter).
-        resolution, relative_resolution, propose, retry: Those of :func:`ramp_search`, for
-            the search between two levels; ``retry`` also decides whether it runs.
+        resolution, relative_resolution, propose, retry, failure_width: Those of
+            :func:`ramp_search`, for the search between two levels; ``retry`` also decides
+            whether it runs.
 
     Raises:
         InvalidConfigError: on an empty ladder or a level that is not a finite number > 0.
@@ -177,7 +188,8 @@ def ladder_search(holds: Callable[[float], bool], levels: Sequence[float], *,
             return LevelSearch(lo, False, tuple(tried))
         part = ramp_search(holds, cap=rung, resolution=min(resolution, rung - lo),
                            relative_resolution=relative_resolution, first=0.5 * (lo + rung),
-                           propose=propose, retry=retry, start=lo)
+                           propose=propose, retry=retry, start=lo,
+                           failure_width=failure_width)
         tried.extend(part.tried)
         if not part.reached_cap:
             return LevelSearch(part.level, False, tuple(tried))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -29,8 +30,8 @@ REFERENCE_GRAVITY = GRAVITY
 """|g| of the reference pressure [m/s^2] (whatever the scene's gravity)."""
 
 __all__ = ["APPROACH_PRESSURE_FRACTION", "BARRIER_COMPLIANCE_RATIO", "DHAT_PER_EDGE",
-           "RESIDUAL_TOLERANCE", "ContactParameters", "ModelSettings", "SolveOptions",
-           "SolverSettings", "barrier_pressure"]
+           "LAG_RELAXATION_FLOOR", "RESIDUAL_TOLERANCE", "ContactParameters", "LagUpdate",
+           "ModelSettings", "SolveOptions", "SolverSettings", "barrier_pressure"]
 
 # The contact layer's rule (docs/engine.md#barrier-rule).
 DHAT_PER_EDGE = 0.05
@@ -47,6 +48,21 @@ it), so the reference pressure stays in the barrier's near-onset regime."""
 
 #: Default relative force residual of a converged solve (``docs/engine.md#convergence-rule``).
 RESIDUAL_TOLERANCE = 1e-4
+
+
+class LagUpdate(StrEnum):
+    """How a friction lag pass picks the positions the next pass is lagged at
+    (``docs/engine.md#friction``)."""
+
+    FIXED = "fixed"
+    """p_k+1 = p_k + w (x_k - p_k) with the fixed relaxation w."""
+    AITKEN = "aitken"
+    """The same update with w chosen per pass from the last two lag residuals r = x - p
+    (Irons-Tuck, Aitken's delta-squared for vectors), starting at the given relaxation."""
+
+
+LAG_RELAXATION_FLOOR = 0.05
+"""Smallest relaxation :attr:`LagUpdate.AITKEN` picks (it never picks more than 1)."""
 
 
 def _positive(owner: str, name: str, value: Any) -> None:
@@ -240,7 +256,14 @@ class SolveOptions:
         friction_lag_relaxation: Under-relaxation w in (0, 1] of the lag update: pass k + 1 is
             lagged at p_k + w (x_k - p_k) (p_k the lag of pass k, x_k its result). 1 (the
             default) lags at the result; about 0.5 damps the period-2 oscillation of the normal
-            forces that plain re-lagging can fall into near the friction limit.
+            forces that plain re-lagging can fall into near the friction limit. With
+            ``friction_lag_update`` AITKEN, the relaxation of the second pass.
+        friction_lag_update: :class:`LagUpdate`: FIXED (the default) relaxes every pass by
+            ``friction_lag_relaxation``; AITKEN picks each pass's relaxation from the last two
+            lag residuals r_k = x_k - p_k: w_k = -w_k-1 r_k-1 . (r_k - r_k-1) / |r_k - r_k-1|^2,
+            clipped to [:data:`LAG_RELAXATION_FLOOR`, 1]. A lag that converges fast unrelaxed
+            keeps w = 1 and one that falls into a period-2 oscillation gets w = 1/2, without
+            having to know which in advance (``docs/engine.md#friction``).
         max_motion: If set, a Newton iterate that has moved an object vertex by more than this
             along any axis from the start of the solve [m] ends it with SolverDivergedError
             ("motion grows without bound"). The shake uses it to stop solves with no nearby
@@ -271,6 +294,7 @@ class SolveOptions:
     friction_lag_passes: int = 1
     friction_lag_tolerance: float | None = None
     friction_lag_relaxation: float = 1.0
+    friction_lag_update: LagUpdate = LagUpdate.FIXED
     max_motion: float | None = None
     time_step: float | None = None
     time_increment: float | None = None
@@ -286,6 +310,15 @@ class SolveOptions:
         for name in ("max_motion", "time_step", "max_patch_slip"):
             _optional_positive(owner, name, getattr(self, name))
         _lag_convergence(owner, self.friction_lag_tolerance, self.friction_lag_relaxation)
+        if not isinstance(self.friction_lag_update, LagUpdate):
+            try:
+                object.__setattr__(self, "friction_lag_update",
+                                   LagUpdate(self.friction_lag_update))
+            except ValueError:
+                raise InvalidConfigError(
+                    f"{owner}.friction_lag_update must be one of "
+                    f"{[update.value for update in LagUpdate]}, got "
+                    f"{self.friction_lag_update!r}") from None
         increment = self.time_increment
         if increment is not None:
             if not (isinstance(increment, int | float) and math.isfinite(increment)
@@ -314,7 +347,8 @@ class SolveOptions:
 
 _MODEL_FIELDS = tuple(f.name for f in fields(ModelSettings))
 _SOLVE_FIELDS = tuple(f.name for f in fields(SolveOptions) if f.name not in
-                      ("time_increment", "extrapolate", "max_patch_slip"))
+                      ("time_increment", "extrapolate", "max_patch_slip",
+                       "friction_lag_update"))
 
 
 @dataclass(frozen=True)
@@ -322,7 +356,8 @@ class SolverSettings:
     """Every build-time setting and the default per-solve options in one frozen value.
 
     The fields are those of :class:`ModelSettings` and :class:`SolveOptions` (without the
-    per-step ``time_increment``, ``extrapolate`` and ``max_patch_slip``); see there for their
+    per-step ``time_increment``, ``extrapolate`` and ``max_patch_slip``, and the protocols'
+    ``friction_lag_update``); see there for their
     meaning.
     :class:`~softgrasp.sim.simulator.Simulator` takes one; the value-based API takes the two
     parts (:attr:`model_settings`, :attr:`solve_options`).

@@ -84,7 +84,7 @@ from softgrasp.sim.protocols import ProtocolSqueeze, Settled
 from softgrasp.sim.scene import Grasp, Gripper, Scene
 from softgrasp.sim.search import ladder as ladder_levels
 from softgrasp.sim.search import ladder_search, ramp_search
-from softgrasp.sim.settings import SolveOptions, SolverSettings
+from softgrasp.sim.settings import LagUpdate, SolveOptions, SolverSettings
 from softgrasp.sim.simulator import Simulator
 from softgrasp.sim.step import step
 
@@ -114,9 +114,11 @@ SHAKE_LAG_PASSES = 6
 SHAKE_LAG_TOLERANCE = 1e-2
 """A shake level's friction lag has converged when the contact normal forces at its result
 differ from those it was lagged at by at most this fraction (``docs/engine.md#friction``)."""
-SHAKE_LAG_RELAXATION = 0.5
-"""Under-relaxation of the shake's lag passes: plain re-lagging can settle into a period-2
-oscillation of the normal forces near the friction limit (``docs/ground-truth.md#levels``)."""
+SHAKE_LAG_UPDATE = LagUpdate.AITKEN
+"""How the pickup's and shake's lag passes relax, unless the caller set a fixed relaxation:
+plain re-lagging can settle into a period-2 oscillation of the normal forces near the friction
+limit, and a fixed relaxation of 1/2 (v2's) halves the error of a lag that would converge at
+once, so that the pass limit, not the physics, ended levels (``docs/ground-truth.md#levels``)."""
 SLIDE_OUT_FRACTION = 0.25
 """A level whose contact patch of either finger has slid relative to its pad, as a whole, by
 more than this fraction of the pad width has no hold: the object is sliding out of the grasp.
@@ -246,14 +248,17 @@ def _quasi_static(options: SolveOptions | None, test: str) -> SolveOptions:
 
 def _held_lag(options: SolveOptions) -> SolveOptions:
     """The friction lag of a hold: iterated to :data:`SHAKE_LAG_TOLERANCE` (or the caller's
-    tolerance), at most :data:`SHAKE_LAG_PASSES` passes (or the caller's count), relaxed."""
+    tolerance), at most :data:`SHAKE_LAG_PASSES` passes (or the caller's count), relaxed by
+    :data:`SHAKE_LAG_UPDATE` from 1 unless the caller chose a relaxation or an update (a
+    fixed 0.5 is ground truth v2's lag)."""
     tolerance = (SHAKE_LAG_TOLERANCE if options.friction_lag_tolerance is None
                  else options.friction_lag_tolerance)
-    relaxation = (SHAKE_LAG_RELAXATION if options.friction_lag_relaxation == 1.0
-                  else options.friction_lag_relaxation)
+    update = options.friction_lag_update
+    if options.friction_lag_relaxation == 1.0 and update is LagUpdate.FIXED:
+        update = SHAKE_LAG_UPDATE
     return dataclasses.replace(
         options, friction_lag_passes=max(SHAKE_LAG_PASSES, options.friction_lag_passes),
-        friction_lag_tolerance=tolerance, friction_lag_relaxation=relaxation,
+        friction_lag_tolerance=tolerance, friction_lag_update=update,
         time_increment=0.0, extrapolate=False)
 
 
@@ -262,7 +267,7 @@ def shake_options(options: SolveOptions) -> SolveOptions:
 
     At most :data:`SHAKE_NEWTON_ITERATIONS` Newton iterations per pass, the friction lag
     iterated to convergence (:data:`SHAKE_LAG_TOLERANCE`, at most :data:`SHAKE_LAG_PASSES`
-    passes, relaxation :data:`SHAKE_LAG_RELAXATION`, unless the caller set its own), the
+    passes, relaxed by :data:`SHAKE_LAG_UPDATE`, unless the caller set its own), the
     caller's motion cut-off (none by default) and no time increment (the levels are not a time
     sequence).
     """
@@ -571,6 +576,15 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
     def propose(lo: float) -> float:
         return lo + STEP_FRACTION * (capacity() - lo)
 
+    def failure_width(level: float, lo: float) -> float:
+        # A level whose lag did not converge when reached from a far hold may converge from a
+        # nearer one (the ramp's holds go on above it), so it ends the search only within the
+        # default bracket of the hold below it, however coarse the caller's bracket
+        # (docs/ground-truth.md#lag-v2-1).
+        if modes.get(level) == FailureMode.LAG_UNCONVERGED:
+            return max(DEFAULT_RESOLUTION, DEFAULT_RELATIVE_RESOLUTION * lo)
+        return math.inf
+
     def retry(level: float) -> bool:
         # A level without equilibrium from a lower hold had none from any higher one either
         # (benchmark grasp: 23 of 23 asked again failed again), so it is asked again only from
@@ -581,13 +595,13 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
     if ladder:
         search = ladder_search(holds, ladder, resolution=resolution,
                                relative_resolution=relative_resolution, propose=propose,
-                               retry=retry)
+                               retry=retry, failure_width=failure_width)
     else:
         first = guess_scale * FIRST_FRACTION * capacity()
         search = ramp_search(holds, cap=cap, resolution=resolution,
                              relative_resolution=relative_resolution,
                              first=first if math.isfinite(first) else cap, propose=propose,
-                             retry=retry)
+                             retry=retry, failure_width=failure_width)
     status = ShakeStatus.CENSORED if search.reached_cap else ShakeStatus.FAILED
     above = search.bracket[1]
     mode = modes.get(above, FailureMode.NONE) if math.isfinite(above) else FailureMode.NONE

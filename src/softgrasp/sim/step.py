@@ -39,7 +39,7 @@ from softgrasp.sim.model import (
     SimState,
 )
 from softgrasp.sim.newton import NewtonReport, minimize
-from softgrasp.sim.settings import SolveOptions
+from softgrasp.sim.settings import LAG_RELAXATION_FLOOR, LagUpdate, SolveOptions
 
 __all__ = ["StepResult", "step"]
 
@@ -82,6 +82,24 @@ def _normal_forces(model: SimModel, positions: NDArray, control: Control) -> NDA
     fingers and (if on) platform, shape (3, surface_count, 3)."""
     report = model.contact.report(positions, platform=control.platform)
     return np.concatenate([report.finger_normal, report.ground_normal[None]])
+
+
+def _aitken_relaxation(relaxation: float, last: NDArray | None, residual: NDArray) -> float:
+    """The next relaxation of :attr:`~softgrasp.sim.settings.LagUpdate.AITKEN` from the last
+    one and the last two lag residuals (collision positions (n, 3), result minus lag) [m].
+
+    Irons-Tuck: the secant estimate, along the change of the residual, of the relaxation that
+    zeroes it. A residual that keeps its direction and shrinks fast (a lag that converges
+    unrelaxed) keeps w near 1; one that flips sign (a period-2 oscillation) gives w near 1/2.
+    """
+    if last is None:
+        return relaxation
+    difference = residual - last
+    squared = float(np.vdot(difference, difference))
+    if not squared > 0.0:
+        return relaxation
+    estimate = -relaxation * float(np.vdot(last, difference)) / squared
+    return min(max(estimate, LAG_RELAXATION_FLOOR), 1.0)
 
 
 def _force_change(forces: NDArray, reference: NDArray) -> float:
@@ -399,15 +417,21 @@ def step(model: SimModel, state: SimState, control: Control,
     report = None
     tolerance = options.friction_lag_tolerance
     relaxation = options.friction_lag_relaxation
+    adaptive = options.friction_lag_update is LagUpdate.AITKEN
     lag_forces = None if tolerance is None else _normal_forces(model, lag.positions, control)
     result_forces = lag_forces
     change = math.nan
     passes = 0
+    last_residual: NDArray | None = None
     for lag_pass in range(options.friction_lag_passes):
         if lag_pass > 0:
             result = problem.collision_positions(q)
+            lag_residual = result - lag.positions
+            if adaptive:
+                relaxation = _aitken_relaxation(relaxation, last_residual, lag_residual)
+                last_residual = lag_residual
             positions = (result if relaxation == 1.0
-                         else lag.positions + relaxation * (result - lag.positions))
+                         else lag.positions + relaxation * lag_residual)
             lag = FrictionLag(positions, reference)
             problem.contact = model.contact.energy_term(lag.positions, lag.reference,
                                                         platform=control.platform)
