@@ -101,3 +101,18 @@ def test_aitken_converges_a_hold_in_fewer_passes_to_the_same_equilibrium(squeeze
     moved_fixed = fixed.state.positions - values.state.positions
     moved_aitken = aitken.state.positions - values.state.positions
     assert np.abs(moved_aitken - moved_fixed).max() <= 0.02 * np.abs(moved_fixed).max()
+
+
+def test_an_unconverged_lag_is_bracketed_to_the_default_width_of_its_load():
+    shake = importlib.import_module("softgrasp.sim.shake")
+    linear = shake._Linear(np.array([0.0, 0.0, 1.0]))
+    angular = shake._Angular(np.array([1.0, 0.0, 0.0]), np.zeros(3))
+    unconverged = shake.FailureMode.LAG_UNCONVERGED
+    assert shake._failure_width(linear, unconverged, 4.0) == shake.DEFAULT_RESOLUTION
+    assert shake._failure_width(linear, unconverged, 40.0) == pytest.approx(
+        shake.DEFAULT_RELATIVE_RESOLUTION * 40.0)
+    # The twist's levels are angular accelerations: its own default, not the shake's m/s^2.
+    assert shake._failure_width(angular, unconverged, 40.0) == shake.DEFAULT_ANGULAR_RESOLUTION
+    for mode in (shake.FailureMode.NO_EQUILIBRIUM, shake.FailureMode.SLID_OUT,
+                 shake.FailureMode.CONTACT_LOST):
+        assert shake._failure_width(linear, mode, 4.0) == float("inf")

@@ -456,6 +456,8 @@ class _Linear:
     """The shake's load along d: -a d per unit mass, and its friction capacity estimate."""
 
     direction: NDArray[np.float64]
+    resolution = DEFAULT_RESOLUTION
+    """The default bracket width of its levels [m/s^2]."""
 
     def body_acceleration(self, level: float, state: SimState) -> NDArray[np.float64]:
         return -level * self.direction
@@ -497,6 +499,8 @@ class _Angular:
 
     direction: NDArray[np.float64]
     centre: NDArray[np.float64]
+    resolution = DEFAULT_ANGULAR_RESOLUTION
+    """The default bracket width of its levels [rad/s^2]."""
 
     def body_acceleration(self, level: float, state: SimState) -> NDArray[np.float64]:
         return -level * np.cross(self.direction, state.positions - self.centre)
@@ -519,6 +523,19 @@ _Load = _Linear | _Angular
 
 
 # ---------------------------------------------------------------------- the slip-onset ramp
+def _failure_width(load: _Load, mode: FailureMode, lo: float) -> float:
+    """The widest final bracket below a failure of ``mode`` seen from the hold at ``lo``.
+
+    A level whose lag did not converge when reached from a far hold may converge from a nearer
+    one (the ramp's holds go on above it), so it ends the search only within the load's default
+    bracket (m/s^2 or rad/s^2) of the hold below it, however coarse the caller's bracket
+    (``docs/ground-truth.md#lag-v2-1``); any other failure leaves the caller's bracket.
+    """
+    if mode == FailureMode.LAG_UNCONVERGED:
+        return max(load.resolution, DEFAULT_RELATIVE_RESOLUTION * lo)
+    return math.inf
+
+
 def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: SimState,
                 load: _Load, options: SolveOptions, *, index: int, cap: float,
                 resolution: float, relative_resolution: float, guess_scale: float,
@@ -577,13 +594,7 @@ def _slip_onset(model: SimModel, base: SimState, base_control: Control, anchor: 
         return lo + STEP_FRACTION * (capacity() - lo)
 
     def failure_width(level: float, lo: float) -> float:
-        # A level whose lag did not converge when reached from a far hold may converge from a
-        # nearer one (the ramp's holds go on above it), so it ends the search only within the
-        # default bracket of the hold below it, however coarse the caller's bracket
-        # (docs/ground-truth.md#lag-v2-1).
-        if modes.get(level) == FailureMode.LAG_UNCONVERGED:
-            return max(DEFAULT_RESOLUTION, DEFAULT_RELATIVE_RESOLUTION * lo)
-        return math.inf
+        return _failure_width(load, modes.get(level, FailureMode.NONE), lo)
 
     def retry(level: float) -> bool:
         # A level without equilibrium from a lower hold had none from any higher one either
