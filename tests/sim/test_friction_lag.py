@@ -15,8 +15,6 @@ from softgrasp.sim import DisplacementDrive, SolveOptions, step
 from softgrasp.sim.settings import LAG_RELAXATION_FLOOR, LagUpdate
 from softgrasp.sim.shake import SHAKE_LAG_TOLERANCE, SHAKE_LAG_UPDATE, shake_options
 
-from .test_values import squeezed  # noqa: F401  (module fixture: a squeezed small box)
-
 pytestmark = pytest.mark.sim
 
 _step = importlib.import_module("softgrasp.sim.step")
@@ -81,25 +79,25 @@ def test_holds_use_aitken_unless_the_caller_fixed_a_relaxation():
     assert chosen.friction_lag_relaxation == 0.8
 
 
-def test_aitken_converges_a_hold_in_fewer_passes_to_the_same_equilibrium(squeezed):  # noqa: F811
+def test_aitken_converges_a_hold_in_fewer_passes_to_the_same_equilibrium(squeezed_box):
     # The squeezed small box held by locked fingers under 40 m/s^2 across the pads: a lag
     # that converges at once unrelaxed, which a fixed relaxation of 1/2 only halves per pass.
-    model, values = squeezed
-    control = dataclasses.replace(values.control, drive=DisplacementDrive(values.state.closing),
-                                  friction_anchor=values.state, platform=False,
+    sim, _ = squeezed_box
+    model, state = sim.model, sim.state
+    control = dataclasses.replace(sim.control, drive=DisplacementDrive(state.closing),
+                                  friction_anchor=state, platform=False,
                                   body_acceleration=[0.0, 40.0, 0.0])
     options = SolveOptions(friction_lag_passes=12, friction_lag_tolerance=1e-2,
                            max_newton_iterations=40)
-    fixed = step(model, values.state, control,
-                 dataclasses.replace(options, friction_lag_relaxation=0.5))
-    aitken = step(model, values.state, control,
+    fixed = step(model, state, control, dataclasses.replace(options, friction_lag_relaxation=0.5))
+    aitken = step(model, state, control,
                   dataclasses.replace(options, friction_lag_update=LagUpdate.AITKEN))
     assert fixed.lag_converged and aitken.lag_converged
     assert aitken.lag_passes < fixed.lag_passes
     assert aitken.iterations < fixed.iterations
     assert aitken.lag_change < fixed.lag_change
-    moved_fixed = fixed.state.positions - values.state.positions
-    moved_aitken = aitken.state.positions - values.state.positions
+    moved_fixed = fixed.state.positions - state.positions
+    moved_aitken = aitken.state.positions - state.positions
     assert np.abs(moved_aitken - moved_fixed).max() <= 0.02 * np.abs(moved_fixed).max()
 
 
