@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
 import time
 
 import pytest
 
-from softgrasp.sim._fork import ForkedCalls, can_fork
+from softgrasp.sim._fork import ForkedCalls, WorkQueue, can_fork
 
 pytestmark = pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(),
                                 reason="needs the fork start method (Linux)")
@@ -52,3 +53,33 @@ def test_forking_needs_two_workers_and_two_tasks():
     assert not can_fork(1, 4)
     assert not can_fork(4, 1)
     assert can_fork(2, 2)
+
+
+def test_a_work_queue_hands_each_index_out_once_to_whoever_is_free():
+    queue = WorkQueue(12)
+
+    def work(index: int) -> tuple[int, int]:
+        if index == 0:
+            time.sleep(0.5)  # a costly first piece: the others should not wait on it
+        return index, os.getpid()
+
+    calls = ForkedCalls(lambda _: queue.drain(work), [None, None], name="test-queue")
+    own = queue.drain(work)
+    late, _ = calls.collect()
+    taken = [index for part in (own, *late) for index, _ in part]
+    assert sorted(taken) == list(range(12))  # every index once
+    by_process = [len(part) for part in (own, *late)]
+    # Whoever took index 0 is busy for 0.5 s; the others share the rest meanwhile.
+    slow = next(i for i, part in enumerate((own, *late)) if any(j == 0 for j, _ in part))
+    assert by_process[slow] < 12 - by_process[slow]
+    assert queue.take() is None and not multiprocessing.active_children()
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_a_work_queue_without_children_runs_everything_in_order(shared):
+    queue = WorkQueue(3, shared=shared)
+    assert queue.drain(lambda index: index * 10) == [0, 10, 20]
+    assert queue.take() is None
+    assert WorkQueue(0, shared=shared).drain(lambda index: index) == []
+    with pytest.raises(ValueError, match="count must be >= 0"):
+        WorkQueue(-1)

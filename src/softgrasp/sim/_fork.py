@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["ForkedCalls", "can_fork"]
+__all__ = ["ForkedCalls", "WorkQueue", "can_fork"]
 
 logger = logging.getLogger(__name__)
 
@@ -82,6 +82,48 @@ class ForkedCalls:
             process.join()
             receiver.close()
         self.children = []
+
+
+class WorkQueue:
+    """The indices 0 .. count - 1, each handed out once, to whichever process asks first.
+
+    Made before the fork, it is shared by the parent and its forked children (one counter in
+    shared memory under a lock), so work whose pieces cost unlike amounts is balanced as it
+    runs: a process that finishes early takes the next piece instead of waiting on a fixed
+    share (``docs/engine.md#forking``).
+
+    Args:
+        count: Number of pieces (>= 0).
+        shared: Keep the counter in shared memory (for forked children); False keeps a plain
+            one, which needs no shared memory or semaphore from the system (serial runs).
+    """
+
+    def __init__(self, count: int, *, shared: bool = True):
+        if count < 0:
+            raise ValueError(f"count must be >= 0, got {count}")
+        self.count = count
+        self._next: Any = multiprocessing.Value("q", 0) if shared else None
+        self._local = 0
+
+    def take(self) -> int | None:
+        """The next index nobody has taken yet, or None when all are taken."""
+        if self._next is None:
+            index, self._local = self._local, self._local + 1
+            return index if index < self.count else None
+        with self._next.get_lock():
+            index = int(self._next.value)
+            if index >= self.count:
+                return None
+            self._next.value = index + 1
+        return index
+
+    def drain(self, function: Callable[[int], Any]) -> list[Any]:
+        """``function(index)`` for every index this process takes, until none is left; the
+        results in the order taken."""
+        results = []
+        while (index := self.take()) is not None:
+            results.append(function(index))
+        return results
 
 
 def _child(function: Callable[[Any], Any], argument: Any, sender) -> None:

@@ -70,7 +70,7 @@ from softgrasp.ground_truth import (
     ShakeResult,
     ShakeStatus,
 )
-from softgrasp.sim._fork import ForkedCalls, can_fork
+from softgrasp.sim._fork import ForkedCalls, WorkQueue, can_fork
 from softgrasp.sim.model import (
     CONTACT_FORCE_MIN,
     Control,
@@ -727,22 +727,16 @@ def _directional_test(model: SimModel, squeezed: SimState, loads: Sequence[_Load
                     answer.levels, answer.iterations)
         return answer
 
-    def block(indices: range, report: bool = True) -> list[_Direction]:
-        found = []
-        for j in indices:
-            found.append(solve(j))
-            if report and progress is not None:
-                progress(j, found[-1].level)
-        return found
-
-    groups = max(1, min(workers, count))
-    # Interleaved, not contiguous: neighbouring directions cost alike (the closing-axis ones
-    # fail early, the pad-plane ones climb far), so every process gets a share of each kind.
-    blocks = [range(g, count, groups) for g in range(groups)]
+    # Directions are handed out as the processes become free, not in fixed shares: they cost
+    # unlike amounts (the closing-axis ones fail early, the pad-plane ones climb far) and the
+    # parent runs the pickup first (docs/engine.md#forking).
+    forking = base_ok and can_fork(workers, count)
+    queue = WorkQueue(count, shared=forking)
     forked = None
     try:
-        if base_ok and can_fork(workers, len(blocks)):
-            forked = ForkedCalls(lambda indices: block(indices, False), blocks[1:],
+        processes = max(1, min(workers, count))
+        if forking:
+            forked = ForkedCalls(lambda _: queue.drain(solve), [None] * (processes - 1),
                                  name="softgrasp-shake")
         # The pickup, with the caller's options and body load, from the squeezed state.
         if pickup_first:
@@ -758,10 +752,15 @@ def _directional_test(model: SimModel, squeezed: SimState, loads: Sequence[_Load
                         "records 0", held.reason, "ok" if base_ok else "diverged")
             after = dataclasses.replace(control, platform=False, friction_anchor=squeezed)
             return ShakeOutcome(result(held, ()), squeezed, after, None)
-        if forked is None:
-            found = [item for indices in blocks for item in block(indices)]
-        else:
-            found = block(blocks[0])
+
+        def solve_reported(j: int) -> _Direction:
+            answer = solve(j)
+            if progress is not None:
+                progress(j, answer.level)
+            return answer
+
+        found = queue.drain(solve_reported)
+        if forked is not None:
             late, child_cpu = forked.collect()
             forked = None
             for item in (item for part in late for item in part):
