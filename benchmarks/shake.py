@@ -5,7 +5,7 @@ Run: ``PYTHONPATH=src python benchmarks/shake.py [--sizes 10 6.2] [--runs 3 1] [
 
 The squeeze (DefGraspSim's target force F*, 10 load steps, side grasp at mid-height) is not
 timed; the shake is (wall and CPU time, Newton iterations), once per worker count (processes
-for the direction chains; the answers are the same for every count, which is checked). Printed
+sharing the directions; the answers are the same for every count, which is checked). Printed
 per mesh and worker count: the median over the runs, the ratio of the wall time to the
 one-worker wall time measured in the same run, the ratio to one squeeze of the same mesh (the
 cost of the metric pipeline), the 16 failure accelerations of the last run and the Coulomb
