@@ -138,8 +138,8 @@ def test_parallel_direction_chains_give_the_same_answers(cylinder):
     assert reported[0] == reported[1] and [j for j, _ in reported[1]] == [0, 1, 2, 3]
     # The forked process's CPU time is counted: the parallel result's CPU time exceeds what the
     # parent alone spent (the pickup, then the directions the child had not taken) by the
-    # child's share. Compared
-    # within the same run, not with the serial run, whose CPU time moves with the machine's load.
+    # child's share. Compared within the same run, not with the serial run, whose CPU time
+    # moves with the machine's load.
     assert parallel.cpu_time_s > 1.2 * own_cpu[1]
 
 
