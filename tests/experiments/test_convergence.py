@@ -173,7 +173,8 @@ def _rows(resolutions=("coarse", "medium", "fine")):
                 "grasp_index": index, "resolution": resolution, "mesh_size_m": h,
                 "vertex_count": int(4e-6 / h ** 3), "target_force_n": 2.0,
                 "q_sec_bf_n": q0 + 20 * h ** order, "q_sec_b1_n": q0 * h / 0.01,
-                "epsilon_bf_n": {"coarse": 0.3, "medium": 0.32, "fine": 0.31}[resolution],
+                "epsilon_bf_n": {"coarse": 0.3, "medium": 0.32, "fine": 0.31, "timing": 0.315}[
+                    resolution],
                 "closing_displacement_m": 1e-4 * (1 - 3 * h), "contact_count": 100,
                 "contact_area_m2": 1e-3 + 0.1 * h ** 2,
                 **{f"patch_centre_{k}_{a}_m": (h if a == "x" else 0.0) for k in (0, 1)
@@ -212,6 +213,59 @@ def test_analysis_of_known_power_laws():
     panels = analysis.figures[0].args["panels"]
     assert panels["Q_sec (BF)"]["values"]["box-g000"] == [by[(0, "q_sec_bf_n")][f"at_{r}"]
                                                           for r in ("coarse", "medium", "fine")]
+
+
+def test_the_ground_truth_takes_its_order_from_the_meshes_it_ran_on():
+    """The shake runs on the three coarser of four meshes: its order and limit come from those
+    three, the squeeze's from the three finest, and the figures draw both."""
+    resolutions = ("coarse", "medium", "fine", "timing")
+    config = ExperimentConfig(name="convergence", objects=("box",), convergence=ConvergenceConfig(
+        resolutions, resolutions[:3]))
+    rows = _rows(resolutions)
+    for row in rows:  # a ground truth of order 1.5 with limit 30, missing on the finest mesh
+        h = row["mesh_size_m"]
+        row["linear_instability_m_s2"] = (30 - 4e4 * h ** 1.5 if row["resolution"] != "timing"
+                                          else None)
+    analysis = analyse(rows, config)
+    summary, detail = analysis.tables[0][1], analysis.tables[1][1]
+    by = {(r["grasp_index"], r["column"]): r for r in detail}
+    truth = by[(0, "linear_instability_m_s2")]
+    assert truth["order_from"] == "coarse_medium_fine" and truth["behaviour"] == "monotone"
+    assert truth["order"] == pytest.approx(1.5, rel=1e-6)
+    assert truth["limit"] == pytest.approx(30, rel=1e-6)
+    assert truth["limit_error"] == pytest.approx(abs(truth["at_fine"] / 30 - 1), rel=1e-6)
+    assert math.isnan(truth["order_medium_fine_timing"])
+    squeeze = by[(1, "q_sec_bf_n")]
+    assert squeeze["order_from"] == "medium_fine_timing"
+    assert squeeze["order"] == pytest.approx(2.0, rel=1e-6)
+    assert squeeze["order"] == squeeze["order_medium_fine_timing"]
+    row = next(r for r in summary if r["column"] == "linear_instability_m_s2")
+    assert row["monotone"] == 2 and row["order_median"] == pytest.approx(1.5, rel=1e-6)
+    panel = analysis.figures[0].args["panels"]["linear instability"]
+    assert math.isnan(panel["values"]["box-g000"][-1])
+
+
+def test_a_quantity_missing_on_the_finest_mesh_is_drawn(tmp_path, monkeypatch):
+    """Relative to its finest value that exists (1.1 at 2 mm), not skipped for the missing one."""
+    from matplotlib.axes import Axes
+
+    from softgrasp.plotting.figures import plot_convergence
+
+    drawn = []
+    plot = Axes.plot
+
+    def record(self, *args, **kwargs):
+        if kwargs.get("label") == "g":
+            drawn.append((list(args[0]), list(args[1])))
+        return plot(self, *args, **kwargs)
+
+    monkeypatch.setattr(Axes, "plot", record)
+    panels = {"q": {"sizes_mm": {"g": [3.0, 2.0, 1.0]}, "values": {"g": [1.32, 1.1, None]}}}
+    plot_convergence(panels, tmp_path / "value", mode="value")
+    plot_convergence(panels, tmp_path / "error", mode="error")
+    (h, ratio), (h_error, error) = drawn
+    assert h == [3.0, 2.0] and ratio == pytest.approx([1.2, 1.0])
+    assert h_error == [3.0] and error == pytest.approx([0.2])
 
 
 def test_convergence_figures_draw(tmp_path):
@@ -341,4 +395,4 @@ def test_convergence_ci_end_to_end(tmp_path, capsys):
     assert {"convergence_values", "convergence_errors"} <= {
         p.stem for p in (run_dir / "figures").glob("*.svg")}
     report = (run_dir / "report.html").read_text()  # figures inlined, found by caption
-    assert "Relative difference from the finest mesh" in report and "<svg" in report
+    assert "Relative difference from that value" in report and "<svg" in report

@@ -290,19 +290,26 @@ COLUMNS: dict[str, Column] = {
                        short="quantity"),
     "column": Column("column", "", "Its result column (unit in the suffix, SI).",
                      short="column"),
-    "behaviour": Column("behaviour", "", "How the three finest values behave: monotone "
+    "behaviour": Column("behaviour", "", "How the three finest values (of the resolutions "
+                        "that have one) behave: monotone "
                         "(differences of one sign that shrink, p > 0), diverging (p <= 0), "
                         "oscillating (the differences change sign: scatter), exact (no change) "
                         "or missing.", short="behaviour"),
     "limit": Column("Richardson limit", "", "q3 + (q3 - q2) / ((h2/h3)^p - 1) from the three "
-                    "finest resolutions, where they converge monotonically (the quantity's "
-                    "unit, SI).", short="limit"),
-    "limit_error": Column("finest mesh from the limit", "", "|q(finest) / limit - 1|.",
+                    "finest resolutions that have values, where they converge monotonically "
+                    "(the quantity's unit, SI).", short="limit"),
+    "order": Column("observed order p", "", "p from the three resolutions of the limit "
+                    "(order_from); NaN unless they converge monotonically.", short="p"),
+    "order_from": Column("order from", "", "The three resolutions of the order and the limit: "
+                         "the finest at which the quantity has values.", short="from"),
+    "limit_error": Column("finest mesh from the limit", "", "|q(finest with a value) / limit "
+                          "- 1|.",
                           short="limit.err"),
     "limit_error_median": Column("finest mesh from the limit, median", "", "Median over the "
                                  "grasps of |q(finest) / limit - 1|.", short="limit.err"),
-    "order_median": Column("observed order p, median", "", "Median of p (three finest "
-                           "resolutions) over the grasps that converge monotonically.",
+    "order_median": Column("observed order p, median", "", "Median of p (the three finest "
+                           "resolutions with values) over the grasps that converge "
+                           "monotonically.",
                            short="p"),
     "monotone": Column("monotone", "", "Grasps whose three finest values converge "
                        "monotonically.", digits=0),

@@ -20,13 +20,16 @@ edge length (:func:`softgrasp.experiments.patch.mesh_size`):
   root of (h1^p - h2^p) / (h2^p - h3^p) = (q1 - q2) / (q2 - q3) (:func:`observed_order`; the
   refinement ratios differ, so it is solved, not read off a logarithm), with the
   :class:`Behaviour` of the three values;
-* the **Richardson-extrapolated limit** from the three finest resolutions,
+* the **Richardson-extrapolated limit** from the three finest resolutions at which the quantity
+  has values (the ground truth's are the finest of ``shake_resolutions``; the order reported
+  beside the limit comes from the same three, named in ``order_from``),
   q0 = q3 + (q3 - q2) / ((h2 / h3)^p - 1), where they converge monotonically (p > 0), and the
   finest value's relative distance to it.
 
 The tables give these per grasp and their median / max over the grasps per quantity; the figures
-draw each quantity against h (relative to the finest mesh) and the relative difference from the
-finest mesh against h on log-log axes (``docs/experiments-protocols.md#convergence``).
+draw each quantity against h (relative to its value on the finest mesh that has one) and the
+relative difference from it against h on log-log axes
+(``docs/experiments-protocols.md#convergence``).
 """
 
 from __future__ import annotations
@@ -357,21 +360,26 @@ def _grasp_rows(grasps: Mapping[tuple[str, int], Mapping[str, Mapping]],
             row.update({f"at_{r}": values[r] for r in resolutions})
             row.update({f"change_{a}_to_{b}": relative_change(values[a], values[b])
                         for a, b in _pairs(resolutions)})
-            behaviour = Behaviour.MISSING
-            order = math.nan
+            fits: dict[tuple[str, str, str], tuple[float, Behaviour]] = {}
             for triple in triples:
                 hs = [h.get(r, math.nan) for r in triple]
-                if not all(math.isfinite(v) for v in hs):
-                    order, behaviour = math.nan, Behaviour.MISSING
-                else:
-                    order, behaviour = observed_order(hs, [values[r] for r in triple])
-                row[f"order_{'_'.join(triple)}"] = order
-            finest = triples[-1]
-            limit = richardson_limit([h.get(r, math.nan) for r in finest],
-                                     [values[r] for r in finest], order)
+                fits[triple] = ((math.nan, Behaviour.MISSING)
+                                if not all(math.isfinite(v) for v in hs)
+                                else observed_order(hs, [values[r] for r in triple]))
+                row[f"order_{'_'.join(triple)}"] = fits[triple][0]
+            # The finest three resolutions where the quantity has values: the ground truth
+            # runs on the coarser meshes only (convergence.shake_resolutions).
+            have = [t for t in triples if all(math.isfinite(values[r]) and
+                                              math.isfinite(h.get(r, math.nan)) for r in t)]
+            used = have[-1] if have else triples[-1]
+            order, behaviour = fits[used]
+            limit = richardson_limit([h.get(r, math.nan) for r in used],
+                                     [values[r] for r in used], order)
+            row["order_from"] = "_".join(used) if have else ""
+            row["order"] = order
             row["behaviour"] = behaviour.value
             row["limit"] = limit
-            row["limit_error"] = (abs(values[finest[-1]] / limit - 1)
+            row["limit_error"] = (abs(values[used[-1]] / limit - 1)
                                   if math.isfinite(limit) and limit != 0 else math.nan)
             out.append(row)
     return out
@@ -391,7 +399,6 @@ def _summary_rows(detail: Sequence[Mapping[str, Any]], names: Mapping[str, str],
                   resolutions: Sequence[str]) -> list[dict[str, Any]]:
     """Per quantity: median / max over the grasps of |change| per pair, median order, counts."""
     out = []
-    finest = "_".join(_triples(resolutions)[-1])
     for column, label in names.items():
         mine = [r for r in detail if r["column"] == column]
         row: dict[str, Any] = {"quantity": label, "column": column, "grasps": len(mine)}
@@ -399,7 +406,7 @@ def _summary_rows(detail: Sequence[Mapping[str, Any]], names: Mapping[str, str],
             changes = [abs(r[f"change_{a}_to_{b}"]) for r in mine]
             row[f"change_{a}_to_{b}_median"] = _median(changes)
             row[f"change_{a}_to_{b}_max"] = _max(changes)
-        row["order_median"] = _median([r[f"order_{finest}"] for r in mine
+        row["order_median"] = _median([r["order"] for r in mine
                                        if r["behaviour"] == Behaviour.MONOTONE])
         for behaviour in (Behaviour.MONOTONE, Behaviour.OSCILLATING):
             row[behaviour.value] = sum(r["behaviour"] == behaviour for r in mine)
@@ -451,8 +458,9 @@ def _offset_rows(grasps: Mapping[tuple[str, int], Mapping[str, Mapping]],
 
 def _figures(detail: Sequence[Mapping[str, Any]], sizes: Mapping[str, Mapping[str, float]],
              resolutions: Sequence[str]) -> tuple[FigureSpec, ...]:
-    """Each quantity against h (relative to the finest mesh) and |q - q_finest| / |q_finest|
-    against h on log-log axes, one panel per quantity, one line per grasp."""
+    """Each quantity against h (relative to the finest mesh that has a value) and
+    |q - q_finest| / |q_finest| against h on log-log axes, one panel per quantity, one line per
+    grasp."""
     panels: dict[str, dict[str, Any]] = {}
     for row in detail:
         grasp = f"{row['object']}-g{row['grasp_index']:03d}"
@@ -465,10 +473,10 @@ def _figures(detail: Sequence[Mapping[str, Any]], sizes: Mapping[str, Mapping[st
     return (
         FigureSpec(kind=FigureKind.CONVERGENCE, stem="convergence_values",
                    caption=caption.format(what="Each quantity relative to its value on the "
-                                               f"finest mesh ({resolutions[-1]})"),
+                                               "finest mesh at which it has one"),
                    args={"panels": panels, "mode": "value"}),
         FigureSpec(kind=FigureKind.CONVERGENCE, stem="convergence_errors",
-                   caption=caption.format(what="Relative difference from the finest mesh, "
+                   caption=caption.format(what="Relative difference from that value, "
                                                "|q(h) - q(h_min)| / |q(h_min)|, log-log, with "
                                                "slopes 1 and 2 dashed,"),
                    args={"panels": panels, "mode": "error"}),
@@ -526,7 +534,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         f"{len({k[0] for k in grasps})} objects at {', '.join(resolutions)}: poses sampled once "
         f"on the {resolutions[0]} mesh and reused, squeezed to one target force per object. "
         "h is the median tet edge length; the observed order p comes from three successive "
-        "resolutions and the Richardson limit from the three finest, where they converge "
+        "resolutions and the Richardson limit from the three finest that have values (for the "
+        "ground truth the finest of the shake's resolutions), where they converge "
         "monotonically. Contact area: the lumped (nodal) surface area of the vertices that "
         "carry finger force.",
         *_headline(detail, budget, resolutions),
@@ -541,7 +550,8 @@ def analyse(rows: Sequence[Mapping[str, Any]], config: ExperimentConfig) -> Anal
         parameters={"mesh_size": "median rest length of the tet edges",
                     "order": "root p of (h1^p - h2^p)/(h2^p - h3^p) = (q1 - q2)/(q2 - q3), "
                              "three successive resolutions",
-                    "limit": "Richardson: q3 + (q3 - q2)/((h2/h3)^p - 1), three finest, p > 0",
+                    "limit": "Richardson: q3 + (q3 - q2)/((h2/h3)^p - 1), the three finest "
+                             "resolutions with values, p > 0",
                     "relative_change": "(q_b - q_a)/|q_a| between successive resolutions",
                     "change_tolerance": CHANGE_TOLERANCE,
                     "contact_area": "sum of the lumped surface areas of the loaded vertices "

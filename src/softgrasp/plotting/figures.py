@@ -200,7 +200,8 @@ def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[flo
         panels: Quantity label -> {"sizes_mm": grasp -> mesh size h per resolution [mm],
             "values": grasp -> the quantity per resolution}, resolutions coarse to fine (None
             or NaN: missing).
-        mode: ``"value"``: the quantity divided by its value on the finest mesh, against h;
+        mode: ``"value"``: the quantity divided by its value on the finest mesh that has one,
+            against h;
             ``"error"``: |q(h) - q(h_min)| / |q(h_min)| against h on log-log axes, with dashed
             slopes 1 and 2 through the median coarsest point.
     """
@@ -208,6 +209,7 @@ def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[flo
         raise InvalidInputError(f"plot_convergence: mode must be 'value' or 'error', got "
                                 f"{mode!r}")
     plt = _pyplot()
+    from matplotlib.ticker import FuncFormatter
 
     def numbers(values) -> np.ndarray:
         return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
@@ -222,9 +224,12 @@ def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[flo
         starts = []
         for grasp, raw in panel["values"].items():
             h, v = numbers(panel["sizes_mm"][grasp]), numbers(raw)
-            finest = v[-1]
-            if not np.isfinite(finest) or finest == 0:
+            # The finest mesh with a value: the ground truth skips the finest meshes.
+            last = np.flatnonzero(np.isfinite(v) & np.isfinite(h))
+            if not last.size or v[last[-1]] == 0:
                 continue
+            h, v = h[:last[-1] + 1], v[:last[-1] + 1]
+            finest = v[-1]
             if mode == "value":
                 ax.plot(h, v / finest, "o-", ms=3, lw=1, color=colours[grasp], label=grasp)
             else:
@@ -232,7 +237,7 @@ def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[flo
                 keep = np.isfinite(error) & (error > EXACT_RELATIVE_DIFFERENCE)
                 ax.plot(h[:-1][keep], error[keep], "o-", ms=3, lw=1, color=colours[grasp],
                         label=grasp)
-                if keep[0]:
+                if keep.size and keep[0]:
                     starts.append((h[0], error[0]))
         if mode == "error" and starts:
             h0, e0 = float(np.median([s[0] for s in starts])), float(np.median([s[1] for s in
@@ -242,6 +247,11 @@ def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[flo
                 ax.plot(hs, e0 * (hs / h0) ** slope, style, color="0.5", lw=1)
             ax.set_yscale("log")
         ax.set_xscale("log")
+        # Plain millimetres: the meshes span less than a decade, where the default labels
+        # every minor tick as "5x10^0" and they overlap.
+        plain = FuncFormatter(lambda x, _: f"{x:g}")
+        ax.xaxis.set_major_formatter(plain)
+        ax.xaxis.set_minor_formatter(plain)
         ax.set_title(label, fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3, which="both")
