@@ -14,6 +14,12 @@ from ``--out`` (0 where the pickup failed, censored where a direction held at th
 monotonicity analysis runs on them, once per criterion; the two averaged tables are printed and
 written to ``RUN_DIR/table_i_<criterion>.json``.
 
+Another slip onset (``--slip-onset RUN_DIR``): RUN_DIR is a monotonicity run with the shake on
+the same poses (for instance ``docs/results/monotonicity-10x10-v2.1``, whose first ten grasps
+per object are these); its per-direction failure accelerations, statuses and pickups replace the
+slip-onset half of ``--out`` (the contact-loss half is kept) before the summary, without
+simulating anything. Grasps not in RUN_DIR are dropped.
+
 The grasps are the monotonicity experiment's candidates (its configuration's defaults:
 DefGraspSim's sampler, target force F*, coarse meshes, seed 0). Each grasp is squeezed once
 (from the object's rest state) and shaken from that squeezed state with both criteria. One JSON
@@ -29,6 +35,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import time
 from pathlib import Path
 
@@ -78,12 +85,27 @@ def shaken(task, directions, time_step: float) -> dict:
 def summary(rows: list[dict]) -> None:
     from scipy.stats import spearmanr
 
-    held = [r for r in rows if r["slip-onset"]["pickup"]]
-    print(f"{len(rows)} grasps, {len(held)} with a pickup that held")
+    held = [r for r in rows if r["slip-onset"]["pickup"] and r["contact-loss"]["pickup"]]
+    print(f"{len(rows)} grasps, {len(held)} with a pickup that held under both criteria")
     if len(held) >= 3:
         rho = spearmanr([r["slip-onset"]["mean"] for r in held],
                         [r["contact-loss"]["mean"] for r in held]).statistic
         print(f"Spearman rho (linear instability, slip onset vs contact loss): {rho:.3f}")
+    per_object: dict[str, list[dict]] = {}
+    for r in held:
+        per_object.setdefault(r["task_id"].rsplit("-g", 1)[0], []).append(r)
+    within = {}
+    for name, mine in per_object.items():
+        if len(mine) >= 3:
+            within[name] = spearmanr([r["slip-onset"]["mean"] for r in mine],
+                                     [r["contact-loss"]["mean"] for r in mine]).statistic
+            ratio = np.median([r["contact-loss"]["mean"] / r["slip-onset"]["mean"]
+                               for r in mine])
+            print(f"  {name}: {len(mine)} grasps, Spearman {within[name]:.3f}, "
+                  f"contact loss / slip onset per grasp, median {ratio:.2f}")
+    if within:
+        print(f"Spearman within an object, mean over {len(within)} objects: "
+              f"{np.mean(list(within.values())):.3f}")
     classes: dict[str, list[float]] = {"pad plane": [], "closing axis": [], "oblique": []}
     for r in held:
         for dot, slip, loss in zip(r["closing_axis_dot"], r["slip-onset"]["failure"],
@@ -102,6 +124,44 @@ def summary(rows: list[dict]) -> None:
            for c in ("slip-onset", "contact-loss")}
     print(f"mean CPU per grasp: slip onset {cpu['slip-onset']:.0f} s, contact loss "
           f"{cpu['contact-loss']:.0f} s")
+
+
+def with_slip_onset_of(run_dir: Path, rows: list[dict]) -> list[dict]:
+    """``rows`` with the slip-onset half taken from the monotonicity run ``run_dir``."""
+    from softgrasp.experiments.results import read_results
+
+    theirs = {r["task_id"]: r for r in read_results(run_dir)}
+    out = []
+    for row in rows:
+        other = theirs.get(row["task_id"])
+        if other is None or other.get("status") != "ok":
+            continue
+        held = bool(other["pickup_success"])
+        failure = [float(other[f"failure_accel_{i:02d}_m_s2"]) for i in row["directions"]]
+        statuses = str(other.get("shake_statuses") or "").split(";")
+        out.append({**row, "slip-onset": {
+            "failure": failure, "statuses": [statuses[i] for i in row["directions"]]
+            if len(statuses) == 16 else [], "modes": [], "pickup": held,
+            "mean": float(other["linear_instability_m_s2"]) if held else 0.0,
+            "cpu_s": float(other.get("shake_cpu_time_s") or "nan"), "wall_s": math.nan}})
+    print(f"slip onset from {run_dir}: {len(out)} of {len(rows)} grasps")
+    before = {r["task_id"]: r["slip-onset"] for r in rows}
+    both = [r for r in out if r["slip-onset"]["pickup"] and before[r["task_id"]]["pickup"]]
+    changes: dict[str, list[float]] = {}
+    for r in both:
+        changes.setdefault(r["task_id"].rsplit("-g", 1)[0], []).append(
+            r["slip-onset"]["mean"] / before[r["task_id"]]["mean"] - 1)
+    for name, mine in changes.items():
+        print(f"  {name}: mean against --out's slip onset, median change {np.median(mine):+.1%} "
+              f"({min(mine):+.1%} .. {max(mine):+.1%})")
+    if len(both) >= 3:
+        from scipy.stats import spearmanr
+
+        rho = spearmanr([r["slip-onset"]["mean"] for r in both],
+                        [before[r["task_id"]]["mean"] for r in both]).statistic
+        print(f"  Spearman against --out's slip onset, {len(both)} grasps held in both: "
+              f"{rho:.3f}")
+    return out
 
 
 def table_i(run_dir: Path, rows: dict[str, dict]) -> None:
@@ -153,7 +213,14 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="JSON lines, appended")
     parser.add_argument("--table-i", type=Path, metavar="RUN_DIR",
                         help="only Table I of RUN_DIR's metrics against both criteria in --out")
+    parser.add_argument("--slip-onset", type=Path, metavar="RUN_DIR",
+                        help="only the summary, with the slip onset of the monotonicity run "
+                             "RUN_DIR (same poses) in place of --out's")
     args = parser.parse_args()
+    if args.slip_onset is not None:
+        rows = [json.loads(line) for line in args.out.read_text().splitlines()]
+        summary(with_slip_onset_of(args.slip_onset, rows))
+        return
     if args.table_i is not None:
         rows = [json.loads(line) for line in args.out.read_text().splitlines()]
         table_i(args.table_i, {r["task_id"]: r for r in rows})

@@ -73,3 +73,33 @@ def test_grasps_missing_from_the_criteria_file_are_an_error(tmp_path):
         shutil.copy(RESULTS / "metrics" / name, tmp_path / name)
     with pytest.raises(SystemExit, match="not in the criteria file"):
         _benchmark().table_i(tmp_path, {})
+
+
+def test_another_slip_onset_replaces_only_that_half(capsys):
+    """``--slip-onset RUN_DIR``: the committed v2.1 run's per-direction answers take the slip
+    onset's place, the contact loss is kept, and the summary's rank correlation is scipy's."""
+    from softgrasp.experiments.results import read_results
+
+    run_dir = ROOT / "docs" / "results" / "monotonicity-10x10-v2.1"
+    rows = [json.loads(line) for line in (RESULTS / "criteria.jsonl").read_text().splitlines()]
+    module = _benchmark()
+    joined = module.with_slip_onset_of(run_dir, rows)
+    theirs = {r["task_id"]: r for r in read_results(run_dir)}
+    assert len(joined) == len(rows) == 50
+    for old, new in zip(rows, joined, strict=True):
+        other = theirs[new["task_id"]]
+        assert new["contact-loss"] == old["contact-loss"]
+        assert new["slip-onset"]["failure"] == [other[f"failure_accel_{i:02d}_m_s2"]
+                                                for i in range(16)]
+        assert new["slip-onset"]["pickup"] is bool(other["pickup_success"])
+        assert len(new["slip-onset"]["statuses"]) == 16
+    capsys.readouterr()
+    module.summary(joined)
+    out = capsys.readouterr().out
+    held = [r for r in joined if r["slip-onset"]["pickup"] and r["contact-loss"]["pickup"]]
+    rho = spearmanr([r["slip-onset"]["mean"] for r in held],
+                    [r["contact-loss"]["mean"] for r in held]).statistic
+    assert f"{len(held)} with a pickup that held under both criteria" in out
+    assert f"slip onset vs contact loss): {rho:.3f}" in out
+    # two tall-cylinder grasps hold under v2.1's settle but failed the comparison's pickup
+    assert sum(r["slip-onset"]["pickup"] for r in joined) == len(held) + 2
