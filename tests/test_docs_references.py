@@ -1,4 +1,5 @@
-"""Every design-document section the code cites (``docs/<page>.md#<anchor>``) exists in the repo."""
+"""Every design-document section the code cites (``docs/<page>.md#<anchor>``) exists in the repo,
+and so does every file and section that a Markdown link of the docs, README or CHANGELOG names."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CITATION = re.compile(r"docs/([\w.-]+\.md)(?:#([\w-]+))?")
 EXPLICIT_ANCHOR = re.compile(r'<a id="([\w-]+)"></a>')
+MARKDOWN_LINK = re.compile(r"\]\(([^)\s]+)\)")
 
 
 def anchors(page: Path) -> set[str]:
@@ -38,6 +40,26 @@ def broken_citations(root: Path) -> list[str]:
     return missing
 
 
+def broken_links(root: Path) -> list[str]:
+    """Relative Markdown links (``[text](page.md#anchor)``, ``(#anchor)``, ``(path)``) in
+    ``root``'s docs, README.md and CHANGELOG.md whose file or section does not exist."""
+    missing = []
+    pages = [*sorted((root / "docs").glob("*.md")), root / "README.md", root / "CHANGELOG.md"]
+    for page in (p for p in pages if p.is_file()):
+        for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1):
+            for link in MARKDOWN_LINK.findall(line):
+                if re.match(r"[a-z]+:", link):
+                    continue  # https:, mailto:
+                path, _, anchor = link.partition("#")
+                target = (page.parent / path) if path else page
+                where = f"{page.relative_to(root)}:{number}"
+                if not target.exists():
+                    missing.append(f"{where}: {path} does not exist")
+                elif anchor and target.suffix == ".md" and anchor not in anchors(target):
+                    missing.append(f"{where}: {path or page.name} has no section #{anchor}")
+    return missing
+
+
 def test_cited_pages_and_sections_exist():
     missing = broken_citations(ROOT)
     assert not missing, "\n".join(missing)
@@ -58,3 +80,20 @@ def test_anchor_reader_finds_explicit_anchors_and_heading_slugs(tmp_path):
     page = tmp_path / "page.md"
     page.write_text('<a id="shake-levels"></a>\n## Shake levels (quasi-static)\n')
     assert anchors(page) == {"shake-levels", "shake-levels-quasi-static"}
+
+
+def test_markdown_links_resolve():
+    missing = broken_links(ROOT)
+    assert not missing, "\n".join(missing)
+
+
+def test_a_broken_markdown_link_is_reported(tmp_path):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "a.md").write_text(
+        '<a id="here"></a>\nSee [b](b.md#gone), [a](#here), [c](c.md), [x](#nowhere) and '
+        "[web](https://example.org/x.md#y).\n")
+    (tmp_path / "docs" / "b.md").write_text("## Present\n")
+    (tmp_path / "README.md").write_text("[docs](docs/a.md#here) [b](docs/b.md#present)\n")
+    assert broken_links(tmp_path) == [
+        "docs/a.md:2: b.md has no section #gone", "docs/a.md:2: c.md does not exist",
+        "docs/a.md:2: a.md has no section #nowhere"]
