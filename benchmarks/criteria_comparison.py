@@ -41,7 +41,14 @@ from pathlib import Path
 
 import numpy as np
 
+from softgrasp.constants import DIRECTION_COUNT
+
 DEFAULT_OBJECTS = ("tall_cylinder", "short_cylinder", "box", "sphere_flat_base", "torus")
+
+
+def _object(row: dict) -> str:
+    """The object of a criteria row (its task id is ``<object>-g<index>``)."""
+    return row["task_id"].rsplit("-g", 1)[0]
 
 
 def shaken(task, directions, time_step: float) -> dict:
@@ -93,14 +100,14 @@ def summary(rows: list[dict]) -> None:
         print(f"Spearman rho (linear instability, slip onset vs contact loss): {rho:.3f}")
     per_object: dict[str, list[dict]] = {}
     for r in held:
-        per_object.setdefault(r["task_id"].rsplit("-g", 1)[0], []).append(r)
+        per_object.setdefault(_object(r), []).append(r)
     within = {}
     for name, mine in per_object.items():
         if len(mine) >= 3:
             within[name] = spearmanr([r["slip-onset"]["mean"] for r in mine],
                                      [r["contact-loss"]["mean"] for r in mine]).statistic
             ratio = np.median([r["contact-loss"]["mean"] / r["slip-onset"]["mean"]
-                               for r in mine])
+                               for r in mine if r["slip-onset"]["mean"] > 0])
             print(f"  {name}: {len(mine)} grasps, Spearman {within[name]:.3f}, "
                   f"contact loss / slip onset per grasp, median {ratio:.2f}")
     if within:
@@ -141,7 +148,7 @@ def with_slip_onset_of(run_dir: Path, rows: list[dict]) -> list[dict]:
         statuses = str(other.get("shake_statuses") or "").split(";")
         out.append({**row, "slip-onset": {
             "failure": failure, "statuses": [statuses[i] for i in row["directions"]]
-            if len(statuses) == 16 else [], "modes": [], "pickup": held,
+            if len(statuses) == DIRECTION_COUNT else [], "modes": [], "pickup": held,
             "mean": float(other["linear_instability_m_s2"]) if held else 0.0,
             "cpu_s": float(other.get("shake_cpu_time_s") or "nan"), "wall_s": math.nan}})
     print(f"slip onset from {run_dir}: {len(out)} of {len(rows)} grasps")
@@ -149,7 +156,7 @@ def with_slip_onset_of(run_dir: Path, rows: list[dict]) -> list[dict]:
     both = [r for r in out if r["slip-onset"]["pickup"] and before[r["task_id"]]["pickup"]]
     changes: dict[str, list[float]] = {}
     for r in both:
-        changes.setdefault(r["task_id"].rsplit("-g", 1)[0], []).append(
+        changes.setdefault(_object(r), []).append(
             r["slip-onset"]["mean"] / before[r["task_id"]]["mean"] - 1)
     for name, mine in changes.items():
         print(f"  {name}: mean against --out's slip onset, median change {np.median(mine):+.1%} "
@@ -217,13 +224,12 @@ def main() -> None:
                         help="only the summary, with the slip onset of the monotonicity run "
                              "RUN_DIR (same poses) in place of --out's")
     args = parser.parse_args()
-    if args.slip_onset is not None:
+    if args.slip_onset is not None or args.table_i is not None:
         rows = [json.loads(line) for line in args.out.read_text().splitlines()]
-        summary(with_slip_onset_of(args.slip_onset, rows))
-        return
-    if args.table_i is not None:
-        rows = [json.loads(line) for line in args.out.read_text().splitlines()]
-        table_i(args.table_i, {r["task_id"]: r for r in rows})
+        if args.slip_onset is not None:
+            summary(with_slip_onset_of(args.slip_onset, rows))
+        else:
+            table_i(args.table_i, {r["task_id"]: r for r in rows})
         return
     from softgrasp.experiments.config import ExperimentConfig
     from softgrasp.experiments.evaluate import candidate_tasks

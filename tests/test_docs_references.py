@@ -43,7 +43,7 @@ def broken_citations(root: Path) -> list[str]:
 def broken_links(root: Path) -> list[str]:
     """Relative Markdown links (``[text](page.md#anchor)``, ``(#anchor)``, ``(path)``) in
     ``root``'s docs, README.md and CHANGELOG.md whose file or section does not exist."""
-    missing = []
+    missing, sections = [], {}  # page -> its anchors, each page read once
     pages = [*sorted((root / "docs").glob("*.md")), root / "README.md", root / "CHANGELOG.md"]
     for page in (p for p in pages if p.is_file()):
         for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1):
@@ -55,8 +55,11 @@ def broken_links(root: Path) -> list[str]:
                 where = f"{page.relative_to(root)}:{number}"
                 if not target.exists():
                     missing.append(f"{where}: {path} does not exist")
-                elif anchor and target.suffix == ".md" and anchor not in anchors(target):
-                    missing.append(f"{where}: {path or page.name} has no section #{anchor}")
+                elif target.suffix == ".md" and anchor:
+                    if target.resolve() not in sections:
+                        sections[target.resolve()] = anchors(target)
+                    if anchor not in sections[target.resolve()]:
+                        missing.append(f"{where}: {path or page.name} has no section #{anchor}")
     return missing
 
 

@@ -211,6 +211,10 @@ def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[flo
     plt = _pyplot()
     from matplotlib.ticker import FuncFormatter
 
+    # Plain millimetres: the meshes span less than a decade, where the default labels every
+    # minor tick as "5x10^0" and they overlap.
+    plain = FuncFormatter(lambda x, _: f"{x:g}")
+
     def numbers(values) -> np.ndarray:
         return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
 
@@ -247,9 +251,6 @@ def plot_convergence(panels: Mapping[str, Mapping[str, Mapping[str, Sequence[flo
                 ax.plot(hs, e0 * (hs / h0) ** slope, style, color="0.5", lw=1)
             ax.set_yscale("log")
         ax.set_xscale("log")
-        # Plain millimetres: the meshes span less than a decade, where the default labels
-        # every minor tick as "5x10^0" and they overlap.
-        plain = FuncFormatter(lambda x, _: f"{x:g}")
         ax.xaxis.set_major_formatter(plain)
         ax.xaxis.set_minor_formatter(plain)
         ax.set_title(label, fontsize=8)
